@@ -1,0 +1,109 @@
+"""Small dense linear algebra, compiled: the allocators' inner loops.
+
+The problems here are tiny (at most a few dozen rows), where a LAPACK call
+through numpy costs more in overhead than the arithmetic.  These routines are
+plain Householder least squares and Cholesky, written out so numba can inline
+them into the solvers' loops.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def lstsq_columns(A: np.ndarray, d: np.ndarray, cols: np.ndarray, ncols: int) -> np.ndarray:
+    """Least squares ``min ||A[:, cols[:ncols]] p - d||`` by Householder QR.
+
+    Returns ``p`` of length ``ncols``.  Columns whose remaining norm is below
+    ``1e-13`` times the largest column norm are treated as dependent and get 0
+    (a minimum-effort answer instead of a blow-up).
+    """
+    r = A.shape[0]
+    M = np.empty((r, ncols))
+    for k in range(ncols):
+        c = cols[k]
+        for i in range(r):
+            M[i, k] = A[i, c]
+    y = d.copy()
+    scale = 0.0
+    for k in range(ncols):
+        s = 0.0
+        for i in range(r):
+            s += M[i, k] * M[i, k]
+        scale = max(scale, math.sqrt(s))
+    tiny = 1e-13 * scale
+    diag = np.zeros(ncols)
+    for k in range(min(ncols, r)):
+        s = 0.0
+        for i in range(k, r):
+            s += M[i, k] * M[i, k]
+        norm = math.sqrt(s)
+        if norm <= tiny:
+            diag[k] = 0.0
+            continue
+        alpha = -norm if M[k, k] >= 0 else norm
+        # v = x - alpha e1, stored in M[k:, k]
+        M[k, k] -= alpha
+        vnorm2 = 0.0
+        for i in range(k, r):
+            vnorm2 += M[i, k] * M[i, k]
+        if vnorm2 > 0.0:
+            for j in range(k + 1, ncols):
+                t = 0.0
+                for i in range(k, r):
+                    t += M[i, k] * M[i, j]
+                t = 2.0 * t / vnorm2
+                for i in range(k, r):
+                    M[i, j] -= t * M[i, k]
+            t = 0.0
+            for i in range(k, r):
+                t += M[i, k] * y[i]
+            t = 2.0 * t / vnorm2
+            for i in range(k, r):
+                y[i] -= t * M[i, k]
+        diag[k] = alpha
+    p = np.zeros(ncols)
+    for k in range(min(ncols, r) - 1, -1, -1):
+        if diag[k] == 0.0:
+            p[k] = 0.0
+            continue
+        s = y[k]
+        for j in range(k + 1, ncols):
+            s -= M[k, j] * p[j]
+        p[k] = s / diag[k]
+    return p
+
+
+@njit(cache=True)
+def cholesky_solve(H: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve ``H x = rhs`` for symmetric positive definite ``H`` (copied)."""
+    m = H.shape[0]
+    L = np.zeros((m, m))
+    for j in range(m):
+        s = H[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if s <= 0.0:
+            s = 1e-300
+        L[j, j] = math.sqrt(s)
+        for i in range(j + 1, m):
+            t = H[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / L[j, j]
+    x = rhs.copy()
+    for i in range(m):
+        s = x[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(m - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, m):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+    return x

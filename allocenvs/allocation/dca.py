@@ -1,0 +1,121 @@
+"""Direct control allocation in its linear-programming form (Durham 1993; Bodson 2002; SPEC §2.1).
+
+Finds the largest scale ``a`` of the demand that the actuators can produce,
+
+    max_{a, u}  a
+    s.t.  B u = a nu_d,   0 <= a <= a_max,   u_min <= u <= u_max,
+
+and returns ``u / a`` when ``a > 1`` (the demand is attainable and met
+exactly), otherwise ``u`` (the demand is scaled onto the boundary of the
+attainable set, keeping its direction).  This replaces eq. (2.41), whose scale
+``||nu_d|| / ||nu||`` is inverted (SPEC I-07), by the LP of QCAT's
+``dir_alloc``; ``a_max = 1e4`` as there.
+
+When no positive scale is attainable (for rotors with ``u_min = 0`` any demand
+whose inverse has a negative component) the answer is ``u = 0`` as in the
+dissertation (projected into the box if 0 lies outside it) with status
+``"no_scale"``; its direction error is 1.  ``nu_d = 0`` gives ``u = 0``.
+
+The LP is solved by the two-phase bounded simplex method of
+:mod:`allocenvs.allocation._simplex`, with actuators scaled by
+``max(|u_min|, |u_max|)`` and the demand by its norm.  For an overactuated
+``B`` the ``u`` that achieves the optimal scale is not unique; the method
+returns the vertex it reaches, deterministically (no secondary objective, as
+in the dissertation).  The last scale is available as :attr:`DCA.scale`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import _simplex
+from ._base import NO_SCALE, OPTIMAL, Allocator, FloatArray, positive_int, positive_scalar
+from ._lp_common import column_scale, status_name
+
+__all__ = ["DCA"]
+
+_ZERO = 1e-12
+
+
+class DCA(Allocator):
+    """Direct (direction-preserving) allocation; see the module docstring.
+
+    Parameters
+    ----------
+    B, u_min, u_max
+        See :class:`~allocenvs.allocation.Allocator`; bounds must be finite.
+    a_max : float
+        Upper bound on the scale ``a`` (QCAT: ``1e4``).
+    max_iter : int
+        Simplex iteration limit (both phases).
+
+    Attributes
+    ----------
+    scale : float
+        The optimal scale ``a`` of the last call (``nan`` before the first).
+    """
+
+    name: ClassVar[str] = "dca"
+
+    def __init__(
+        self,
+        B: ArrayLike,
+        u_min: ArrayLike,
+        u_max: ArrayLike,
+        *,
+        a_max: float = 1e4,
+        max_iter: int = 500,
+    ) -> None:
+        super().__init__(B, u_min, u_max)
+        self.a_max = positive_scalar("a_max", a_max)
+        self.max_iter = positive_int("max_iter", max_iter)
+        self._options = {"a_max": a_max, "max_iter": max_iter}
+        self.scale = math.nan
+        self._prepare()
+
+    def _prepare(self) -> None:
+        m = self.m
+        self._s = column_scale(self.u_min, self.u_max)
+        self._A = np.zeros((self.n, m + 1))
+        self._A[:, :m] = self.B * self._s
+        self._lo = np.concatenate([self.u_min / self._s, [0.0]])
+        self._hi = np.concatenate([self.u_max / self._s, [0.0]])
+        self._c = np.zeros(m + 1)
+        self._c[m] = -1.0
+        self._b = np.zeros(self.n)
+
+    def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
+        self._prepare()
+
+    def _zero(self) -> FloatArray:
+        return np.clip(np.zeros(self.m), self.u_min, self.u_max)
+
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
+        m = self.m
+        norm = math.sqrt(float(nu_d @ nu_d))
+        if norm < _ZERO:
+            self.scale = 1.0
+            return self._zero(), OPTIMAL, 0
+        # column of the scaled demand a' = a ||nu_d||, so that a' is O(|B u|)
+        self._A[:, m] = -nu_d / norm
+        self._hi[m] = self.a_max * norm
+        x, code, it = _simplex.lp_with_artificials(
+            self._A, self._b, self._c, self._lo, self._hi, self.max_iter
+        )
+        status = status_name(code)
+        a = float(x[m]) / norm
+        if code == _simplex.INFEASIBLE or (status == OPTIMAL and a <= _ZERO):
+            self.scale = 0.0
+            return self._zero(), NO_SCALE, it
+        if status != OPTIMAL:
+            self.scale = math.nan
+            return self._zero(), status, it
+        self.scale = a
+        u = x[:m] * self._s
+        if a > 1.0:
+            u = u / a
+        return u, OPTIMAL, it

@@ -1,0 +1,241 @@
+"""Primal-dual interior-point allocation (Petersen & Bodson 2006; SPEC §2.4).
+
+Solves the same box-constrained QP as :mod:`~allocenvs.allocation.wls`,
+
+    min_u ||Wu (u - u_pref)||^2 + gamma ||Wv (B u - nu_d)||^2
+    s.t.  u_min <= u <= u_max
+
+with ``Wu`` diagonal.  The dissertation's form (eq. 2.49-2.55) has unit weights;
+the weights enter here by the change of variables ``u' = Wu u``,
+``B' = Wv B Wu^-1``, ``nu_d' = Wv nu_d``, which keeps the box a box.  Then, as in
+the dissertation, ``x = u' - u_min'``, ``x_max = u_max' - u_min'``,
+``nu_0 = nu_d' - B' u_min'``, ``x_0 = u_pref' - u_min'`` and, with ``h = 1/gamma``,
+
+    min_x  (B' x - nu_0)^T (B' x - nu_0) + h (x - x_0)^T (x - x_0)
+    s.t.   x + w = x_max,  x >= 0,  w >= 0.
+
+Corrections (SPEC I-12..I-14): the weight gamma multiplies the *error* term
+(eq. 2.51 puts it on the control term, against eq. 2.26, Table 4.1 and the ROV
+results), complementarity reads ``W lambda - mu 1 = 0`` (eq. 2.54), and the
+duality measure sums over the m actuators.
+
+Each iteration takes one Newton step on the perturbed KKT conditions
+``x s = mu``, ``w z = mu`` with the centring rule ``mu = min(0.1, 100 g) g`` of the
+duality measure ``g = (x^T s + w^T z) / (2m)``, and a step of 0.9995 of the
+largest one that keeps ``(x, w, s, z)`` positive.  The start is the centre of
+the box with duals that satisfy stationarity exactly (Petersen & Bodson).
+Internally ``x`` is scaled by ``x_max`` so that the stopping rule
+``2 m g <= tol (f(x) + 1e-6 f_ref)``, with the reference cost
+``f_ref = ||nu_0||^2 + sum h x_max^2 (1 + x_0^2)`` in the scaled variables, does not
+depend on the actuators' units.  There is no
+warm start: every call starts at the centre, so the answer never depends on
+the history.  Actuators with collapsed bounds (``u_min = u_max``) are removed
+from the problem and held at their bound.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike
+
+from ._base import (
+    MAX_ITER,
+    OPTIMAL,
+    Allocator,
+    FloatArray,
+    positive_int,
+    positive_scalar,
+    preferred_control,
+    weight_matrix,
+    weight_vector,
+)
+from ._linalg import cholesky_solve
+
+__all__ = ["PDIP", "pdip_box_qp"]
+
+
+@njit(cache=True)
+def _max_step(v: np.ndarray, dv: np.ndarray, alpha: float) -> float:
+    for i in range(v.shape[0]):
+        if dv[i] < 0.0:
+            alpha = min(alpha, -v[i] / dv[i])
+    return alpha
+
+
+@njit(cache=True)
+def pdip_box_qp(
+    Bs: np.ndarray, nu0: np.ndarray, hd2: np.ndarray, x0: np.ndarray, tol: float, max_iter: int
+) -> tuple[np.ndarray, int, bool]:
+    """Interior point for ``min ||Bs y - nu0||^2 + sum hd2 (y - x0)^2``, ``0 <= y <= 1``.
+
+    ``Bs`` is the effectiveness in box-normalised variables and ``hd2`` the
+    diagonal control weight in the same variables.  Returns ``(y, iterations,
+    converged)``.
+    """
+    n, m = Bs.shape
+    BtB = np.zeros((m, m))
+    for i in range(m):
+        for j in range(i, m):
+            s = 0.0
+            for k in range(n):
+                s += Bs[k, i] * Bs[k, j]
+            BtB[i, j] = s
+            BtB[j, i] = s
+    c = np.empty(m)
+    for i in range(m):
+        s = 0.0
+        for k in range(n):
+            s += Bs[k, i] * nu0[k]
+        c[i] = -2.0 * (s + hd2[i] * x0[i])
+    x = np.full(m, 0.5)
+    w = np.full(m, 0.5)
+    s_ = np.ones(m)
+    z = np.ones(m)
+    for i in range(m):
+        e = c[i] + 2.0 * hd2[i] * x[i]
+        for j in range(m):
+            e += 2.0 * BtB[i, j] * x[j]
+        if e > 0.0:
+            s_[i] = 1.1 * e
+            z[i] = 0.1 * e
+        elif e < 0.0:
+            z[i] = -1.1 * e
+            s_[i] = -0.1 * e
+    gap = 0.0
+    for i in range(m):
+        gap += x[i] * s_[i] + w[i] * z[i]
+    gap /= 2.0 * m
+    mu = 0.1 * gap
+    # reference cost scale: the demand's size plus the control term's size, so
+    # that the stopping rule is relative even when the optimal cost is zero
+    ref = 0.0
+    for k in range(n):
+        ref += nu0[k] * nu0[k]
+    for i in range(m):
+        ref += hd2[i] * (1.0 + x0[i] * x0[i])
+    ref *= 1e-6
+    K = np.empty((m, m))
+    rhs = np.empty(m)
+    ds = np.empty(m)
+    dw = np.empty(m)
+    dz = np.empty(m)
+    for it in range(1, max_iter + 1):
+        # cost at the current iterate, for the scale-free stopping rule
+        f = 0.0
+        for k in range(n):
+            r = -nu0[k]
+            for i in range(m):
+                r += Bs[k, i] * x[i]
+            f += r * r
+        for i in range(m):
+            f += hd2[i] * (x[i] - x0[i]) ** 2
+        if 2.0 * m * gap <= tol * (f + ref):
+            return x, it - 1, True
+        for i in range(m):
+            rxs = x[i] * s_[i] - mu
+            rwz = w[i] * z[i] - mu
+            rhs[i] = rwz / w[i] - rxs / x[i]
+            for j in range(m):
+                K[i, j] = 2.0 * BtB[i, j]
+            K[i, i] += 2.0 * hd2[i] + s_[i] / x[i] + z[i] / w[i]
+        dx = cholesky_solve(K, rhs)
+        for i in range(m):
+            rxs = x[i] * s_[i] - mu
+            rwz = w[i] * z[i] - mu
+            ds[i] = -(s_[i] / x[i]) * dx[i] - rxs / x[i]
+            dw[i] = -dx[i]
+            dz[i] = -(z[i] / w[i]) * dw[i] - rwz / w[i]
+        alpha = 1.0
+        alpha = _max_step(x, dx, alpha)
+        alpha = _max_step(w, dw, alpha)
+        alpha = _max_step(s_, ds, alpha)
+        alpha = _max_step(z, dz, alpha)
+        alpha *= 0.9995
+        for i in range(m):
+            x[i] += alpha * dx[i]
+            w[i] += alpha * dw[i]
+            s_[i] += alpha * ds[i]
+            z[i] += alpha * dz[i]
+        gap = 0.0
+        for i in range(m):
+            gap += x[i] * s_[i] + w[i] * z[i]
+        gap /= 2.0 * m
+        mu = min(0.1, 100.0 * gap) * gap
+    return x, max_iter, False
+
+
+class PDIP(Allocator):
+    """Primal-dual interior-point allocation; see the module docstring.
+
+    Parameters
+    ----------
+    B, u_min, u_max
+        See :class:`~allocenvs.allocation.Allocator`; bounds must be finite.
+    gamma : float
+        Weight of the virtual-control error (QCAT ``ip_alloc`` default ``1e4``).
+    Wv : array_like, optional
+        Virtual-control weight, ``(n,)`` or ``(n, n)``; default identity.
+    Wu : array_like, optional
+        Diagonal actuator weight, ``(m,)``; default ones.
+    u_pref : array_like, optional
+        Preferred control; default zero.
+    tol : float
+        Stop when the duality gap ``2 m g`` is below ``tol`` times the cost
+        (plus ``1e-6`` of a reference cost, for problems whose optimum is 0).
+    max_iter : int
+        Iteration limit (QCAT ``imax`` = 100).
+    """
+
+    name: ClassVar[str] = "pdip"
+
+    def __init__(
+        self,
+        B: ArrayLike,
+        u_min: ArrayLike,
+        u_max: ArrayLike,
+        *,
+        gamma: float = 1e4,
+        Wv: ArrayLike | None = None,
+        Wu: ArrayLike | None = None,
+        u_pref: ArrayLike | None = None,
+        tol: float = 1e-9,
+        max_iter: int = 100,
+    ) -> None:
+        super().__init__(B, u_min, u_max)
+        self.gamma = positive_scalar("gamma", gamma)
+        self.Wv = weight_matrix("Wv", Wv, self.n)
+        self.Wu = weight_vector("Wu", Wu, self.m)
+        self.u_pref = preferred_control(u_pref, self.m)
+        self.tol = positive_scalar("tol", tol)
+        self.max_iter = positive_int("max_iter", max_iter)
+        self._options = {
+            "gamma": gamma, "Wv": Wv, "Wu": Wu, "u_pref": u_pref, "tol": tol, "max_iter": max_iter,
+        }  # fmt: skip
+        self._prepare()
+
+    def _prepare(self) -> None:
+        free = self.u_max > self.u_min
+        self._free = np.flatnonzero(free)
+        self._fixed = np.flatnonzero(~free)
+        span = (self.u_max - self.u_min)[self._free]
+        # u = u_min + span * y on the free actuators; weights folded in (see docstring)
+        self._span = span
+        self._Bs = np.ascontiguousarray(self.Wv @ self.B[:, self._free] * span)
+        self._hd2 = (self.Wu[self._free] * span) ** 2 / self.gamma
+        self._y0 = (self.u_pref - self.u_min)[self._free] / span
+        self._nu_fixed = self.B @ self.u_min  # contribution of every actuator at u_min
+
+    def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
+        self._prepare()
+
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
+        u = self.u_min.copy()
+        if self._free.size == 0:
+            return u, OPTIMAL, 0
+        nu0 = self.Wv @ (nu_d - self._nu_fixed)
+        y, it, ok = pdip_box_qp(self._Bs, nu0, self._hd2, self._y0, self.tol, self.max_iter)
+        u[self._free] += self._span * y
+        return u, (OPTIMAL if ok else MAX_ITER), it

@@ -1,0 +1,93 @@
+"""l1 error minimisation by linear programming, simplex method (eq. 2.27/2.28; SPEC §2.2).
+
+Solves
+
+    min_u  sum_i Wv_i |(B u - nu_d)_i|
+    s.t.   u_min <= u <= u_max
+
+as the linear program (Oppenheimer et al. 2006, corrected as SPEC I-08: the
+error slack has the size n of the virtual control, not m)
+
+    min_{u, e+, e-}  Wv^T (e+ + e-)
+    s.t.  B u + e+ - e- = nu_d,   u_min <= u <= u_max,   e+, e- >= 0,
+
+which is eq. (2.28) with ``w = e+ + e-``.  It has a feasible basis from the
+start (the error slacks), so a single phase of the bounded-variable primal
+simplex method (:mod:`allocenvs.allocation._simplex`) solves it.  Actuators are
+scaled by ``max(|u_min|, |u_max|)`` inside, so the pivot tolerances do not
+depend on their units (``u = Omega^2`` of a quadrotor ranges up to 5e4).
+
+There is no secondary objective (the dissertation: it "does not satisfy any
+secondary control objective"): when ``nu_d`` is attainable every ``u`` with
+``B u = nu_d`` is optimal and the method returns the vertex it reaches.  Each
+call starts from the same basis, so the answer depends on ``nu_d`` only, never
+on the history.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import _simplex
+from ._base import Allocator, FloatArray, positive_int, weight_vector
+from ._lp_common import column_scale, status_name
+
+__all__ = ["Simplex"]
+
+
+class Simplex(Allocator):
+    """l1 virtual-control-error minimisation; see the module docstring.
+
+    Parameters
+    ----------
+    B, u_min, u_max
+        See :class:`~allocenvs.allocation.Allocator`; bounds must be finite.
+    Wv : array_like, optional
+        Positive per-axis weights of the l1 error, ``(n,)``; default ones.
+    max_iter : int
+        Simplex iteration limit.
+    """
+
+    name: ClassVar[str] = "simplex"
+
+    def __init__(
+        self,
+        B: ArrayLike,
+        u_min: ArrayLike,
+        u_max: ArrayLike,
+        *,
+        Wv: ArrayLike | None = None,
+        max_iter: int = 500,
+    ) -> None:
+        super().__init__(B, u_min, u_max)
+        self.Wv = weight_vector("Wv", Wv, self.n)
+        self.max_iter = positive_int("max_iter", max_iter)
+        self._options = {"Wv": Wv, "max_iter": max_iter}
+        self._prepare()
+
+    def _prepare(self) -> None:
+        n, m = self.n, self.m
+        self._s = column_scale(self.u_min, self.u_max)
+        eye = np.eye(n)
+        self._A = np.ascontiguousarray(np.hstack([self.B * self._s, eye, -eye]))
+        self._lo = np.concatenate([self.u_min / self._s, np.zeros(2 * n)])
+        self._hi = np.concatenate([self.u_max / self._s, np.full(2 * n, np.inf)])
+        self._c = np.concatenate([np.zeros(m), self.Wv, self.Wv])
+        x0, up = _simplex._start_point(self._lo, self._hi)
+        self._x0, self._up0 = x0, up
+        self._nu0 = self._A[:, :m] @ x0[:m]
+
+    def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
+        self._prepare()
+
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
+        n, m = self.n, self.m
+        res = nu_d - self._nu0
+        basis = np.where(res >= 0.0, m + np.arange(n), m + n + np.arange(n))
+        x, code, it = _simplex.lp_from_basis(
+            self._A, nu_d, self._c, self._lo, self._hi, self._x0, basis, self._up0, self.max_iter
+        )
+        return x[:m] * self._s, status_name(code), it

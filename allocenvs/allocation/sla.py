@@ -1,0 +1,186 @@
+"""Static load allocation among N cooperating agents (Bais et al. 2015; SPEC §2.5, §6.8).
+
+Distributes a desired object wrench ``h_c`` (the demand ``nu_d``, size ``n``,
+usually 6) into per-agent wrenches ``h = [h_1; ...; h_N]`` (the command ``u``,
+size ``N n``) through the grasp matrix ``G`` (the effectiveness ``B``):
+
+    min_h  sum_i (1/beta_i) ||h_i||^2   s.t.  G h = h_c,
+
+with shares ``beta_i > 0``, ``sum beta_i = 1``.  The solution is the weighted
+pseudo-inverse
+
+    h = W^-1 G^T (G W^-1 G^T)^-1 h_c,    W^-1 = blkdiag(beta_1 I, ..., beta_N I),
+
+which equals the dissertation's closed form (eq. 3.119, implemented separately
+as :func:`load_sharing_closed_form`): with the virtual-centre offset
+``Delta = sum beta_i r_i`` (SPEC I-49: -0.02 m for shares 0.6/0.4, not the
+printed 0.2), ``S_i = Delta^ - r_i^`` and ``K = (I + M_Delta)^-1``,
+
+    h_i = beta_i [[I - S_i K Delta^, S_i K], [-K Delta^, K]] h_c.
+
+Table 4.1 writes the cost as ``h^T G(beta) h`` (SPEC I-46); the weighted-norm
+form above is what eq. 3.119 minimises.  ``G h = h_c`` holds for every demand,
+so the loads always sum to the demand; shares are not exact force fractions
+when ``Delta != 0`` because the agents' torques absorb the moment
+``Delta x f`` (eq. 3.121, :func:`internal_moment`).  The internal wrench of any
+``h`` is its projection onto ``ker G`` (eq. 3.93-3.94, :func:`internal_wrench`).
+
+Bounds: as in the dissertation SLA ignores actuator limits; a command outside
+``[u_min, u_max]`` (e.g. a payload rating) is clipped and the status is
+``"saturated"``.  For load sharing that respects bounds, use a QP allocator
+with ``Wu`` built from the shares (see :func:`share_weights`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._base import FloatArray, positive_int
+from .pseudo_inverse import PseudoInverse
+
+__all__ = [
+    "SLA",
+    "grasp_matrix",
+    "internal_moment",
+    "internal_wrench",
+    "load_sharing_closed_form",
+    "share_weights",
+    "skew",
+    "virtual_centre_offset",
+]
+
+
+def skew(r: ArrayLike) -> FloatArray:
+    """The cross-product matrix ``r^`` with ``r^ v = r x v``."""
+    x, y, z = np.asarray(r, dtype=np.float64)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def grasp_matrix(r: ArrayLike, R_c: ArrayLike | None = None) -> FloatArray:
+    """Grasp matrix ``G = [G_1 ... G_N]``, ``G_i = [[I, 0], [(R_c r_i)^, I]]`` (eq. 4.15).
+
+    ``r`` has shape ``(N, 3)``: object centre to contact point ``i``, in the
+    object frame; ``R_c`` rotates the object frame to the world (default I).
+    """
+    r = np.atleast_2d(np.asarray(r, dtype=np.float64))
+    if r.ndim != 2 or r.shape[1] != 3:
+        raise ValueError(f"r must have shape (N, 3), got {r.shape}")
+    R = np.eye(3) if R_c is None else np.asarray(R_c, dtype=np.float64)
+    if R.shape != (3, 3):
+        raise ValueError(f"R_c must have shape (3, 3), got {R.shape}")
+    blocks = []
+    for ri in r:
+        Gi = np.eye(6)
+        Gi[3:, :3] = skew(R @ ri)
+        blocks.append(Gi)
+    return np.hstack(blocks)
+
+
+def _check_shares(shares: ArrayLike, count: int) -> FloatArray:
+    beta = np.asarray(shares, dtype=np.float64)
+    if beta.shape != (count,):
+        raise ValueError(f"shares has shape {beta.shape}, expected ({count},), one per agent")
+    if not np.all(np.isfinite(beta)) or np.any(beta <= 0):
+        raise ValueError(f"shares must be finite and positive, got {beta}")
+    if abs(beta.sum() - 1.0) > 1e-9:
+        raise ValueError(f"shares must sum to 1, got {beta} (sum {beta.sum():.12g})")
+    return beta
+
+
+def share_weights(shares: ArrayLike, agent_dim: int = 6) -> FloatArray:
+    """Actuator weight ``Wu`` (diagonal) whose weighted norm is ``sum ||h_i||^2 / beta_i``."""
+    beta = np.asarray(shares, dtype=np.float64)
+    return np.repeat(1.0 / np.sqrt(beta), agent_dim)
+
+
+def virtual_centre_offset(r: ArrayLike, shares: ArrayLike) -> FloatArray:
+    """``Delta = sum beta_i r_i`` (eq. 3.117)."""
+    r = np.asarray(r, dtype=np.float64)
+    beta = _check_shares(shares, r.shape[0])
+    return beta @ r
+
+
+def load_sharing_closed_form(h_c: ArrayLike, r: ArrayLike, shares: ArrayLike) -> FloatArray:
+    """Per-agent wrenches by the dissertation's closed form, eq. (3.119); shape ``(N, 6)``.
+
+    Kept separate from :class:`SLA` (which uses the weighted pseudo-inverse) so
+    that each checks the other.
+    """
+    r = np.asarray(r, dtype=np.float64)
+    beta = _check_shares(shares, r.shape[0])
+    h_c = np.asarray(h_c, dtype=np.float64)
+    delta = beta @ r
+    D = skew(delta)
+    I_t = sum(b * skew(ri) @ skew(ri).T for b, ri in zip(beta, r, strict=True))
+    M_delta = I_t - D.T @ D
+    K = np.linalg.inv(np.eye(3) + M_delta)
+    out = np.empty((r.shape[0], 6))
+    for i, (b, ri) in enumerate(zip(beta, r, strict=True)):
+        S = D - skew(ri)
+        top = np.hstack([np.eye(3) - S @ K @ D, S @ K])
+        bottom = np.hstack([-K @ D, K])
+        out[i] = b * np.vstack([top, bottom]) @ h_c
+    return out
+
+
+def internal_wrench(G: ArrayLike, h: ArrayLike) -> FloatArray:
+    """The internal part of ``h``: ``(I - G^+ G) h``, its projection onto ``ker G`` (eq. 3.94)."""
+    G = np.asarray(G, dtype=np.float64)
+    h = np.asarray(h, dtype=np.float64)
+    return h - np.linalg.pinv(G) @ (G @ h)
+
+
+def internal_moment(r: ArrayLike, shares: ArrayLike, f_d: ArrayLike) -> FloatArray:
+    """``Delta x f_d`` (eq. 3.121): the moment left if agent i carried only ``beta_i f_d``."""
+    return np.cross(virtual_centre_offset(r, shares), np.asarray(f_d, dtype=np.float64))
+
+
+class SLA(PseudoInverse):
+    """Static load allocation; see the module docstring.
+
+    Parameters
+    ----------
+    B : array_like, shape (n, N n)
+        Grasp matrix ``G`` (see :func:`grasp_matrix`).
+    u_min, u_max
+        Per-agent wrench bounds (infinite allowed); the answer is clipped.
+    shares : sequence of float, optional
+        ``beta_i`` per agent, positive, summing to 1; default equal shares.
+    agent_dim : int, optional
+        Size of one agent's wrench; default ``n`` (6 for spatial wrenches).
+    """
+
+    name: ClassVar[str] = "sla"
+
+    def __init__(
+        self,
+        B: ArrayLike,
+        u_min: ArrayLike,
+        u_max: ArrayLike,
+        *,
+        shares: Sequence[float] | ArrayLike | None = None,
+        agent_dim: int | None = None,
+    ) -> None:
+        G = np.asarray(B, dtype=np.float64)
+        if G.ndim != 2:
+            raise ValueError(f"B (the grasp matrix) must be 2-D, got shape {G.shape}")
+        k = G.shape[0] if agent_dim is None else positive_int("agent_dim", agent_dim)
+        if G.shape[1] % k:
+            raise ValueError(
+                f"B has {G.shape[1]} columns, not a multiple of agent_dim = {k} "
+                "(one block of columns per agent)"
+            )
+        count = G.shape[1] // k
+        beta = np.full(count, 1.0 / count) if shares is None else _check_shares(shares, count)
+        self.shares = beta
+        self.agent_dim = k
+        super().__init__(B, u_min, u_max, Wu=share_weights(beta, k))
+        self._options = {"shares": tuple(beta), "agent_dim": k}
+
+    def internal_wrench(self, h: ArrayLike) -> FloatArray:
+        """Internal part of the agents' wrenches ``h`` for the current ``B``."""
+        return internal_wrench(self.B, h)
