@@ -5,24 +5,32 @@ Solves the same problem as :mod:`~allocenvs.allocation.wls`,
     min_u ||Wu (u - u_pref)||^2 + gamma ||Wv (B u - nu_d)||^2
     s.t.  u_min <= u <= u_max
 
-in OSQP's form ``min 1/2 u^T P u + q^T u  s.t.  l <= I u <= u_bound`` with
+in OSQP's form ``min 1/2 x^T P x + q^T x  s.t.  l <= A x <= u`` with the
+error lifted into its own variable, ``x = [u; e]``, ``e = Wv (B u - nu_d)``:
 
-    P = 2 (Wu^T Wu + gamma B^T Wv^T Wv B),
-    q = -2 (Wu^T Wu u_pref + gamma B^T Wv^T Wv nu_d).
+    P = blkdiag(2 Wu^T Wu, 2 gamma I),   q = [-2 Wu^T Wu u_pref; 0],
+    A = [[Wv B, -I], [I, 0]],   l = [Wv nu_d; u_min],   u = [Wv nu_d; u_max].
 
-The workspace is set up once; each call updates ``q`` only and solves from the
-previous primal-dual pair (OSQP's warm start).  ``update(B=...)`` refreshes the
-values of ``P`` in place (its sparsity pattern is the full upper triangle, so
-no new factorisation structure is needed) and ``update(u_min=..., u_max=...)``
-the bounds.
+Lifting keeps ``P`` block diagonal, so the stiffness that ``gamma`` brings
+(``gamma = 1e6`` against unit control weights) lands on a diagonal that
+OSQP's scaling equilibrates; the condensed form ``P = 2 (Wu^T Wu + gamma
+B^T Wv^T Wv B)`` stalled ADMM at its iteration limit on such problems in our
+tests.  The workspace is set up once; each call updates the equality bounds
+only and solves from the previous primal-dual pair (OSQP's warm start);
+``update(B=...)`` refreshes the values of ``A`` in place (its sparsity pattern
+holds the whole ``Wv B`` block, zeros included) and
+``update(u_min=..., u_max=...)`` the box.
 
 OSQP is an ADMM method: its answer is accurate to ``eps_abs``/``eps_rel``
-(about 1e-6 relative in cost at the defaults), not exact like
-:class:`~allocenvs.allocation.wls.WLS`.  Solution polishing, which would make
-it exact when the active set is identified, is off by default because OSQP
-1.x prints a line to stdout on every polished solve with no active bound,
-whatever ``verbose`` says (osqp/osqp issue #785); ``polish=True`` turns it on.
-Any OSQP status other than solved is reported as ``"max_iter"``.
+(about 2e-8 relative in cost at the defaults, which are tighter than OSQP's
+own 1e-3 because allocations are compared with each other), not exact like
+:class:`~allocenvs.allocation.wls.WLS`, and in directions where the cost is
+nearly flat two answers of the same cost may differ.  Solution polishing,
+which would make it exact when the active set is identified, is off by
+default because OSQP 1.x prints a line to stdout on every polished solve with
+no active bound, whatever ``verbose`` says (osqp/osqp issue #785);
+``polish=True`` turns it on.  Any OSQP status other than solved is reported
+as ``"max_iter"``.
 """
 
 from __future__ import annotations
@@ -48,13 +56,6 @@ from ._base import (
 __all__ = ["OSQPAllocator"]
 
 _SOLVED = ("solved", "solved inaccurate")
-
-
-def _upper_pattern(m: int) -> tuple[np.ndarray, np.ndarray]:
-    """Row indices and column pointers of a dense upper triangle in CSC order."""
-    rows = np.concatenate([np.arange(j + 1) for j in range(m)])
-    indptr = np.concatenate([[0], np.cumsum(np.arange(1, m + 1))])
-    return rows, indptr
 
 
 class OSQPAllocator(Allocator):
@@ -92,9 +93,9 @@ class OSQPAllocator(Allocator):
         Wv: ArrayLike | None = None,
         Wu: ArrayLike | None = None,
         u_pref: ArrayLike | None = None,
-        eps_abs: float = 1e-7,
-        eps_rel: float = 1e-7,
-        max_iter: int = 4000,
+        eps_abs: float = 1e-8,
+        eps_rel: float = 1e-8,
+        max_iter: int = 20000,
         polish: bool = False,
         warm_start: bool = True,
         settings: dict[str, Any] | None = None,
@@ -120,47 +121,61 @@ class OSQPAllocator(Allocator):
             "eps_rel": eps_rel, "max_iter": max_iter, "polish": polish,
             "warm_start": warm_start, "settings": settings,
         }  # fmt: skip
-        self._rows, self._indptr = _upper_pattern(self.m)
         self._setup()
 
-    # P and the linear map nu_d -> q
-    def _quadratic(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        WvB = self.Wv @ self.B
-        WuTWu = self.Wu.T @ self.Wu
-        P = 2.0 * (WuTWu + self.gamma * WvB.T @ WvB)
-        Q = -2.0 * self.gamma * WvB.T @ self.Wv  # q = Q nu_d + q0
-        q0 = -2.0 * WuTWu @ self.u_pref
-        return P, Q, q0
-
-    def _p_values(self, P: np.ndarray) -> np.ndarray:
-        cols = np.repeat(np.arange(self.m), np.diff(self._indptr))
-        return np.ascontiguousarray(P[self._rows, cols])
+    def _a_values(self) -> np.ndarray:
+        return np.ascontiguousarray((self.Wv @ self.B)[self._a_rows, self._a_cols])
 
     def _setup(self) -> None:
-        P, self._Q, self._q0 = self._quadratic()
-        P_csc = sp.csc_matrix((self._p_values(P), self._rows, self._indptr), shape=(self.m, self.m))
-        A = sp.identity(self.m, format="csc")
-        self._solver = osqp.OSQP()
-        self._solver.setup(
-            P_csc, self._q0.copy(), A, self.u_min.copy(), self.u_max.copy(), **self._settings
+        n, m = self.n, self.m
+        P = sp.triu(
+            sp.block_diag([2.0 * self.Wu.T @ self.Wu, 2.0 * self.gamma * sp.identity(n)]),
+            format="csc",
         )
+        self._q = np.concatenate([-2.0 * self.Wu.T @ self.Wu @ self.u_pref, np.zeros(n)])
+        # pattern of A: the whole Wv B block (zeros included, so update(B=...) can fill
+        # any entry), then -I for e and I for the box rows
+        rows = [np.repeat(np.arange(n), m), np.arange(n), n + np.arange(m)]
+        cols = [np.tile(np.arange(m), n), m + np.arange(n), np.arange(m)]
+        self._a_rows, self._a_cols = rows[0], cols[0]
+        data = np.concatenate([self._a_values(), -np.ones(n), np.ones(m)])
+        A = sp.coo_matrix(
+            (data, (np.concatenate(rows), np.concatenate(cols))), shape=(n + m, m + n)
+        ).tocsc()
+        # CSC order of the Wv B entries inside A.data, for in-place value updates
+        order = sp.coo_matrix(
+            (np.arange(1, data.size + 1, dtype=float),
+             (np.concatenate(rows), np.concatenate(cols))), shape=(n + m, m + n),
+        ).tocsc()  # fmt: skip
+        self._a_perm = np.argsort(order.data.astype(np.int64) - 1)
+        self._a_data = A.data.copy()
+        self._l = np.concatenate([np.zeros(n), self.u_min])
+        self._u = np.concatenate([np.zeros(n), self.u_max])
+        self._solver = osqp.OSQP()
+        self._solver.setup(P, self._q, A, self._l, self._u, **self._settings)
 
     def reset(self) -> None:
         self._setup()
 
     def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
         if B_changed:
-            P, self._Q, self._q0 = self._quadratic()
-            self._solver.update(Px=self._p_values(P))
+            # positions (in CSC data order) of the first n*m triplets, the Wv B block
+            self._a_data[self._a_perm[: self.n * self.m]] = self._a_values()
+            self._solver.update(Ax=self._a_data)
         if bounds_changed:
-            self._solver.update(l=self.u_min.copy(), u=self.u_max.copy())
+            self._l[self.n :] = self.u_min
+            self._u[self.n :] = self.u_max
+            self._solver.update(l=self._l, u=self._u)
 
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
-        self._solver.update(q=self._Q @ nu_d + self._q0)
+        r = self.Wv @ nu_d
+        self._l[: self.n] = r
+        self._u[: self.n] = r
+        self._solver.update(l=self._l, u=self._u)
         res = self._solver.solve(raise_error=False)
         info = res.info
         status = OPTIMAL if info.status in _SOLVED else MAX_ITER
         x = res.x
-        if x is None or not np.all(np.isfinite(x)):
+        if x is None or not np.all(np.isfinite(x[: self.m])):
             return np.full(self.m, np.nan), status, int(info.iter)
-        return np.asarray(x, dtype=np.float64), status, int(info.iter)
+        return np.array(x[: self.m], dtype=np.float64), status, int(info.iter)

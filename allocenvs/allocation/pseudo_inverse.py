@@ -38,7 +38,7 @@ def weighted_pseudo_inverse(
     """``Wu^-1 (B Wu^-1)^+``: the map from a demand to the least-``||Wu u||`` solution."""
     B = np.asarray(B, dtype=np.float64)
     Wu_inv = np.linalg.inv(weight_matrix("Wu", Wu, B.shape[1]))
-    P: FloatArray = Wu_inv @ np.linalg.pinv(B @ Wu_inv, rcond=rcond)
+    P = np.asarray(Wu_inv @ np.linalg.pinv(B @ Wu_inv, rcond=rcond), dtype=np.float64)
     return P
 
 

@@ -167,7 +167,7 @@ class SLA(PseudoInverse):
     ) -> None:
         G = np.asarray(B, dtype=np.float64)
         if G.ndim != 2:
-            raise ValueError(f"B (the grasp matrix) must be 2-D, got shape {G.shape}")
+            raise ValueError(f"B must be a 2-D array (the grasp matrix), got shape {G.shape}")
         k = G.shape[0] if agent_dim is None else positive_int("agent_dim", agent_dim)
         if G.shape[1] % k:
             raise ValueError(
