@@ -1,0 +1,455 @@
+"""ROV LUMA, planar 3-DOF (x, y, psi) with four horizontal thrusters (SPEC §4.1-4.4).
+
+Actuators ``u = [f_1, f_2, f_3, f_4]`` (thruster forces, N, each in
+``[-10, 16]``), virtual control ``nu = [f_x, f_y, tau_psi] = B sat(u)``.  Roll,
+pitch and depth are not simulated and the vertical thruster is ignored.
+
+Effectiveness (SPEC §4.3).  Thruster ``i`` sits at ``R_i = (x_i, y_i)`` in the
+body frame and pushes along ``P_i = (cos a_i, sin a_i)``; by (3.39)-(3.40) its
+column of ``B`` is ``[P_i,x, P_i,y, (R_i x P_i)_z]``.  The default
+``B_variant="geometry"`` builds ``B`` from Table 4.7 (with R_p2,y = 0.2917,
+I-16); ``B_variant="thesis_eq_4_4"`` returns the printed (4.4), whose third row
+cannot be derived from the table (I-15).
+
+Dynamics, ``M = diag(m11, m22, m33) = diag(46, 61, 30.5)`` (M_RB + M_A):
+
+* ``frame="body"`` (default; Fossen's planar model, I-17).  State
+  ``x = [x, y, psi, u_s, v_s, r]``: inertial pose and body-frame surge, sway
+  and yaw-rate velocities ``nu_b``.
+
+      eta_dot = J(psi) nu_b,      J(psi) = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+      M nu_b_dot + C(nu_b) nu_b = tau,   tau = B sat(u)
+      C(nu_b) = [[0, 0, -m22 v_s], [0, 0, m11 u_s], [m22 v_s, -m11 u_s, 0]]
+
+  ``C`` is skew-symmetric, so with ``tau = 0`` the kinetic energy
+  ``1/2 nu_b^T M nu_b`` is conserved.
+
+* ``frame="inertial_literal"`` (the literal (3.25) with C = 0, used by
+  ``preset="thesis"``, SPEC §4.8).  State ``x = [x, y, psi, x_dot, y_dot,
+  psi_dot]``: inertial pose and its time derivative; the thruster wrench acts
+  along the inertial axes whatever the heading:
+
+      M chi_ddot = B sat(u)
+
+Damping, restoring forces and the umbilical are neglected (SPEC §4.4).  The
+compiled :func:`step` integrates with RK4, ``n_sub`` sub-steps per call, under a
+zero-order hold on ``u`` (default 5 sub-steps of a 0.05 s sample, SPEC §1.5).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "B_THESIS_EQ_4_4",
+    "ROVParams",
+    "coriolis_matrix",
+    "dynamics",
+    "effectiveness",
+    "mass_matrix",
+    "pose_rate",
+    "rotation_matrix",
+    "step",
+]
+
+FloatArray = NDArray[np.float64]
+Frame = Literal["body", "inertial_literal"]
+BVariant = Literal["geometry", "thesis_eq_4_4"]
+
+N_STATE = 6
+N_INPUT = 4
+N_VIRTUAL = 3
+
+#: Eq. (4.4) as printed; its third row does not follow from Table 4.7 (I-15).
+B_THESIS_EQ_4_4 = np.array(
+    [
+        [0.7071, -0.7071, 0.7071, -0.7071],
+        [0.7071, 0.7071, 0.7071, 0.7071],
+        [0.3477, 0.3744, 0.4233, 0.4233],
+    ]
+)
+B_THESIS_EQ_4_4.setflags(write=False)
+
+_FRAMES = ("body", "inertial_literal")
+_B_VARIANTS = ("geometry", "thesis_eq_4_4")
+
+
+@dataclass(frozen=True)
+class ROVParams:
+    """ROV LUMA parameters (Tables 4.7-4.9, eq. 4.7; SPEC §4.2).
+
+    Attributes
+    ----------
+    m11, m22, m33 : float
+        Diagonal of ``M = M_RB + M_A`` for surge (kg), sway (kg), yaw (kg m^2).
+    thruster_positions : tuple of 4 (x, y) pairs
+        Thruster positions ``R_pi`` in the body frame, m (Table 4.7).
+    thruster_angles : tuple of 4 floats
+        Thrust directions ``P_i = (cos a_i, sin a_i)``, rad (Table 4.7).
+    thrust_min, thrust_max : float
+        Limits of each thruster force, N.
+    frame : {"body", "inertial_literal"}
+        Dynamics model and state layout (module docstring).
+    B_variant : {"geometry", "thesis_eq_4_4"}
+        Effectiveness from the thruster geometry, or the printed eq. (4.4).
+
+    See Also
+    --------
+    ROVParams.preset : the "physical" and "thesis" configurations of SPEC §4.8.
+    """
+
+    m11: float = 46.0
+    m22: float = 61.0
+    m33: float = 30.5
+    thruster_positions: tuple[tuple[float, float], ...] = (
+        (0.2378, -0.2917),
+        # Table 4.7 prints 0.22917; the symmetry with R_p1 and (4.4) give 0.2917 (I-16).
+        (0.2378, 0.2917),
+        (-0.3667, -0.2128),
+        (-0.3667, 0.2128),
+    )
+    thruster_angles: tuple[float, ...] = (
+        math.pi / 4,
+        3 * math.pi / 4,
+        math.pi / 4,
+        3 * math.pi / 4,
+    )
+    thrust_min: float = -10.0
+    thrust_max: float = 16.0
+    frame: Frame = "body"
+    B_variant: BVariant = "geometry"
+    _packed: FloatArray = field(init=False, repr=False, compare=False)
+
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        # SPEC §4.8: the physical env default, and the configuration behind Tables 4.10-4.12.
+        "physical": {"frame": "body", "B_variant": "geometry"},
+        "thesis": {"frame": "inertial_literal", "B_variant": "geometry"},
+    }
+
+    def __post_init__(self) -> None:
+        for name in ("m11", "m22", "m33"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        positions = np.asarray(self.thruster_positions, dtype=np.float64)
+        if positions.shape != (N_INPUT, 2) or not np.all(np.isfinite(positions)):
+            raise ValueError(
+                f"thruster_positions must be {N_INPUT} finite (x, y) pairs, "
+                f"got shape {positions.shape}"
+            )
+        angles = np.asarray(self.thruster_angles, dtype=np.float64)
+        if angles.shape != (N_INPUT,) or not np.all(np.isfinite(angles)):
+            raise ValueError(
+                f"thruster_angles must be {N_INPUT} finite angles, got shape {angles.shape}"
+            )
+        lo, hi = self.thrust_min, self.thrust_max
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"thrust_min must be below thrust_max, got {lo!r} and {hi!r}")
+        if self.frame not in _FRAMES:
+            raise ValueError(f"frame must be one of {_FRAMES}, got {self.frame!r}")
+        if self.B_variant not in _B_VARIANTS:
+            raise ValueError(f"B_variant must be one of {_B_VARIANTS}, got {self.B_variant!r}")
+        object.__setattr__(self, "_packed", self._pack())
+
+    @classmethod
+    def preset(cls, name: str, **changes: Any) -> ROVParams:
+        """Parameters of a named configuration, with optional field overrides.
+
+        Parameters
+        ----------
+        name : {"physical", "thesis"}
+            ``"physical"``: body-frame model, geometric ``B``.  ``"thesis"``:
+            ``frame="inertial_literal"``, geometric ``B`` (SPEC §4.8).  The
+            matching control laws (``nu_d = M nu_bar`` for "thesis") belong to
+            the controller, not to the plant.
+        **changes
+            Field values that replace the preset's, e.g.
+            ``B_variant="thesis_eq_4_4"``.
+
+        Raises
+        ------
+        ValueError
+            For an unknown preset name (the closest known one is suggested).
+        TypeError
+            For an unknown field name.
+        """
+        if name not in cls.PRESETS:
+            close = difflib.get_close_matches(name, cls.PRESETS, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ValueError(
+                f"unknown ROV preset {name!r}, expected one of {list(cls.PRESETS)}{hint}"
+            )
+        return dataclasses.replace(cls(), **{**cls.PRESETS[name], **changes})
+
+    @property
+    def u_min(self) -> FloatArray:
+        """Lower thruster limits, N, shape (4,)."""
+        return np.full(N_INPUT, self.thrust_min)
+
+    @property
+    def u_max(self) -> FloatArray:
+        """Upper thruster limits, N, shape (4,)."""
+        return np.full(N_INPUT, self.thrust_max)
+
+    def as_array(self) -> FloatArray:
+        """Packed float64 parameters ``p`` for the compiled kernel ``_step_unchecked``.
+
+        A fresh copy of the vector built at construction (layout in ``_pack``).
+        """
+        return self._packed.copy()
+
+    def _pack(self) -> FloatArray:
+        """``[m11, m22, m33, thrust_min, thrust_max, frame flag, B (row-major, 12)]``.
+
+        The frame flag is 0 for ``"body"`` and 1 for ``"inertial_literal"``.
+        """
+        head = [
+            self.m11,
+            self.m22,
+            self.m33,
+            self.thrust_min,
+            self.thrust_max,
+            float(self.frame == "inertial_literal"),
+        ]
+        return np.concatenate([np.array(head), effectiveness(self).ravel()])
+
+
+def effectiveness(params: ROVParams | None = None) -> FloatArray:
+    """Effectiveness matrix ``B`` (3 x 4) with ``[f_x, f_y, tau_psi] = B u``.
+
+    Parameters
+    ----------
+    params : ROVParams, optional
+        Defaults to ``ROVParams()``.  ``params.B_variant`` picks the geometric
+        matrix (3.39)-(3.40), column ``i`` = ``[cos a_i, sin a_i,
+        x_i sin a_i - y_i cos a_i]``, or the printed eq. (4.4).
+
+    Returns
+    -------
+    ndarray, shape (3, 4)
+        A new array (safe to modify).
+    """
+    p = ROVParams() if params is None else params
+    if p.B_variant == "thesis_eq_4_4":
+        return B_THESIS_EQ_4_4.copy()
+    positions = np.asarray(p.thruster_positions, dtype=np.float64)
+    angles = np.asarray(p.thruster_angles, dtype=np.float64)
+    px, py = np.cos(angles), np.sin(angles)
+    torque = positions[:, 0] * py - positions[:, 1] * px
+    return np.vstack([px, py, torque])
+
+
+def mass_matrix(params: ROVParams | None = None) -> FloatArray:
+    """``M = diag(m11, m22, m33)``, shape (3, 3)."""
+    p = ROVParams() if params is None else params
+    return np.diag([p.m11, p.m22, p.m33])
+
+
+def rotation_matrix(psi: float) -> FloatArray:
+    """Body-to-inertial rotation ``J(psi)`` of the planar pose, shape (3, 3)."""
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def coriolis_matrix(nu_b: ArrayLike, params: ROVParams | None = None) -> FloatArray:
+    """Coriolis-centripetal matrix ``C(nu_b)`` (rigid body + added mass, x_G = y_G = 0).
+
+    Parameters
+    ----------
+    nu_b : array_like, shape (3,)
+        Body velocity ``[u_s, v_s, r]``.
+    params : ROVParams, optional
+        Defaults to ``ROVParams()``.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        ``[[0, 0, -m22 v_s], [0, 0, m11 u_s], [m22 v_s, -m11 u_s, 0]]``, so that
+        ``C nu_b = [-m22 v_s r, m11 u_s r, (m22 - m11) u_s v_s]`` (SPEC §4.4).
+    """
+    p = ROVParams() if params is None else params
+    u_s, v_s, _ = _vector("nu_b", nu_b, N_VIRTUAL)
+    return np.array(
+        [
+            [0.0, 0.0, -p.m22 * v_s],
+            [0.0, 0.0, p.m11 * u_s],
+            [p.m22 * v_s, -p.m11 * u_s, 0.0],
+        ]
+    )
+
+
+def pose_rate(x: ArrayLike, params: ROVParams | None = None) -> FloatArray:
+    """Inertial pose rate ``eta_dot = [x_dot, y_dot, psi_dot]`` of a state ``x``.
+
+    ``J(psi) nu_b`` for ``frame="body"``, ``x[3:6]`` for ``"inertial_literal"``.
+    """
+    p = ROVParams() if params is None else params
+    x = _vector("x", x, N_STATE)
+    if p.frame == "body":
+        return rotation_matrix(x[2]) @ x[3:]
+    return x[3:].copy()
+
+
+def dynamics(x: ArrayLike, u: ArrayLike, params: ROVParams | None = None) -> FloatArray:
+    """State derivative of the ROV for thruster commands ``u`` (saturated by the plant).
+
+    Parameters
+    ----------
+    x : array_like, shape (6,)
+        ``[x, y, psi, u_s, v_s, r]`` for ``frame="body"``;
+        ``[x, y, psi, x_dot, y_dot, psi_dot]`` for ``frame="inertial_literal"``.
+    u : array_like, shape (4,)
+        Thruster forces, N; clipped to ``[u_min, u_max]``.
+    params : ROVParams, optional
+        Defaults to ``ROVParams()``.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        ``[J nu_b, M^-1 (tau - C(nu_b) nu_b)]`` (body) or ``[chi_dot, M^-1 tau]``
+        (inertial_literal), with ``tau = B sat(u)``.
+
+    Raises
+    ------
+    ValueError
+        If ``x`` or ``u`` has the wrong shape or a non-finite entry.
+    """
+    p = ROVParams() if params is None else params
+    x = _vector("x", x, N_STATE)
+    u = _vector("u", u, N_INPUT)
+    tau = effectiveness(p) @ np.clip(u, p.u_min, p.u_max)
+    m = np.array([p.m11, p.m22, p.m33])
+    if p.frame == "inertial_literal":
+        return np.concatenate([x[3:], tau / m])
+    nu_b = x[3:]
+    eta_dot = rotation_matrix(x[2]) @ nu_b
+    nu_dot = (tau - coriolis_matrix(nu_b, p) @ nu_b) / m
+    return np.concatenate([eta_dot, nu_dot])
+
+
+def step(
+    x: ArrayLike,
+    u: ArrayLike,
+    dt: float = 0.05,
+    params: ROVParams | None = None,
+    n_sub: int = 5,
+) -> FloatArray:
+    """Advance the state by ``dt`` with ``u`` held: RK4 with ``n_sub`` sub-steps.
+
+    Validates its arguments, then calls the compiled kernel
+    ``_step_unchecked(x, u, dt, params.as_array(), n_sub)``; an environment may
+    call the kernel directly with float64 arrays it has checked, keeping the
+    packed parameters from one ``as_array()`` call.
+
+    Parameters
+    ----------
+    x : array_like, shape (6,)
+        State (layout per ``params.frame``, see :func:`dynamics`).
+    u : array_like, shape (4,)
+        Thruster forces, N; clipped to the limits.
+    dt : float, default 0.05
+        Step length, s.
+    params : ROVParams, optional
+        Defaults to ``ROVParams()``.
+    n_sub : int, default 5
+        RK4 sub-steps per call.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        The state after ``dt``.  The heading is not wrapped.
+    """
+    p = ROVParams() if params is None else params
+    x = _vector("x", x, N_STATE)
+    u = _vector("u", u, N_INPUT)
+    return _step_unchecked(x, u, _positive("dt", dt), p._packed, _count("n_sub", n_sub))
+
+
+@njit(cache=True)
+def _derivative(s: np.ndarray, tau: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+    """Write the state derivative at ``s`` for the wrench ``tau`` into ``out``."""
+    m11, m22, m33 = p[0], p[1], p[2]
+    if p[5] != 0.0:  # inertial_literal
+        out[0] = s[3]
+        out[1] = s[4]
+        out[2] = s[5]
+        out[3] = tau[0] / m11
+        out[4] = tau[1] / m22
+        out[5] = tau[2] / m33
+        return
+    c = math.cos(s[2])
+    sn = math.sin(s[2])
+    u_s, v_s, r = s[3], s[4], s[5]
+    out[0] = c * u_s - sn * v_s
+    out[1] = sn * u_s + c * v_s
+    out[2] = r
+    out[3] = (tau[0] + m22 * v_s * r) / m11
+    out[4] = (tau[1] - m11 * u_s * r) / m22
+    out[5] = (tau[2] - (m22 - m11) * u_s * v_s) / m33
+
+
+@njit(cache=True)
+def _step_unchecked(
+    x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray, n_sub: int
+) -> np.ndarray:
+    """RK4 with ``n_sub`` sub-steps under ZOH; ``p = ROVParams.as_array()``.  No checks."""
+    tau = np.zeros(3)
+    for j in range(4):
+        f = min(max(u[j], p[3]), p[4])
+        for i in range(3):
+            tau[i] += p[6 + 4 * i + j] * f
+    work = np.empty((5, 6))
+    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
+    s = x.copy()
+    h = dt / n_sub
+    for _ in range(n_sub):
+        _derivative(s, tau, p, k1)
+        for i in range(6):
+            tmp[i] = s[i] + 0.5 * h * k1[i]
+        _derivative(tmp, tau, p, k2)
+        for i in range(6):
+            tmp[i] = s[i] + 0.5 * h * k2[i]
+        _derivative(tmp, tau, p, k3)
+        for i in range(6):
+            tmp[i] = s[i] + h * k3[i]
+        _derivative(tmp, tau, p, k4)
+        for i in range(6):
+            s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return s
+
+
+def _vector(name: str, value: ArrayLike, length: int) -> FloatArray:
+    """``value`` as a finite float64 vector of ``length`` entries, or ValueError naming it."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a vector of {length} numbers, got {value!r}") from exc
+    if arr.shape != (length,):
+        raise ValueError(f"{name} has shape {arr.shape}, expected ({length},)")
+    # The sum is a cheap screen (NaN and inf propagate); only a non-finite sum pays for isfinite.
+    if not math.isfinite(arr.sum()) and not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return np.ascontiguousarray(arr)
+
+
+def _positive(name: str, value: float) -> float:
+    """``value`` as a positive finite float, or ValueError naming it."""
+    out = float(value)
+    if not (math.isfinite(out) and out > 0.0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return out
+
+
+def _count(name: str, value: int) -> int:
+    """``value`` as a positive int, or ValueError naming it."""
+    if isinstance(value, bool) or int(value) != value or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)

@@ -1,0 +1,46 @@
+"""The command-line scripts run end to end (short versions of the long runs)."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+from allocenvs.allocation import ALLOCATORS
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def load(name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up here
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_benchmark_allocators_short_run(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    bench = load("benchmark_allocators")
+    out = tmp_path / "bench"
+    assert bench.main(["--samples", "60", "--output", str(out)]) == 0
+    table = capsys.readouterr().out
+    for name in ALLOCATORS:
+        assert f"| {name} |" in table
+    for ref in ("pinv+clip", "BVLS (lsq_linear)", "linprog HiGHS (l1 LP)", "raw OSQP"):
+        assert f"| {ref} |" in table
+    with open(out.with_suffix(".csv")) as fh:
+        rows = list(csv.DictReader(fh))
+    assert {r["problem"] for r in rows} == {"quadrotor", "rov", "6x12"}
+    assert all(float(r["median_us"]) > 0 for r in rows)
+    assert out.with_suffix(".md").read_text().startswith("Median")
+
+
+def test_benchmark_rejects_tiny_sample_counts() -> None:
+    bench = load("benchmark_allocators")
+    with pytest.raises(SystemExit):
+        bench.main(["--samples", "3"])
