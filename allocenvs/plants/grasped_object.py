@@ -1,0 +1,506 @@
+"""The object carried by cooperating arms, its grasp contacts and grasp matrix (SPEC §6.3-§6.5).
+
+Object (Table 4.19): a 7 kg cube, edge 0.2 m, body frame at the centre of mass,
+state ``(p_c, R_c, [v_c; w_c])`` in the world frame (z up).  With ``h_i = [f_i;
+n_i]`` the wrench end effector ``i`` exerts on the object at contact point
+``g_i = p_c + R_c r_i``,
+
+    M_o vdot_c = sum_i f_i - M_o g e_3,
+    I_w wdot_c = sum_i (n_i + (R_c r_i) x f_i) - w_c x I_w w_c,   I_w = R_c I_o R_c^T,
+
+i.e. ``[sum f; sum n + r x f] = G h`` with the grasp matrix (eq. 4.15, rotated)
+
+    G = [[I, 0, I, 0], [(R_c r_1)^, I, (R_c r_2)^, I]]   (6 x 12).
+
+The dissertation neglects the gyroscopic term; with its isotropic inertia
+``0.03 I`` (kept although a uniform cube would have 0.0467, SPEC I-45) the term
+is zero, so keeping it changes nothing by default and is right otherwise.
+
+Contact (SPEC §6.4, U-23): a bilateral 6-D spring-damper between the end
+effector frame ``(p_e, R_e)`` and the grasp frame ``(g_i, R_c R_ci)``,
+
+    f_i = k_pe (p_e - g_i) + k_de (pdot_e - gdot_i),    gdot_i = v_c + w_c x (R_c r_i),
+    n_i = k_rot log(R_e (R_c R_ci)^T)^v + d_rot (w_e - w_c),
+
+with ``k_pe = 1e4 N/m``, ``k_de = 25 N s/m`` (eq. 3.87) and ``k_rot = 50 N m/rad``,
+``d_rot = 0.5 N m s/rad`` (not in the dissertation).  ``unilateral_normal=True``
+applies the penalty form (3.88), ``max(0, .)``, to the normal component only,
+the normal being the grasp frame's z axis ``R_c R_ci e_3`` (pointing into the
+object: ``+x`` for contact 1 and ``-x`` for contact 2 at ``R_c = I``).
+
+Pure, checked functions: :func:`skew`, :func:`so3_exp`, :func:`so3_log`,
+:func:`grasp_matrix`, :func:`grasp_frames`, :func:`contact_wrench`,
+:func:`object_dynamics`, :func:`object_step`.  Compiled, unchecked, for the
+1 kHz loop: :func:`contact_kernel` and :func:`coupled_step`, one semi-implicit
+Euler step of N arms (see :mod:`allocenvs.plants.ur5`) holding the object.
+
+See also
+--------
+allocenvs.allocation.sla.grasp_matrix : the same matrix, for the allocators
+    (the plants layer does not import the allocation layer).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from . import _so3
+from .ur5 import _cholesky_solve, arm_terms
+
+FloatArray = NDArray[np.float64]
+
+__all__ = [
+    "ContactParams",
+    "ObjectParams",
+    "contact_kernel",
+    "contact_wrench",
+    "coupled_step",
+    "grasp_frames",
+    "grasp_matrix",
+    "object_dynamics",
+    "object_step",
+    "pack_contact",
+    "pack_object",
+    "skew",
+    "so3_exp",
+    "so3_log",
+]
+
+_HALF_PI = 0.5 * math.pi
+
+
+def _rot_y(angle: float) -> tuple[tuple[float, float, float], ...]:
+    c, s = math.cos(angle), math.sin(angle)
+    return ((c, 0.0, s), (0.0, 1.0, 0.0), (-s, 0.0, c))
+
+
+# ---------------------------------------------------------------------------
+# Parameters
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ObjectParams:
+    """The carried object and where it is held (defaults: Table 4.19, SPEC §6.3-§6.4).
+
+    Attributes
+    ----------
+    mass : float
+        ``M_o`` (kg); default 7.
+    inertia : 3 x 3 nested tuple
+        Inertia about the centre of mass in the object frame (kg m^2); default
+        ``0.03 I`` (dissertation value, SPEC I-45).
+    edge : float
+        Cube edge ``l`` (m), 0.2; descriptive (contacts are given by ``r``).
+    r : N x 3 nested tuple
+        Virtual sticks, object centre to contact point ``i``, object frame (m);
+        default ``r_1 = (-0.1, 0, 0)``, ``r_2 = (0.1, 0, 0)``.
+    R_ci : N x 3 x 3 nested tuple
+        Grasp-frame orientation in the object frame, ``R_e,i = R_c R_ci`` at rest;
+        default ``R_y(+pi/2)`` and ``R_y(-pi/2)`` (tool z axis into the object).
+    gravity : float
+        Magnitude of gravity (m/s^2) along ``-z`` of the world.
+    """
+
+    mass: float = 7.0
+    inertia: tuple[tuple[float, ...], ...] = (
+        (0.03, 0.0, 0.0),
+        (0.0, 0.03, 0.0),
+        (0.0, 0.0, 0.03),
+    )
+    edge: float = 0.2
+    r: tuple[tuple[float, ...], ...] = ((-0.1, 0.0, 0.0), (0.1, 0.0, 0.0))
+    R_ci: tuple[tuple[tuple[float, ...], ...], ...] = (_rot_y(_HALF_PI), _rot_y(-_HALF_PI))
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "edge", "gravity"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value)):
+                raise ValueError(f"ObjectParams.{name} must be a finite number, got {value!r}")
+        if self.mass <= 0.0 or self.edge <= 0.0 or self.gravity < 0.0:
+            raise ValueError(
+                "ObjectParams needs mass > 0, edge > 0, gravity >= 0, got "
+                f"mass={self.mass}, edge={self.edge}, gravity={self.gravity}"
+            )
+        inertia = _finite_array("ObjectParams.inertia", self.inertia, (3, 3))
+        if np.abs(inertia - inertia.T).max() > 1e-12 or np.linalg.eigvalsh(inertia)[0] <= 0.0:
+            raise ValueError(
+                f"ObjectParams.inertia must be symmetric positive definite, got {inertia.tolist()}"
+            )
+        r = np.array(self.r, dtype=np.float64)
+        if r.ndim != 2 or r.shape[1] != 3 or r.shape[0] < 1:
+            raise ValueError(f"ObjectParams.r has shape {r.shape}, expected (N, 3)")
+        r = _finite_array("ObjectParams.r", r, r.shape)
+        R_ci = _finite_array("ObjectParams.R_ci", self.R_ci, (r.shape[0], 3, 3))
+        for i, R in enumerate(R_ci):
+            if np.abs(R.T @ R - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0.0:
+                raise ValueError(f"ObjectParams.R_ci[{i}] must be a rotation, got {R.tolist()}")
+        object.__setattr__(self, "mass", float(self.mass))
+        object.__setattr__(self, "edge", float(self.edge))
+        object.__setattr__(self, "gravity", float(self.gravity))
+        object.__setattr__(self, "inertia", _to_tuple(inertia))
+        object.__setattr__(self, "r", _to_tuple(r))
+        object.__setattr__(self, "R_ci", _to_tuple(R_ci))
+
+    @property
+    def n_contacts(self) -> int:
+        """Number of grasp contacts ``N``."""
+        return len(self.r)
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """Grasp spring-damper of SPEC §6.4 (U-23).
+
+    Attributes
+    ----------
+    k_pe, k_de : float
+        Translational stiffness (N/m) and damping (N s/m); eq. 3.87: 1e4 and 25.
+    k_rot, d_rot : float
+        Rotational stiffness (N m/rad) and damping (N m s/rad); 50 and 0.5, a
+        documented choice (not in the dissertation; it sets the internal torques).
+    unilateral_normal : bool
+        Apply ``max(0, .)`` to the normal force component (eq. 3.88); default False.
+    """
+
+    k_pe: float = 1.0e4
+    k_de: float = 25.0
+    k_rot: float = 50.0
+    d_rot: float = 0.5
+    unilateral_normal: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("k_pe", "k_de", "k_rot", "d_rot"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"ContactParams.{name} must be finite and >= 0, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if not isinstance(self.unilateral_normal, bool):
+            raise TypeError(
+                "ContactParams.unilateral_normal must be a bool, "
+                f"got {type(self.unilateral_normal).__name__}"
+            )
+
+
+def _to_tuple(arr: FloatArray) -> Any:
+    if arr.ndim == 1:
+        return tuple(float(x) for x in arr)
+    return tuple(_to_tuple(row) for row in arr)
+
+
+def _finite_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> FloatArray:
+    arr = np.array(value, dtype=np.float64)
+    if arr.shape != shape:
+        raise ValueError(f"{name} has shape {arr.shape}, expected {shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def _rotation(name: str, value: ArrayLike) -> FloatArray:
+    R = _finite_array(name, value, (3, 3))
+    err = np.abs(R.T @ R - np.eye(3)).max()
+    if err > 1e-6 or np.linalg.det(R) < 0.0:
+        raise ValueError(f"{name} must be a rotation matrix (|R^T R - I| = {err:.3g})")
+    return R
+
+
+# ---------------------------------------------------------------------------
+# SO(3)
+# ---------------------------------------------------------------------------
+
+
+def skew(w: ArrayLike) -> FloatArray:
+    """The cross-product matrix ``w^`` (3 x 3) with ``w^ v = w x v``."""
+    return np.asarray(_so3.skew(_finite_array("w", w, (3,))), dtype=np.float64)
+
+
+def so3_exp(w: ArrayLike) -> FloatArray:
+    """Rotation matrix ``exp(w^)``: rotation by ``|w|`` rad about ``w`` (Rodrigues)."""
+    return np.asarray(_so3.exp_so3(_finite_array("w", w, (3,))), dtype=np.float64)
+
+
+def so3_log(R: ArrayLike) -> FloatArray:
+    """Rotation vector ``w`` (3,), ``|w| <= pi``, with ``exp(w^) = R``."""
+    return np.asarray(_so3.log_so3(_rotation("R", R)), dtype=np.float64)
+
+
+# ---------------------------------------------------------------------------
+# Grasp geometry and contact
+# ---------------------------------------------------------------------------
+
+
+def _check_object(params: object) -> ObjectParams:
+    if not isinstance(params, ObjectParams):
+        raise TypeError(f"params must be an ObjectParams, got {type(params).__name__}")
+    return params
+
+
+def grasp_matrix(r: ArrayLike, R_c: ArrayLike | None = None) -> FloatArray:
+    """Grasp matrix ``G = [G_1 ... G_N]`` (6 x 6N), ``G_i = [[I, 0], [(R_c r_i)^, I]]`` (eq. 4.15).
+
+    ``G h`` is the net wrench about the object centre of the contact wrenches
+    ``h = [f_1; n_1; ...; f_N; n_N]`` (world frame).  ``r`` (N, 3): object centre
+    to contact ``i`` in the object frame; ``R_c`` object to world (default I).
+    """
+    r_arr = np.asarray(r, dtype=np.float64)
+    if r_arr.ndim != 2 or r_arr.shape[1] != 3 or r_arr.shape[0] < 1:
+        raise ValueError(f"r has shape {r_arr.shape}, expected (N, 3)")
+    r_arr = _finite_array("r", r_arr, r_arr.shape)
+    R = np.eye(3) if R_c is None else _rotation("R_c", R_c)
+    G = np.zeros((6, 6 * r_arr.shape[0]))
+    for i, ri in enumerate(r_arr):
+        G[:, 6 * i : 6 * i + 6] = np.eye(6)
+        G[3:, 6 * i : 6 * i + 3] = skew(R @ ri)
+    return G
+
+
+def grasp_frames(
+    p_c: ArrayLike, R_c: ArrayLike, params: ObjectParams
+) -> tuple[FloatArray, FloatArray]:
+    """World positions ``g_i = p_c + R_c r_i`` (N, 3) and rotations ``R_c R_ci`` (N, 3, 3)."""
+    params = _check_object(params)
+    p = _finite_array("p_c", p_c, (3,))
+    R = _rotation("R_c", R_c)
+    r = np.array(params.r)
+    return p + r @ R.T, np.einsum("ij,njk->nik", R, np.array(params.R_ci))
+
+
+def contact_wrench(
+    p_e: ArrayLike,
+    R_e: ArrayLike,
+    twist_e: ArrayLike,
+    p_c: ArrayLike,
+    R_c: ArrayLike,
+    twist_c: ArrayLike,
+    r: ArrayLike,
+    R_ci: ArrayLike,
+    params: ContactParams | None = None,
+) -> FloatArray:
+    """Wrench ``h_f = [f; n]`` (6,) the end effector exerts on the object at the grasp point.
+
+    See the module docstring for the model.  ``twist_e = [pdot_e; w_e]`` (e.g.
+    ``J qd``) and ``twist_c = [v_c; w_c]`` are world-frame velocities; ``r`` (3,)
+    and ``R_ci`` (3, 3) locate the grasp in the object frame.  The arm feels
+    ``-h_f`` (eq. 3.85).
+    """
+    cp = ContactParams() if params is None else params
+    if not isinstance(cp, ContactParams):
+        raise TypeError(f"params must be a ContactParams, got {type(cp).__name__}")
+    pe = _finite_array("p_e", p_e, (3,))
+    Re = _rotation("R_e", R_e)
+    te = _finite_array("twist_e", twist_e, (6,))
+    pc = _finite_array("p_c", p_c, (3,))
+    Rc = _rotation("R_c", R_c)
+    tc = _finite_array("twist_c", twist_c, (6,))
+    ri = _finite_array("r", r, (3,))
+    Rci = _rotation("R_ci", R_ci)
+
+    rw = Rc @ ri
+    g = pc + rw
+    g_dot = tc[:3] + np.cross(tc[3:], rw)
+    f = cp.k_pe * (pe - g) + cp.k_de * (te[:3] - g_dot)
+    R_g = Rc @ Rci
+    n = cp.k_rot * so3_log(Re @ R_g.T) + cp.d_rot * (te[3:] - tc[3:])
+    if cp.unilateral_normal:
+        normal = R_g[:, 2]
+        f_n = f @ normal
+        if f_n < 0.0:  # eq. 3.88: the grasp can push but not pull along its normal
+            f = f - f_n * normal
+    return np.concatenate([f, n])
+
+
+def _check_wrenches(h_f: ArrayLike, count: int) -> FloatArray:
+    return _finite_array("h_f", h_f, (count, 6))
+
+
+def object_dynamics(
+    R_c: ArrayLike, twist_c: ArrayLike, h_f: ArrayLike, params: ObjectParams
+) -> FloatArray:
+    """Object acceleration ``[vdot_c; wdot_c]`` (6,), world frame, under contact wrenches ``h_f``.
+
+    ``h_f`` (N, 6): the wrench of end effector ``i`` on the object at contact
+    ``i`` (rows in the order of ``params.r``).  See the module docstring.
+    """
+    params = _check_object(params)
+    R = _rotation("R_c", R_c)
+    tw = _finite_array("twist_c", twist_c, (6,))
+    h = _check_wrenches(h_f, params.n_contacts)
+    net = grasp_matrix(params.r, R) @ h.ravel()
+    w = tw[3:]
+    I_w = R @ np.array(params.inertia) @ R.T
+    v_dot = net[:3] / params.mass - np.array([0.0, 0.0, params.gravity])
+    w_dot = np.linalg.solve(I_w, net[3:] - np.cross(w, I_w @ w))
+    return np.concatenate([v_dot, w_dot])
+
+
+def object_step(
+    p_c: ArrayLike,
+    R_c: ArrayLike,
+    twist_c: ArrayLike,
+    h_f: ArrayLike,
+    dt: float,
+    params: ObjectParams,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """One semi-implicit Euler step of the object: ``(p_c, R_c, twist_c)`` after ``dt``.
+
+    Velocities first, ``twist <- twist + dt a``; then ``p_c <- p_c + dt v_c`` and
+    ``R_c <- exp([w_c dt]^) R_c`` (SPEC §6.3) with the new velocities.
+    """
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+    p = _finite_array("p_c", p_c, (3,))
+    acc = object_dynamics(R_c, twist_c, h_f, params)
+    tw = np.asarray(twist_c, dtype=np.float64) + dt * acc
+    R = so3_exp(tw[3:] * dt) @ np.asarray(R_c, dtype=np.float64)
+    return p + dt * tw[:3], R, tw
+
+
+# ---------------------------------------------------------------------------
+# Compiled kernels
+# ---------------------------------------------------------------------------
+
+# Object layout: mass, gravity, inertia (9, object frame, row-major), then per
+# contact r (3) and R_ci (9, row-major).
+_OBJ_HEAD = 11
+_OBJ_CONTACT = 12
+
+
+def pack_object(params: ObjectParams) -> FloatArray:
+    """Flatten ``params`` for the kernels: ``[M_o, g, I_o (9), r_i (3), R_ci (9), ...]``."""
+    params = _check_object(params)
+    out = np.empty(_OBJ_HEAD + _OBJ_CONTACT * params.n_contacts)
+    out[0] = params.mass
+    out[1] = params.gravity
+    out[2:11] = np.array(params.inertia).ravel()
+    for i in range(params.n_contacts):
+        k = _OBJ_HEAD + _OBJ_CONTACT * i
+        out[k : k + 3] = params.r[i]
+        out[k + 3 : k + 12] = np.array(params.R_ci[i]).ravel()
+    return out
+
+
+def pack_contact(params: ContactParams) -> FloatArray:
+    """Flatten ``params`` for the kernels: ``[k_pe, k_de, k_rot, d_rot, unilateral (0/1)]``."""
+    if not isinstance(params, ContactParams):
+        raise TypeError(f"params must be a ContactParams, got {type(params).__name__}")
+    return np.array(
+        [params.k_pe, params.k_de, params.k_rot, params.d_rot, float(params.unilateral_normal)]
+    )
+
+
+@njit(cache=True)
+def contact_kernel(
+    p_e: np.ndarray,
+    R_e: np.ndarray,
+    twist_e: np.ndarray,
+    p_c: np.ndarray,
+    R_c: np.ndarray,
+    twist_c: np.ndarray,
+    r: np.ndarray,
+    R_ci: np.ndarray,
+    C: np.ndarray,
+) -> tuple[np.ndarray, bool]:
+    """Compiled :func:`contact_wrench`; ``C`` is :func:`pack_contact`.  Also returns
+    whether the unilateral clamp removed the normal force (then its damping is off too)."""
+    rw = R_c @ r
+    w_c = twist_c[3:]
+    h = np.empty(6)
+    g_dot = twist_c[:3] + np.cross(w_c, rw)
+    f = C[0] * (p_e - p_c - rw) + C[1] * (twist_e[:3] - g_dot)
+    R_g = R_c @ R_ci
+    n = C[2] * _so3.log_so3(R_e @ R_g.T) + C[3] * (twist_e[3:] - w_c)
+    clamped = False
+    if C[4] != 0.0:
+        normal = R_g[:, 2].copy()
+        f_n = f @ normal
+        if f_n < 0.0:
+            f = f - f_n * normal
+            clamped = True
+    h[:3] = f
+    h[3:] = n
+    return h, clamped
+
+
+@njit(cache=True)
+def coupled_step(
+    q: np.ndarray,
+    qd: np.ndarray,
+    tau: np.ndarray,
+    p_c: np.ndarray,
+    R_c: np.ndarray,
+    twist_c: np.ndarray,
+    dt: float,
+    arms: np.ndarray,
+    obj: np.ndarray,
+    contact: np.ndarray,
+    implicit_damping: bool = True,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Compiled semi-implicit Euler step of N arms holding the object, torques held over ``dt``.
+
+    Inputs: ``q``, ``qd``, ``tau`` (N, 6); object ``p_c`` (3,), ``R_c`` (3, 3),
+    ``twist_c`` (6,); ``arms`` (N, ur5.PACKED_SIZE) rows of :func:`ur5.pack`;
+    ``obj`` = :func:`pack_object`; ``contact`` = :func:`pack_contact`.  Returns
+    the new ``(q, qd, p_c, R_c, twist_c)`` and the contact wrenches ``h_f``
+    (N, 6) at the start of the step (what a wrist force sensor reads).
+
+    The grasp dampers are stiff for the light wrist (``d_rot / M_66 ~ 3800 1/s``
+    against ``1/dt = 1000``), so the arm velocity update treats them implicitly:
+    ``(M + dt J^T D J) (qd' - qd) = dt (tau - h - J^T h_f)``, with
+    ``D = blkdiag(k_de I, d_rot I)`` (normal row dropped while a unilateral
+    contact is clamped).  This is linearly-implicit Euler in the damping,
+    first-order accurate like the rest of the step; the object, 60x heavier
+    than the wrist, is explicit.  ``implicit_damping=False`` gives plain
+    semi-implicit Euler (unstable at ``dt = 1 ms`` with the default dampers).
+    """
+    n_arms = q.shape[0]
+    q_new = np.empty_like(q)
+    qd_new = np.empty_like(qd)
+    h_f = np.empty((n_arms, 6))
+    k_de = contact[1]
+    d_rot = contact[3]
+    for k in range(n_arms):
+        p_e, R_e, J, M, h = arm_terms(q[k], qd[k], arms[k])
+        base = _OBJ_HEAD + _OBJ_CONTACT * k
+        r = obj[base : base + 3].copy()
+        R_ci = obj[base + 3 : base + 12].copy().reshape(3, 3)
+        hk, clamped = contact_kernel(p_e, R_e, J @ qd[k], p_c, R_c, twist_c, r, R_ci, contact)
+        h_f[k] = hk
+        # D J: damping of the contact with respect to the arm's joint speeds.
+        DJ = np.empty((6, 6))
+        DJ[:3] = k_de * J[:3]
+        DJ[3:] = d_rot * J[3:]
+        if clamped:
+            normal = (R_c @ R_ci)[:, 2].copy()
+            DJ[:3] -= np.outer(normal, normal @ DJ[:3])
+        A = M + dt * (J.T @ DJ) if implicit_damping else M
+        dqd = _cholesky_solve(A, dt * (tau[k] - h - J.T @ hk))
+        qd_new[k] = qd[k] + dqd
+        q_new[k] = q[k] + dt * qd_new[k]
+
+    # Object: net wrench about the centre, then semi-implicit Euler.
+    force = np.zeros(3)
+    moment = np.zeros(3)
+    for k in range(n_arms):
+        base = _OBJ_HEAD + _OBJ_CONTACT * k
+        rw = R_c @ obj[base : base + 3].copy()
+        fk = h_f[k, :3].copy()
+        force += fk
+        moment += h_f[k, 3:] + np.cross(rw, fk)
+    mass = obj[0]
+    I_w = R_c @ obj[2:11].copy().reshape(3, 3) @ R_c.T
+    w = twist_c[3:].copy()
+    tw_new = np.empty(6)
+    tw_new[:3] = twist_c[:3] + dt * (force / mass)
+    tw_new[2] -= dt * obj[1]
+    tw_new[3:] = w + dt * np.linalg.solve(I_w, moment - np.cross(w, I_w @ w))
+    p_new = p_c + dt * tw_new[:3]
+    R_new = _so3.exp_so3(dt * tw_new[3:]) @ R_c
+    return q_new, qd_new, p_new, R_new, tw_new, h_f
