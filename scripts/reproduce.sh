@@ -7,6 +7,9 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
+# torch first, pinned: the CPU build on this machine (an unpinned torch, as
+# stable-baselines3 asks for, would pull a multi-gigabyte CUDA build)
+.venv/bin/python -m pip install -q torch==2.13.0
 .venv/bin/python -m pip install -q -e .
 mkdir -p results
 .venv/bin/python scripts/benchmark_allocators.py --output results/benchmark_allocators "$@"

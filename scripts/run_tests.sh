@@ -7,6 +7,9 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
+# torch first, pinned: the CPU build on this machine (an unpinned torch, as
+# stable-baselines3 asks for, would pull a multi-gigabyte CUDA build)
+.venv/bin/python -m pip install -q torch==2.13.0
 .venv/bin/python -m pip install -q -e '.[test]'
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .

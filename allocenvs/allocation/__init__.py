@@ -24,7 +24,7 @@ from ._base import AllocationResult, Allocator
 from .cgi import CGI
 from .dca import DCA
 from .linf import LInf
-from .metrics import direction_error, virtual_control_error
+from .metrics import direction_error, vce_and_de, virtual_control_error
 from .osqp_qp import OSQPAllocator
 from .pdip import PDIP
 from .pseudo_inverse import PseudoInverse, weighted_pseudo_inverse
@@ -67,6 +67,7 @@ __all__ = [
     "rate_window",
     "register_allocator",
     "share_weights",
+    "vce_and_de",
     "virtual_centre_offset",
     "virtual_control_error",
     "weighted_pseudo_inverse",

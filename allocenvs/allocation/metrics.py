@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._finish import ZERO_NORM
+from ._finish import ZERO_NORM, vce_de
 
-__all__ = ["direction_error", "virtual_control_error"]
+__all__ = ["direction_error", "vce_and_de", "virtual_control_error"]
 
 
 def _pair(nu_d: ArrayLike, nu: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -58,3 +58,12 @@ def direction_error(nu_d: ArrayLike, nu: ArrayLike) -> float | np.ndarray:
     de = np.linalg.norm(ua - ub, axis=-1)
     de = np.where(na[..., 0] >= ZERO_NORM, de, 0.0)
     return _result(de)
+
+
+def vce_and_de(nu_d: np.ndarray, nu: np.ndarray) -> tuple[float, float]:
+    """Both metrics of one sample at once, compiled (for per-step use in a simulation).
+
+    ``nu_d`` and ``nu`` must be float64 vectors of the same length; no checks.
+    """
+    vce, de = vce_de(nu_d, nu)
+    return float(vce), float(de)
