@@ -44,3 +44,16 @@ def test_benchmark_rejects_tiny_sample_counts() -> None:
     bench = load("benchmark_allocators")
     with pytest.raises(SystemExit):
         bench.main(["--samples", "3"])
+
+
+def test_evaluate_classical_short_run(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    script = load("evaluate_classical")
+    out = tmp_path / "classical"
+    argv = ["--env", "DiffDrive-Alloc-v0", "--allocator", "wls", "--allocator", "simplex",
+            "--trajectory", "1", "--max-steps", "20", "--output", str(out)]  # fmt: skip
+    assert script.main(argv) == 0
+    assert "| DiffDrive-Alloc-v0 | wls | 1 |" in capsys.readouterr().out
+    with open(out.with_suffix(".csv")) as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["allocator"] for r in rows] == ["wls", "simplex"]
+    assert all(int(r["steps"]) == 20 for r in rows)

@@ -1,6 +1,17 @@
 """The dissertation's classical controllers, each with SB3's ``predict`` interface."""
 
+from __future__ import annotations
+
+from typing import Any
+
 from ._policy import ClassicalPolicy
 from .aicardi import AicardiController
 
-__all__ = ["AicardiController", "ClassicalPolicy"]
+__all__ = ["AicardiController", "ClassicalPolicy", "controller_for"]
+
+
+def controller_for(env_id: str, trajectory: Any = 1) -> ClassicalPolicy:
+    """The dissertation's controller for the robot behind ``env_id``, with its default gains."""
+    if env_id == "DiffDrive-Alloc-v0":
+        return AicardiController()
+    raise ValueError(f"no classical controller for {env_id!r}")

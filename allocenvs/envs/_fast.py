@@ -10,7 +10,11 @@ from numba import njit
 
 @njit(cache=True)
 def saturate(u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-    """``(clip(u, lo, hi), mask of entries at a limit, all entries finite)``."""
+    """``(clip(u, lo, hi), mask of entries at a limit, all entries finite)``.
+
+    An entry counts as at its limit within 1e-6 of the actuator's range, so
+    that an interior-point answer a hair inside a bound reads as saturated.
+    """
     m = u.shape[0]
     out = np.empty(m)
     at = np.zeros(m, dtype=np.bool_)
@@ -21,7 +25,8 @@ def saturate(u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray,
             finite = False
         w = min(max(v, lo[j]), hi[j])
         out[j] = w
-        at[j] = w <= lo[j] or w >= hi[j]
+        tol = 1e-6 * (hi[j] - lo[j]) if math.isfinite(hi[j] - lo[j]) else 0.0
+        at[j] = w <= lo[j] + tol or w >= hi[j] - tol
     return out, at, finite
 
 
