@@ -6,12 +6,15 @@ from typing import Any
 
 from ._policy import ClassicalPolicy
 from .aicardi import AicardiController
+from .rov_pd import ROVPDController
 
-__all__ = ["AicardiController", "ClassicalPolicy", "controller_for"]
+__all__ = ["AicardiController", "ClassicalPolicy", "ROVPDController", "controller_for"]
 
 
 def controller_for(env_id: str, trajectory: Any = 1) -> ClassicalPolicy:
     """The dissertation's controller for the robot behind ``env_id``, with its default gains."""
     if env_id == "DiffDrive-Alloc-v0":
         return AicardiController()
+    if env_id == "ROV-Alloc-v0":
+        return ROVPDController()
     raise ValueError(f"no classical controller for {env_id!r}")
