@@ -6,9 +6,16 @@ from typing import Any
 
 from ._policy import ClassicalPolicy
 from .aicardi import AicardiController
+from .quadrotor_backstepping import QuadrotorController
 from .rov_pd import ROVPDController
 
-__all__ = ["AicardiController", "ClassicalPolicy", "ROVPDController", "controller_for"]
+__all__ = [
+    "AicardiController",
+    "ClassicalPolicy",
+    "QuadrotorController",
+    "ROVPDController",
+    "controller_for",
+]
 
 
 def controller_for(env_id: str, trajectory: Any = 1) -> ClassicalPolicy:
@@ -17,4 +24,6 @@ def controller_for(env_id: str, trajectory: Any = 1) -> ClassicalPolicy:
         return AicardiController()
     if env_id == "ROV-Alloc-v0":
         return ROVPDController()
+    if env_id == "Quadrotor-Alloc-v0":
+        return QuadrotorController()  # reads its attitude-filter bandwidth from the observation
     raise ValueError(f"no classical controller for {env_id!r}")
