@@ -208,8 +208,7 @@ class Allocator(abc.ABC):
     def __call__(self, nu_d: ArrayLike) -> AllocationResult:
         """Allocate the demand ``nu_d`` (shape ``(n,)``)."""
         nu_d = self._check_demand(nu_d)
-        u, status, iterations = self._solve(nu_d)
-        u, nu, vce, de, finite, clipped = finish(self.B, u, self.u_min, self.u_max, nu_d)
+        u, nu, vce, de, finite, clipped, status, iterations = self._solve_and_finish(nu_d)
         if not finite:
             u, status = self._fallback(), FAILED
             u, nu, vce, de, _, _ = finish(self.B, u, self.u_min, self.u_max, nu_d)
@@ -267,6 +266,14 @@ class Allocator(abc.ABC):
 
     def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:  # noqa: B027
         """Hook: recompute whatever depends on ``B`` or the bounds."""
+
+    def _solve_and_finish(
+        self, nu_d: FloatArray
+    ) -> tuple[FloatArray, FloatArray, float, float, bool, bool, str, int]:
+        """:meth:`_solve`, then the compiled clip and metrics; a method may fuse the two."""
+        u, status, iterations = self._solve(nu_d)
+        u, nu, vce, de, finite, clipped = finish(self.B, u, self.u_min, self.u_max, nu_d)
+        return u, nu, vce, de, finite, clipped, status, iterations
 
     @abc.abstractmethod
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:

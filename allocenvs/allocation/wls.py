@@ -47,6 +47,7 @@ from ._base import (
     preferred_control,
     weight_matrix,
 )
+from ._finish import finish
 from ._linalg import lstsq_columns
 
 __all__ = ["WLS", "wls_active_set"]
@@ -197,6 +198,25 @@ def wls_active_set(
     return u, W, max_iter, False
 
 
+@njit(cache=True)
+def _wls_finished(
+    B: np.ndarray,
+    A: np.ndarray,
+    Wv_s: np.ndarray,
+    b_tail: np.ndarray,
+    nu_d: np.ndarray,
+    u_min: np.ndarray,
+    u_max: np.ndarray,
+    u0: np.ndarray,
+    W0: np.ndarray,
+    max_iter: int,
+) -> tuple[np.ndarray, np.ndarray, float, float, bool, bool, np.ndarray, int, bool]:
+    """:func:`wls_active_set` and :func:`finish` in one compiled call (one dispatch)."""
+    u, W, it, ok = wls_active_set(A, Wv_s, b_tail, nu_d, u_min, u_max, u0, W0, max_iter)
+    u, nu, vce, de, finite, clipped = finish(B, u, u_min, u_max, nu_d)
+    return u, nu, vce, de, finite, clipped, W, it, ok
+
+
 class WLS(Allocator):
     """Weighted least squares by the active-set method; see the module docstring.
 
@@ -279,13 +299,17 @@ class WLS(Allocator):
         """The working set of the last solution: -1 at ``u_min``, 0 free, +1 at ``u_max``."""
         return self._W.copy()
 
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
-        if self.warm_start:
-            u0, W0 = self._u, self._W
-        else:
-            u0, W0 = self._cold_start()
-        u, W, it, ok = wls_active_set(
-            self._A, self._Wv_s, self._b_tail, nu_d, self.u_min, self.u_max, u0, W0, self.max_iter
-        )
+    def _solve_and_finish(
+        self, nu_d: FloatArray
+    ) -> tuple[FloatArray, FloatArray, float, float, bool, bool, str, int]:
+        u0, W0 = (self._u, self._W) if self.warm_start else self._cold_start()
+        u, nu, vce, de, finite, clipped, W, it, ok = _wls_finished(
+            self.B, self._A, self._Wv_s, self._b_tail, nu_d, self.u_min, self.u_max, u0, W0,
+            self.max_iter,
+        )  # fmt: skip
         self._u, self._W = u, W
-        return u, (OPTIMAL if ok else MAX_ITER), it
+        return u, nu, vce, de, finite, clipped, (OPTIMAL if ok else MAX_ITER), it
+
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
+        u, *_, status, it = self._solve_and_finish(nu_d)
+        return u, status, it
