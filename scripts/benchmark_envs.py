@@ -56,11 +56,8 @@ def bench(env_id: str, allocator: str | None, steps: int) -> dict[str, Any]:
     base = env.unwrapped
     timed = None
     if allocator is not None:
-        wrapper = env
-        while not hasattr(wrapper, "allocator"):
-            wrapper = wrapper.env  # type: ignore[attr-defined]
-        timed = TimedAllocator(wrapper.allocator)  # type: ignore[attr-defined]
-        wrapper.allocator = timed  # type: ignore[attr-defined]
+        timed = TimedAllocator(env.get_wrapper_attr("allocator"))
+        env.set_wrapper_attr("allocator", timed)
     ctrl = controller_for(env_id, 1)
     obs, _ = env.reset(seed=0, options={"trajectory": 1})
     ctrl.reset()
@@ -68,14 +65,17 @@ def bench(env_id: str, allocator: str | None, steps: int) -> dict[str, Any]:
     P = np.linalg.pinv(base.effectiveness_matrix())  # type: ignore[attr-defined]
     spent = 0.0
     done = 0
-    for _ in range(steps):
-        action, _ = ctrl.predict(obs)
-        if allocator is None:
-            action = P @ action
+    warmup = min(100, steps)  # compiled kernels and caches settle first, untimed
+    for k in range(warmup + steps):
+        demand, _ = ctrl.predict(obs)
+        action = P @ demand if allocator is None else demand
         t0 = time.perf_counter()
         obs, _, terminated, truncated, _ = env.step(action)
-        spent += time.perf_counter() - t0
-        done += 1
+        if k >= warmup:
+            spent += time.perf_counter() - t0
+            done += 1
+        elif k == warmup - 1 and timed is not None:
+            timed.seconds = 0.0
         if terminated or truncated:
             obs, _ = env.reset(seed=0, options={"trajectory": 1})
             ctrl.reset()

@@ -19,17 +19,13 @@ from allocenvs.envs import ENV_IDS, AllocationWrapper, RobotEnv
 ALLOC_KEYS = {"nu_d", "u", "nu", "vce", "de", "saturated", "alloc_status", "alloc_iterations"}
 
 
-def _available(env_id: str) -> bool:
-    module = ENV_IDS[env_id][0].split(":")[0]
-    try:
-        importlib.import_module(module)
-    except ModuleNotFoundError:
-        return False
-    return True
+IDS = list(ENV_IDS)
 
 
-IDS = [i for i in ENV_IDS if _available(i)]
-VEHICLES = [i for i in IDS if i != "CoopManipulators-Alloc-v0"]
+def test_every_registered_id_has_its_env_class() -> None:
+    for path, _ in ENV_IDS.values():
+        module, name = path.split(":")
+        assert issubclass(getattr(importlib.import_module(module), name), RobotEnv)
 
 
 def _methods(env_id: str) -> list[str]:
@@ -48,7 +44,8 @@ def make(env_id: str, allocator: str | None, **kw):
 
 def test_import_registers_the_issue_ids() -> None:
     assert allocenvs.__version__
-    for env_id in ("DiffDrive-Alloc-v0", "ROV-Alloc-v0", "Quadrotor-Alloc-v0"):
+    for env_id in ("DiffDrive-Alloc-v0", "ROV-Alloc-v0", "Quadrotor-Alloc-v0",
+                   "CoopManipulators-Alloc-v0"):  # fmt: skip
         assert env_id in gym.registry
 
 
@@ -94,12 +91,13 @@ def test_info_contract_limits_and_determinism(env_id: str, allocator: str | None
         env.action_space.seed(7)
         trace = [obs]
         for _ in range(25):
+            B = base.effectiveness_matrix().copy()  # the B the step allocates with
             obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
             assert ALLOC_KEYS <= set(info), ALLOC_KEYS - set(info)
             assert "state" in info and "reference" in info and "reward_terms" in info
             u = info["u"]
             assert np.all(u >= u_min) and np.all(u <= u_max)
-            np.testing.assert_allclose(info["nu"], base.effectiveness_matrix() @ u, atol=1e-9)
+            np.testing.assert_allclose(info["nu"], B @ u, atol=1e-9)
             assert info["vce"] == pytest.approx(np.linalg.norm(info["nu_d"] - info["nu"]), abs=1e-9)
             assert np.isfinite(reward)
             assert reward == pytest.approx(sum(info["reward_terms"].values()))

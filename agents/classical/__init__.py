@@ -6,12 +6,14 @@ from typing import Any
 
 from ._policy import ClassicalPolicy
 from .aicardi import AicardiController
+from .object_inverse_dynamics import ObjectInverseDynamicsController
 from .quadrotor_backstepping import QuadrotorController
 from .rov_pd import ROVPDController
 
 __all__ = [
     "AicardiController",
     "ClassicalPolicy",
+    "ObjectInverseDynamicsController",
     "QuadrotorController",
     "ROVPDController",
     "controller_for",
@@ -26,4 +28,6 @@ def controller_for(env_id: str, trajectory: Any = 1) -> ClassicalPolicy:
         return ROVPDController()
     if env_id == "Quadrotor-Alloc-v0":
         return QuadrotorController()  # reads its attitude-filter bandwidth from the observation
+    if env_id == "CoopManipulators-Alloc-v0":
+        return ObjectInverseDynamicsController()
     raise ValueError(f"no classical controller for {env_id!r}")

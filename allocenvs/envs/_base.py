@@ -112,6 +112,8 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         u, at_limit, finite = saturate(u_cmd, self._u_min, self._u_max)
         if not finite:
             raise ValueError(f"action must be finite, got {u_cmd}")
+        # B as the command saw it (it may change with the state over the step)
+        B = None if self._external_allocation else self.effectiveness_matrix()
         self._advance(u)
         self._t += self.dt
         obs = self._observation()
@@ -124,8 +126,8 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         info["saturated"] = at_limit
         info["reward_terms"] = terms
         info["time"] = self._t
-        if not self._external_allocation:
-            info.update(self._raw_allocation_info(u_cmd, u))
+        if B is not None:
+            info.update(self._raw_allocation_info(B, u_cmd, u))
         if not finite:
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
             reward = 0.0
@@ -153,9 +155,10 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         """Simulated time since the reset, s."""
         return self._t
 
-    def _raw_allocation_info(self, u_cmd: FloatArray, u: FloatArray) -> dict[str, Any]:
+    def _raw_allocation_info(
+        self, B: FloatArray, u_cmd: FloatArray, u: FloatArray
+    ) -> dict[str, Any]:
         """Allocation keys for the raw plant: the demand is ``B`` times the command."""
-        B = self.effectiveness_matrix()
         nu_d = B @ u_cmd
         nu = B @ u
         vce, de = vce_and_de(nu_d, nu)
@@ -167,7 +170,7 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         info["u"] = u.copy()
         info["saturated"] = (u <= self._u_min) | (u >= self._u_max)
         info["time"] = self._t
-        info.update(self._raw_allocation_info(u_cmd, u))
+        info.update(self._raw_allocation_info(self.effectiveness_matrix(), u_cmd, u))
         return info
 
     # ------------------------------------------------------- for subclasses

@@ -1,0 +1,297 @@
+"""Two UR5 arms carrying a box (SPEC §6): the classical stack, load sharing, allocators, API.
+
+The classical stack is the object-level inverse dynamics of SPEC §6.7
+(:class:`ObjectInverseDynamicsController`) feeding the env's allocator, whose
+per-arm wrench commands drive the impedance / CLIK / computed-torque stack
+inside the env.  Bounds are justified next to each assertion; the figures they
+guard are in the env's docstring and in SPEC §6.13.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import allocenvs  # noqa: F401  (registers the ids)
+from agents.classical.object_inverse_dynamics import ObjectInverseDynamicsController
+from allocenvs.allocation import grasp_matrix, load_sharing_closed_form
+from allocenvs.envs.coop_manipulators import CHI_C0, CoopManipulatorsEnv, trajectory_416
+from allocenvs.envs.registration import make_alloc_env
+
+ENV_ID = "CoopManipulators-Alloc-v0"
+SHARES = (0.6, 0.4)
+WEIGHT = 7.0 * 9.81  # 68.67 N
+K_D_TRANS = 500.0  # Table 4.20
+
+
+def _run(steps: int = 1000, seed: int = 0, **kwargs: Any) -> dict[str, np.ndarray]:
+    """Roll out the classical stack; stack the info keys the tests read."""
+    kwargs.setdefault("allocator", "sla")
+    if kwargs["allocator"] == "sla":
+        kwargs.setdefault("allocator_kwargs", {"shares": SHARES})
+    env = gym.make(ENV_ID, **kwargs)
+    ctl = ObjectInverseDynamicsController()
+    obs, _ = env.reset(seed=seed)
+    keys = ["time", "tracking_error", "object_pose_error", "contact_wrenches", "u", "nu", "nu_d",
+            "impedance_deviation", "grasp_stretch", "internal_wrench", "internal_moment",
+            "ee_positions", "joint_torques", "vce"]  # fmt: skip
+    logs: dict[str, list[Any]] = {k: [] for k in keys}
+    ended = False
+    for _ in range(steps):
+        action, _ = ctl.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        for k in keys:
+            logs[k].append(info[k])
+        if terminated:
+            ended = True
+            break
+        if truncated:
+            break
+    out = {k: np.asarray(v) for k, v in logs.items()}
+    out["terminated"] = np.asarray(ended)
+    base = env.unwrapped
+    assert isinstance(base, CoopManipulatorsEnv)
+    out["bounds"] = np.asarray(base.actuator_limits)
+    env.close()
+    return out
+
+
+@pytest.fixture(scope="module")
+def thesis_runs() -> dict[int, dict[str, np.ndarray]]:
+    """The three thesis tasks, 10 s each, SLA with shares (0.6, 0.4)."""
+    return {traj: _run(trajectory=traj) for traj in (1, 2, 3)}
+
+
+# ---------------------------------------------------------------------------
+# (1) the classical stack carries the box along all three trajectories
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("traj", [1, 2, 3])
+def test_classical_stack_carries_the_box(thesis_runs: dict[int, Any], traj: int) -> None:
+    run = thesis_runs[traj]
+    assert not run["terminated"] and len(run["time"]) == 1000  # the full 10 s
+    t = run["time"]
+    err = run["object_pose_error"]
+    settled = t > 2.0
+    # Start: the I-47 mismatch, |p_d(0) - chi_c(0)| = 10.4 cm, is the largest error.
+    p_d0 = trajectory_416(0.0, 1.0)[0]
+    assert run["tracking_error"].max() <= np.linalg.norm(p_d0 - CHI_C0) + 1e-3
+    # Settled: the position-based impedance lifts the end-effector references by
+    # K_d^-1 h_i,z (8.2 and 5.5 cm), so the box rides above p_d by about their
+    # mean, (41.1 + 27.5) / 2 / 500 = 6.9 cm, less the grasp sag (3.4 mm):
+    # z error within 1 cm of -6.5 cm, x and y (no lift there) within 1 cm.
+    lift = 0.5 * WEIGHT / K_D_TRANS - WEIGHT / 2e4
+    np.testing.assert_allclose(err[settled, 2], -lift, atol=0.01)
+    assert np.abs(err[settled, :2]).max() < 0.01
+    rms = np.sqrt(np.mean(run["tracking_error"] ** 2))
+    assert rms < lift + 0.01
+    # Tilt: the unequal lifts (2.7 cm over the 0.2 m grip) tilt the box about y
+    # (SPEC §6.13: 0.074 rad); about x and z it stays level.
+    assert np.abs(err[settled, 4]).max() < 0.1
+    assert np.abs(err[settled][:, [3, 5]]).max() < 0.02
+    # Contact wrenches finite and of the size of SPEC §6.13 (EE 1 ~ 100 N up).
+    h_f = run["contact_wrenches"]
+    assert np.all(np.isfinite(h_f)) and np.abs(h_f).max() < 150.0
+    # The grasp never separates: spring stretch ~ |h_f| / k_pe ~ 1 cm, well
+    # inside the env's 5 cm grasp-loss distance.
+    assert run["grasp_stretch"].max() < 0.015
+    # Joint torques inside the UR5 limits without clipping being needed.
+    assert np.abs(run["joint_torques"][..., :3]).max() < 150.0
+    assert np.abs(run["joint_torques"][..., 3:]).max() < 28.0
+
+
+def test_internal_wrench_figures(thesis_runs: dict[int, Any]) -> None:
+    """SPEC §6.13: internal x force within +-6 N, internal theta torque ~ 7.7 N m, phi ~ 0."""
+    for run in thesis_runs.values():
+        h_i = run["internal_wrench"][run["time"] > 2.0]
+        assert np.abs(h_i[:, 0]).max() < 6.0
+        assert 6.0 < np.abs(h_i[:, 2]).max() < 9.0
+        assert np.abs(h_i[:, 1]).max() < 0.1
+        assert np.abs(h_i[:, 3]).max() < 1.0
+
+
+# ---------------------------------------------------------------------------
+# (2) the arm with the larger share is lifted more (Fig. 4.31)
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("traj", [1, 2, 3])
+def test_upward_deviation_larger_for_larger_share(thesis_runs: dict[int, Any], traj: int) -> None:
+    run = thesis_runs[traj]
+    e = run["impedance_deviation"]
+    t = run["time"]
+    moving = t > 0.05  # the deviation starts at 0
+    assert np.all(e[moving, 0, 2] > e[moving, 1, 2])
+    # At steady state e_i,z = h_i,z / K_d and the SLA z forces split 0.599/0.401.
+    ratio = e[t > 2.0, 0, 2] / e[t > 2.0, 1, 2]
+    np.testing.assert_allclose(ratio, 41.137 / 27.533, rtol=0.01)
+    # ... and the measured end effectors follow: UR5_1's is higher on average.
+    ee = run["ee_positions"][t > 2.0]
+    assert (ee[:, 0, 2] - ee[:, 1, 2]).mean() > 0.02
+
+
+# ---------------------------------------------------------------------------
+# (3) the load split of SPEC §6.8
+# ---------------------------------------------------------------------------
+
+
+def test_steady_hold_splits_the_weight_by_the_shares() -> None:
+    run = _run(steps=300, trajectory="hold")
+    h = run["u"][-1].reshape(2, 6)
+    # Commanded: exactly the SLA example of SPEC §6.8 (the box is held still, so
+    # h_c is its weight; G(R_c) with the settled tilt changes it by < 0.05 N).
+    expected = load_sharing_closed_form(
+        [0, 0, WEIGHT, 0, 0, 0], [[-0.1, 0, 0], [0.1, 0, 0]], SHARES
+    )
+    np.testing.assert_allclose(h[:, 2], [41.137, 27.533], atol=0.05)
+    np.testing.assert_allclose(h, expected, atol=0.05)
+    # The moment left by the virtual centre offset (3.121): Delta x f = (0, 1.373, 0).
+    np.testing.assert_allclose(run["internal_moment"][-1], [0, 0.02 * WEIGHT, 0], atol=1e-2)
+    # Measured: the contact forces carry the weight (sum within 0.1 %) ...
+    h_f = run["contact_wrenches"][-1]
+    np.testing.assert_allclose(h_f[:, 2].sum(), WEIGHT, rtol=1e-3)
+    # ... but are not split 60/40: the scheme is a position-based impedance, so
+    # UR5_1's reference is lifted 2.7 cm more than UR5_2's and the stiff grasp
+    # turns that into a vertical shear through the box (SPEC §6.13 prototype:
+    # EE 1 f_z ~ +99...106 N, EE 2 ~ -31...-35 N).
+    assert 95.0 < h_f[0, 2] < 110.0 and -40.0 < h_f[1, 2] < -28.0
+
+
+def test_commanded_split_along_the_trajectory(thesis_runs: dict[int, Any]) -> None:
+    """Over whole periods the desired acceleration averages out: mean split 41.1 / 27.5 N."""
+    for traj, run in thesis_runs.items():
+        u = run["u"]
+        t = run["time"]
+        period = 2 * np.pi / {1: 2 * np.pi / 5, 2: 2 * np.pi / 4, 3: 2 * np.pi / 3}[traj]
+        whole = (t > 10.0 - 2 * period) & (t <= 10.0)
+        np.testing.assert_allclose(u[whole][:, [2, 8]].mean(axis=0), [41.137, 27.533], atol=0.3)
+        # SLA meets every demand: G h = h_c.
+        np.testing.assert_allclose(run["nu"], run["nu_d"], atol=1e-9)
+
+
+# ---------------------------------------------------------------------------
+# (4) the QP allocators with the payload bounds
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("allocator", ["wls", "osqp", "pdip"])
+def test_qp_allocators_share_the_load_within_payload_bounds(allocator: str) -> None:
+    ref = _run(steps=200, trajectory=1)
+    run = _run(steps=200, trajectory=1, allocator=allocator)
+    lo, hi = run["bounds"]
+    assert not run["terminated"]
+    assert np.all(run["u"] >= lo - 1e-9) and np.all(run["u"] <= hi + 1e-9)
+    # The 5 kg bounds are slack here, so Wu = share_weights(shares) reproduces SLA.
+    np.testing.assert_allclose(run["u"], ref["u"], atol=0.05)
+    assert run["grasp_stretch"].max() < 0.015
+    # A 4 kg rating (39.2 N) binds on UR5_1's 41.1 N share: the QP allocators
+    # keep it at the bound and give the rest to UR5_2; the demand is still met.
+    low = _run(steps=200, trajectory=1, allocator=allocator, payload=4.0)
+    lo, hi = low["bounds"]
+    assert np.all(low["u"] >= lo - 1e-6) and np.all(low["u"] <= hi + 1e-6)
+    f_max = 4.0 * 9.81
+    settled = low["time"] > 1.0
+    assert np.abs(low["u"][settled, 2] - f_max).max() < 0.5
+    assert np.all(low["u"][settled, 8] > 27.533 + 1.0)
+    assert low["vce"].max() < 0.1
+    assert not low["terminated"] and low["grasp_stretch"].max() < 0.015
+
+
+# ---------------------------------------------------------------------------
+# (5) the env checkers
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("allocator", ["sla", "wls", "none", None])
+def test_env_checkers(allocator: str | None) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # SB3: the action space is not normalised
+        env = make_alloc_env(CoopManipulatorsEnv, allocator=allocator)
+        gym_check_env(env, skip_render_check=True)
+        sb3_check_env(make_alloc_env(CoopManipulatorsEnv, allocator=allocator), warn=True)
+
+
+def test_effectiveness_is_the_grasp_matrix_at_the_measured_orientation() -> None:
+    env = CoopManipulatorsEnv()
+    env.reset(seed=0)
+    for _ in range(50):
+        env.step(np.array([0, 0, 41.1, 0, -0.8, 0, 0, 0, 27.5, 0, -0.5, 0]))
+    np.testing.assert_allclose(
+        env.effectiveness_matrix(), grasp_matrix([[-0.1, 0, 0], [0.1, 0, 0]], env.R_c), atol=1e-12
+    )
+    assert abs(env.R_c[0, 2]) > 1e-3  # tilted, so G differs from (4.15) at R_c = I
+
+
+# ---------------------------------------------------------------------------
+# (6) determinism, and the random task
+# ---------------------------------------------------------------------------
+
+
+def test_same_seed_and_actions_give_identical_observations() -> None:
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-1, 1, (60, 6)) * [5, 5, 5, 0.2, 0.2, 0.2] + [0, 0, WEIGHT, 0, 0, 0]
+    traces = []
+    for _ in range(2):
+        env = gym.make(ENV_ID, allocator="sla", trajectory="random")
+        obs, _ = env.reset(seed=11)
+        trace = [obs]
+        for a in actions:
+            trace.append(env.step(a)[0])
+        traces.append(np.array(trace))
+    np.testing.assert_array_equal(traces[0], traces[1])
+    other, _ = gym.make(ENV_ID, allocator="sla", trajectory="random").reset(seed=12)
+    assert not np.array_equal(other, traces[0][0])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_random_task_is_carried(seed: int) -> None:
+    run = _run(steps=300, seed=seed, trajectory="random")
+    assert not run["terminated"]
+    assert run["grasp_stretch"].max() < 0.02
+    assert run["tracking_error"][-100:].max() < 0.12
+
+
+def test_controller_is_the_object_inverse_dynamics() -> None:
+    """h_c = M_o [pddot_d; wdot_d] + G_o (SPEC §6.7, the I-48 sign), from the observation only."""
+    env = CoopManipulatorsEnv(trajectory=2)
+    obs, _ = env.reset(seed=0)
+    for _ in range(37):
+        obs = env.step(np.zeros(12))[0]
+    _, _, a_d = trajectory_416(env.time, 2 * np.pi / 4)
+    h_c, _ = ObjectInverseDynamicsController().predict(obs)
+    np.testing.assert_allclose(h_c, [*(7.0 * a_d + [0, 0, WEIGHT]), 0, 0, 0], rtol=1e-6)
+    assert abs(h_c[2] - WEIGHT) > 1.0  # the acceleration term is there (about 2 N)
+    batch, _ = ObjectInverseDynamicsController().predict(np.stack([obs, obs]))
+    np.testing.assert_array_equal(batch[0], h_c)
+
+
+def test_bad_arguments_name_themselves() -> None:
+    with pytest.raises(ValueError, match="trajectory"):
+        CoopManipulatorsEnv(trajectory=4)
+    with pytest.raises(ValueError, match="shares"):
+        CoopManipulatorsEnv(shares=(0.7, 0.4))
+    with pytest.raises(ValueError, match="grasp"):
+        CoopManipulatorsEnv(grasp="sticky")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="payload"):
+        CoopManipulatorsEnv(payload=-1.0)
+
+
+def test_options_change_the_plant() -> None:
+    """Unilateral grasp, stiffer contact and no torque limit all still carry the box."""
+    from allocenvs.plants.grasped_object import ContactParams
+
+    for kwargs in (
+        {"grasp": "unilateral"},
+        {"contact": ContactParams(k_pe=2e4, k_rot=100.0)},
+        {"torque_limit": False},
+    ):
+        run = _run(steps=200, trajectory=1, **kwargs)
+        assert not run["terminated"], kwargs
+        assert run["grasp_stretch"].max() < 0.015, kwargs
