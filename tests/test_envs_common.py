@@ -67,15 +67,14 @@ def test_gymnasium_env_checker(env_id: str, allocator: str | None) -> None:
         gym_check_env(env.unwrapped if allocator is None else env, skip_render_check=True)
 
 
-@pytest.mark.parametrize("env_id", IDS)
-def test_sb3_env_checker(env_id: str) -> None:
+@pytest.mark.parametrize(("env_id", "allocator"), CASES, ids=CASE_IDS)
+def test_sb3_env_checker(env_id: str, allocator: str | None) -> None:
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    for allocator in (None, _methods(env_id)[0], "wls"):
-        env = make(env_id, allocator)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            sb3_check_env(env, warn=False, skip_render_check=True)
+    env = make(env_id, allocator)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sb3_check_env(env, warn=False, skip_render_check=True)
 
 
 @pytest.mark.parametrize(("env_id", "allocator"), CASES, ids=CASE_IDS)
@@ -148,6 +147,17 @@ def test_wrapper_rejects_foreign_envs_and_unknown_presets() -> None:
         make("DiffDrive-Alloc-v0", "wsl")
     with pytest.raises(TypeError, match="allocator_kwargs given without an allocator"):
         make("DiffDrive-Alloc-v0", None, allocator_kwargs={"gamma": 1.0})
+
+
+def test_human_render_runs_headless() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    env = make("DiffDrive-Alloc-v0", "wls", render_mode="human")
+    env.reset(seed=0)
+    assert env.render() is None
+    env.step(env.action_space.sample())
+    env.close()
 
 
 @pytest.mark.parametrize("env_id", IDS)

@@ -57,3 +57,20 @@ def test_evaluate_classical_short_run(tmp_path: Path, capsys: pytest.CaptureFixt
         rows = list(csv.DictReader(fh))
     assert [r["allocator"] for r in rows] == ["wls", "simplex"]
     assert all(int(r["steps"]) == 20 for r in rows)
+
+
+def test_benchmark_envs_short_run(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    bench = load("benchmark_envs")
+    out = tmp_path / "envs"
+    argv = ["--steps", "20", "--env", "Quadrotor-Alloc-v0", "--env", "CoopManipulators-Alloc-v0",
+            "--output", str(out)]  # fmt: skip
+    assert bench.main(argv) == 0
+    table = capsys.readouterr().out
+    assert "| Quadrotor-Alloc-v0 | wls | 0.001 |" in table
+    assert "| CoopManipulators-Alloc-v0 | sla |" in table
+    with open(out.with_suffix(".csv")) as fh:
+        rows = list(csv.DictReader(fh))
+    for r in rows:
+        assert float(r["real_time_factor"]) > 0
+        assert 0.0 <= float(r["allocation_share"]) < 1.0
+        assert (r["allocator"] == "raw") == (float(r["allocation_share"]) == 0.0)
