@@ -35,15 +35,15 @@ ARM_ALLOCATORS = [None, "sla", "wls", "osqp", "pdip", "none"]
 
 
 class TimedAllocator:
-    """Wraps an allocator's call and adds up its wall time."""
+    """Wraps an allocator's ``solve`` (what the env wrapper calls) and adds up its wall time."""
 
     def __init__(self, inner: Allocator) -> None:
         self.inner = inner
         self.seconds = 0.0
 
-    def __call__(self, nu_d: Any) -> AllocationResult:
+    def solve(self, nu_d: Any) -> AllocationResult:
         t0 = time.perf_counter()
-        res = self.inner(nu_d)
+        res = self.inner.solve(nu_d)
         self.seconds += time.perf_counter() - t0
         return res
 

@@ -206,8 +206,15 @@ class Allocator(abc.ABC):
 
     # ----------------------------------------------------------------- lifecycle
     def __call__(self, nu_d: ArrayLike) -> AllocationResult:
-        """Allocate the demand ``nu_d`` (shape ``(n,)``)."""
-        nu_d = self._check_demand(nu_d)
+        """Allocate the demand ``nu_d`` (shape ``(n,)``), after checking it."""
+        return self.solve(self._check_demand(nu_d))
+
+    def solve(self, nu_d: FloatArray) -> AllocationResult:
+        """Allocate a demand the caller has already checked: float64, shape ``(n,)``, finite.
+
+        The hot path for callers that validate once themselves (the env
+        wrapper); anything else should call the allocator, which checks.
+        """
         u, nu, vce, de, finite, clipped, status, iterations = self._solve_and_finish(nu_d)
         if not finite:
             u, status = self._fallback(), FAILED

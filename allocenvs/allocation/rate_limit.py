@@ -101,7 +101,7 @@ class RateLimited(Allocator):
         self.u_prev: FloatArray | None = None if self._u_init is None else self._u_init.copy()
         self.inner.reset()
 
-    def __call__(self, nu_d: ArrayLike) -> AllocationResult:
+    def solve(self, nu_d: FloatArray) -> AllocationResult:
         if self.u_prev is None:
             lo, hi = self.u_min, self.u_max
         else:
@@ -109,7 +109,7 @@ class RateLimited(Allocator):
                 self.u_prev, self.u_min, self.u_max, self.rate_min, self.rate_max, self.dt
             )
         self.inner.update(u_min=lo, u_max=hi)
-        res = self.inner(nu_d)
+        res = self.inner.solve(nu_d)
         self.u_prev = res.u.copy()
         return res
 

@@ -131,7 +131,7 @@ class AllocationWrapper(
         nu_d = self._demand(action)
         if self._base.time_varying_effectiveness:
             self.allocator.update(B=self._base.effectiveness_matrix())
-        res = self.allocator(nu_d)
+        res = self.allocator.solve(nu_d)  # nu_d was checked and clipped above
         obs, reward, terminated, truncated, info = self.env.step(res.u)  # type: ignore[arg-type]
         info["nu_d"] = nu_d
         info["nu"] = res.nu
