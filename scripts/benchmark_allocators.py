@@ -161,11 +161,13 @@ def references(case: Case) -> dict[str, Callable[[np.ndarray], Any]]:
     g_o = float(o.get("gamma", 1e6))
     Wv_o = np.diag(np.broadcast_to(np.asarray(o.get("Wv", 1.0), dtype=float), (n,)))
     Wu_o = np.diag(np.broadcast_to(np.asarray(o.get("Wu", 1.0), dtype=float), (m,)))
-    Pq = sp.triu(sp.block_diag([2 * Wu_o.T @ Wu_o, 2 * g_o * sp.identity(n)]), format="csc")
-    Aq = sp.csc_matrix(np.block([[Wv_o @ B, -np.eye(n)], [np.eye(m), np.zeros((m, n))]]))
+    s = np.maximum(np.abs(lo), np.abs(hi))
+    WuS = Wu_o * s
+    Pq = sp.triu(sp.block_diag([2 * WuS.T @ WuS, 2 * g_o * sp.identity(n)]), format="csc")
+    Aq = sp.csc_matrix(np.block([[Wv_o @ B * s, -np.eye(n)], [np.eye(m), np.zeros((m, n))]]))
     solver = osqp.OSQP()
-    l_q = np.concatenate([np.zeros(n), lo])
-    u_q = np.concatenate([np.zeros(n), hi])
+    l_q = np.concatenate([np.zeros(n), lo / s])
+    u_q = np.concatenate([np.zeros(n), hi / s])
     solver.setup(
         Pq,
         np.zeros(m + n),
