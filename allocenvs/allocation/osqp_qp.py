@@ -185,6 +185,7 @@ class OSQPAllocator(Allocator):
         info = res.info
         status = OPTIMAL if info.status in _SOLVED else MAX_ITER
         x = res.x
-        if x is None or not np.all(np.isfinite(x[: self.m])):
+        if x is None:  # OSQP gave no iterate: the caller's fallback takes over
             return np.full(self.m, np.nan), status, int(info.iter)
-        return np.array(x[: self.m] * self._s, dtype=np.float64), status, int(info.iter)
+        # non-finite entries are caught by the base class, which falls back safely
+        return x[: self.m] * self._s, status, int(info.iter)
