@@ -20,7 +20,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 import time
 from collections.abc import Callable
@@ -33,6 +32,7 @@ import osqp
 import scipy.sparse as sp
 from scipy.optimize import linprog, lsq_linear
 
+from agents.reporting import write_results
 from allocenvs.allocation import ALLOCATORS, DCA, make_allocator
 from allocenvs.plants import quadrotor, rov
 
@@ -299,12 +299,7 @@ def main(argv: list[str] | None = None) -> int:
     table = markdown(rows, fractions, args.samples)
     print(table)
     if args.output is not None:
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        with open(args.output.with_suffix(".csv"), "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-        args.output.with_suffix(".md").write_text(table + "\n")
+        write_results(rows, table, args.output)
     missed = [r for r in rows if r["met"] == "NO"]
     for r in missed:
         print(

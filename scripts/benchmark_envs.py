@@ -17,7 +17,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 import time
 from pathlib import Path
@@ -27,6 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.classical import controller_for
+from agents.reporting import write_results
 from allocenvs.allocation import ALLOCATORS, AllocationResult, Allocator
 from allocenvs.envs import ENV_IDS
 
@@ -126,12 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     table = markdown(rows)
     print(table)
     if args.output is not None:
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        with open(args.output.with_suffix(".csv"), "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-        args.output.with_suffix(".md").write_text(table + "\n")
+        write_results(rows, table, args.output)
     return 0
 
 

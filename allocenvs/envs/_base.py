@@ -53,10 +53,13 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}  # noqa: RUF012
     #: True when ``B`` changes with the state (the allocator is then updated each step)
     time_varying_effectiveness: ClassVar[bool] = False
+    #: the tasks ``reset(options={"trajectory": ...})`` accepts
+    TASKS: ClassVar[tuple[Any, ...]] = (1, 2, 3, "random")
 
     dt: float
     _u_min: FloatArray
     _u_max: FloatArray
+    _B: FloatArray
 
     def __init__(self, render_mode: str | None = None, terminate_on_divergence: bool = True):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -84,8 +87,14 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         return self._u_min.copy(), self._u_max.copy()
 
     def effectiveness_matrix(self) -> FloatArray:
-        """``B`` now (``nu = B u``)."""
-        raise NotImplementedError
+        """``B`` now (``nu = B u``); constant-``B`` robots keep it in ``self._B``."""
+        return self._B
+
+    @classmethod
+    def _check_trajectory(cls, trajectory: Any) -> None:
+        if trajectory not in cls.TASKS:
+            names = ", ".join(repr(t) if isinstance(t, str) else str(t) for t in cls.TASKS)
+            raise ValueError(f"trajectory must be one of {names}; got {trajectory!r}")
 
     # ------------------------------------------------------------ gym API
     def reset(

@@ -498,6 +498,7 @@ class CoopManipulatorsEnv(RobotEnv):
 
     #: allocator options per preset (SPEC §6.8): SLA with the thesis shares, and
     #: the QP allocators with the weight that makes them share the load the same way
+    TASKS: ClassVar[tuple[Any, ...]] = (1, 2, 3, "random", "hold")
     ALLOCATOR_PRESETS: ClassVar[dict[str, dict[str, dict[str, Any]]]] = {
         preset: {
             "sla": {"shares": (0.6, 0.4)},
@@ -592,11 +593,6 @@ class CoopManipulatorsEnv(RobotEnv):
         self.current_trajectory: int | str = 1
 
     # -------------------------------------------------------------- helpers
-    @staticmethod
-    def _check_trajectory(trajectory: Any) -> None:
-        if trajectory not in ("random", "hold") and trajectory not in OMEGA_N:
-            raise ValueError(f"trajectory must be 1, 2, 3, 'random' or 'hold', got {trajectory!r}")
-
     def _impedance_discretisation(self) -> tuple[FloatArray, FloatArray]:
         """Exact ZOH maps per axis: ``[e, e'] <- A [e, e'] + B h`` (6, 2, 2), (6, 2)."""
         c = self.control

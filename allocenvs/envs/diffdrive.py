@@ -159,14 +159,6 @@ class DiffDriveEnv(RobotEnv):
         self.reached = 0
         self._trail: list[FloatArray] = []
 
-    @staticmethod
-    def _check_trajectory(trajectory: Any) -> None:
-        if trajectory != "random" and trajectory not in TRAJECTORIES:
-            raise ValueError(f"trajectory must be 1, 2, 3 or 'random', got {trajectory!r}")
-
-    def effectiveness_matrix(self) -> FloatArray:
-        return self._B
-
     # ------------------------------------------------------------------ task
     def _reset_task(self, options: dict[str, Any]) -> None:
         traj = options.get("trajectory", self.trajectory)

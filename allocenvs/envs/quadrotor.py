@@ -382,14 +382,6 @@ class QuadrotorEnv(RobotEnv):
         #: bandwidth of the controller's phi/theta filters (observation entry 32), 1/s
         self.attitude_bandwidth = ATTITUDE_BANDWIDTH_RATIO * self.bandwidth
 
-    @staticmethod
-    def _check_trajectory(trajectory: Any) -> None:
-        if trajectory != "random" and trajectory not in TRAJECTORIES:
-            raise ValueError(f"trajectory must be 1, 2, 3 or 'random', got {trajectory!r}")
-
-    def effectiveness_matrix(self) -> FloatArray:
-        return self._B
-
     # ------------------------------------------------------------------ task
     def _reset_task(self, options: dict[str, Any]) -> None:
         unknown = set(options) - {"trajectory", "initial_state"}

@@ -331,14 +331,6 @@ class ROVEnv(RobotEnv):
         self._k = 0
         self._trail: list[FloatArray] = []
 
-    @staticmethod
-    def _check_trajectory(trajectory: Any) -> None:
-        if trajectory != "random" and trajectory not in TRAJECTORIES:
-            raise ValueError(f"trajectory must be 1, 2, 3 or 'random', got {trajectory!r}")
-
-    def effectiveness_matrix(self) -> FloatArray:
-        return self._B
-
     @property
     def state(self) -> FloatArray:
         """Plant state (a copy): ``[x, y, psi, u_s, v_s, r]`` (physical) or

@@ -34,6 +34,10 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from ._validate import finite as _finite
+from ._validate import positive as _positive
+from ._validate import vector as _vector
+
 __all__ = [
     "DiffDriveParams",
     "dynamics",
@@ -260,34 +264,4 @@ def _step_unchecked(x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray) -> n
     out[0] = x[0] + chord * math.cos(heading)
     out[1] = x[1] + chord * math.sin(heading)
     out[2] = x[2] + omega * dt
-    return out
-
-
-def _vector(name: str, value: ArrayLike, length: int) -> FloatArray:
-    """``value`` as a finite float64 vector of ``length`` entries, or ValueError naming it."""
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a vector of {length} numbers, got {value!r}") from exc
-    if arr.shape != (length,):
-        raise ValueError(f"{name} has shape {arr.shape}, expected ({length},)")
-    # The sum is a cheap screen (NaN and inf propagate); only a non-finite sum pays for isfinite.
-    if not math.isfinite(arr.sum()) and not np.isfinite(arr).all():
-        raise ValueError(f"{name} must be finite, got {arr}")
-    return np.ascontiguousarray(arr)
-
-
-def _finite(name: str, value: float) -> float:
-    """``value`` as a finite float, or ValueError naming it."""
-    out = float(value)
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return out
-
-
-def _positive(name: str, value: float) -> float:
-    """``value`` as a positive finite float, or ValueError naming it."""
-    out = _finite(name, value)
-    if out <= 0.0:
-        raise ValueError(f"{name} must be positive, got {value!r}")
     return out
