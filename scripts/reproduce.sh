@@ -4,14 +4,7 @@
 # (The chapter-4 reproduction with the dissertation's tables beside ours comes next.)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PY=${PYTHON:-python3}
-if [ ! -x .venv/bin/python ]; then
-  "$PY" -m venv .venv
-fi
-# torch first, pinned: the CPU build on this machine (an unpinned torch, as
-# stable-baselines3 asks for, would pull a multi-gigabyte CUDA build)
-.venv/bin/python -m pip install -q torch==2.13.0
-.venv/bin/python -m pip install -q -e .
+bash scripts/setup_venv.sh
 mkdir -p results
 run() { echo "+ $*" >&2; .venv/bin/python "$@"; }
 run scripts/benchmark_allocators.py --output results/benchmark_allocators

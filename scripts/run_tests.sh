@@ -1,16 +1,9 @@
 #!/usr/bin/env bash
-# Set up a virtual environment (if missing) and run every check CI runs:
-# ruff (lint and format), mypy, and the test suite.
+# Set up .venv (if missing) and run every check CI runs: ruff (lint and format),
+# mypy, and the test suite.  Extra arguments go to pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-PY=${PYTHON:-python3}
-if [ ! -x .venv/bin/python ]; then
-  "$PY" -m venv .venv
-fi
-# torch first, pinned: the CPU build on this machine (an unpinned torch, as
-# stable-baselines3 asks for, would pull a multi-gigabyte CUDA build)
-.venv/bin/python -m pip install -q torch==2.13.0
-.venv/bin/python -m pip install -q -e '.[test]'
+bash scripts/setup_venv.sh test
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
 .venv/bin/mypy
