@@ -52,7 +52,8 @@ class TimedAllocator:
 
 
 def bench(env_id: str, allocator: str | None, steps: int) -> dict[str, Any]:
-    env = gym.make(f"allocenvs:{env_id}", allocator=allocator, demand_bounds=None)
+    extra = {} if allocator is None else {"demand_bounds": None}  # the controller's raw demand
+    env = gym.make(f"allocenvs:{env_id}", allocator=allocator, **extra)
     base = env.unwrapped
     timed = None
     if allocator is not None:

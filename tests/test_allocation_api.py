@@ -381,3 +381,46 @@ def test_allocation_layer_imports_no_gymnasium_and_nothing_above() -> None:
 def test_every_problem_has_an_applicable_method() -> None:
     for p in PROBLEMS:
         assert any(applicable(m, p) for m in ALL)
+
+
+# ---------------------------------------------------------------- far-out demands
+@pytest.mark.parametrize("method", [m for m in ALL if m != "sla"])
+def test_far_out_thrust_demand_saturates_every_rotor(method: str) -> None:
+    """A pure-thrust demand a million times the reach: the answer is all rotors at the top.
+
+    Analytic: for every method that minimises the error (or keeps the
+    direction) the best B u for nu_d = (d, 0, 0, 0), d >> reach, is full
+    collective thrust with no torque; the heuristics clip to the same point.
+    """
+    p = quadrotor()
+    opts = p.opts(method)
+    alloc = make_allocator(method, p.B, p.u_min, p.u_max, **opts)
+    for d in (1e3, 1e6, 1e8):
+        res = alloc(np.array([d, 0.0, 0.0, 0.0]))
+        np.testing.assert_allclose(res.u, p.u_max, rtol=1e-6, err_msg=f"{method} at {d:g}")
+        assert res.status in {"optimal", "saturated"}
+
+
+@pytest.mark.parametrize("method", ALL)
+def test_demands_beyond_any_physical_scale_are_rejected(method: str) -> None:
+    alloc = make_allocator(method, *_args(method))
+    with pytest.raises(ValueError, match=r"beyond .* times the attainable range"):
+        alloc(np.full(alloc.n, 1e15))
+
+
+def test_osqp_setup_failure_is_a_value_error() -> None:
+    p = quadrotor()
+    with pytest.raises(ValueError, match="OSQP could not set up"):
+        make_allocator("osqp", p.B, -1e300, 1e300)
+
+
+def test_result_arrays_do_not_feed_back_into_the_warm_start() -> None:
+    p = rov()
+    alloc = make_allocator("wls", p.B, p.u_min, p.u_max)
+    nu_d = np.array([30.0, 10.0, 2.0])
+    first = alloc(nu_d)
+    reference = first.u.copy()
+    first.u[:] = 0.0  # a caller scribbling on its result
+    again = alloc(nu_d)
+    np.testing.assert_allclose(again.u, reference, atol=1e-12)
+    assert again.iterations <= 1

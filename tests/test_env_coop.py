@@ -295,3 +295,12 @@ def test_options_change_the_plant() -> None:
         run = _run(steps=200, trajectory=1, **kwargs)
         assert not run["terminated"], kwargs
         assert run["grasp_stretch"].max() < 0.015, kwargs
+
+
+def test_sla_shares_reach_the_env_diagnostic() -> None:
+    env = gym.make("allocenvs:CoopManipulators-Alloc-v0", allocator="sla",
+                   allocator_kwargs={"shares": (0.7, 0.3)})  # fmt: skip
+    np.testing.assert_allclose(env.unwrapped.shares, [0.7, 0.3])
+    with pytest.raises(ValueError, match="give them once"):
+        gym.make("allocenvs:CoopManipulators-Alloc-v0", allocator="sla",
+                 allocator_kwargs={"shares": (0.7, 0.3)}, shares=(0.6, 0.4))  # fmt: skip

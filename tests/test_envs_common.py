@@ -30,7 +30,7 @@ def test_every_registered_id_has_its_env_class() -> None:
 
 def _methods(env_id: str) -> list[str]:
     if env_id == "CoopManipulators-Alloc-v0":
-        return ["sla", "wls", "none"]
+        return sorted(ALLOCATORS)  # sla needs the grasp matrix: only here
     return [m for m in sorted(ALLOCATORS) if m != "sla"]
 
 
@@ -89,6 +89,7 @@ def test_info_contract_limits_and_determinism(env_id: str, allocator: str | None
         assert base.dt > 0 and base.effectiveness_matrix().shape[1] == u_min.shape[0]
         env.action_space.seed(7)
         trace = [obs]
+        infos = []
         for _ in range(25):
             B = base.effectiveness_matrix().copy()  # the B the step allocates with
             obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
@@ -101,11 +102,13 @@ def test_info_contract_limits_and_determinism(env_id: str, allocator: str | None
             assert np.isfinite(reward)
             assert reward == pytest.approx(sum(info["reward_terms"].values()))
             trace.append(obs)
+            infos.append(np.concatenate([info["u"], info["nu_d"], [info["vce"], reward]]))
             if terminated or truncated:
                 break
-        runs.append(np.array(trace))
-    assert runs[0].shape == runs[1].shape
-    assert np.array_equal(runs[0], runs[1])  # bit-identical
+        runs.append((np.array(trace), np.array(infos)))
+    assert runs[0][0].shape == runs[1][0].shape
+    assert np.array_equal(runs[0][0], runs[1][0])  # bit-identical observations
+    assert np.array_equal(runs[0][1], runs[1][1])  # and commands, demands, errors, rewards
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -168,4 +171,58 @@ def test_rgb_render(env_id: str) -> None:
     frame = env.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
     assert frame.std() > 0  # something was drawn
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_reset_options_and_effectiveness_are_guarded(env_id: str) -> None:
+    env = make(env_id, None)
+    with pytest.raises(TypeError, match="unknown reset options"):
+        env.reset(seed=0, options={"trajectroy": 2})
+    with pytest.raises(ValueError, match="trajectory"):
+        env.reset(seed=0, options={"trajectory": True})
+    with pytest.raises(ValueError, match="trajectory"):
+        env.reset(seed=0, options={"trajectory": 7})
+    env.reset(seed=0, options={"trajectory": 2})
+    B = env.unwrapped.effectiveness_matrix()
+    before = B.copy()
+    try:  # read-only, or a copy: either way the env's B cannot be changed from outside
+        B[0, 0] += 1.0
+    except ValueError as exc:
+        assert "read-only" in str(exc)
+    np.testing.assert_array_equal(env.unwrapped.effectiveness_matrix(), before)
+
+
+def test_raw_plant_rejects_allocator_only_options() -> None:
+    for kw in ({"allocator_preset": "thesis"}, {"demand_bounds": None}, {"demand_margin": 3.0}):
+        with pytest.raises(TypeError, match="without an allocator"):
+            make("DiffDrive-Alloc-v0", None, **kw)
+
+
+def test_ready_allocator_must_match_the_plant() -> None:
+    from allocenvs.allocation import make_allocator
+
+    base = make("ROV-Alloc-v0", None).unwrapped
+    B, (lo, hi) = base.effectiveness_matrix(), base.actuator_limits
+    good = make_allocator("wls", B, lo, hi)
+    env = make("ROV-Alloc-v0", good)
+    env.reset(seed=0)
+    info = env.step(env.action_space.high)[4]
+    np.testing.assert_allclose(info["nu"], B @ info["u"], atol=1e-9)
+    with pytest.raises(ValueError, match="actuator_limits"):
+        make("ROV-Alloc-v0", make_allocator("wls", B, 10 * lo, 10 * hi))
+    with pytest.raises(ValueError, match="effectiveness_matrix"):
+        make("ROV-Alloc-v0", make_allocator("wls", 2 * B, lo, hi))
+    with pytest.raises(TypeError, match="ready allocator"):
+        make("ROV-Alloc-v0", good, allocator_kwargs={"gamma": 1.0})
+
+
+def test_render_follows_the_task_after_reset() -> None:
+    env = make("DiffDrive-Alloc-v0", "wls", render_mode="rgb_array")
+    env.reset(seed=0, options={"trajectory": 1})
+    first = env.render()
+    env.reset(seed=0, options={"trajectory": 3})
+    second = env.render()
+    assert "trajectory 3" in env.unwrapped._renderer.setup["title"]
+    assert first.shape == second.shape and not np.array_equal(first, second)
     env.close()

@@ -21,7 +21,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._finish import all_finite, finish
+from ._finish import finish, max_abs
 
 FloatArray = NDArray[np.float64]
 
@@ -33,6 +33,11 @@ NO_SCALE = "no_scale"  # DCA: no positive scale of nu_d is attainable, u = 0
 FAILED = "failed"  # numerical failure; u is a safe fallback inside the bounds
 SATURATED = "saturated"  # unmanaged methods: the unconstrained answer was clipped
 SUCCESS_STATUSES = frozenset({OPTIMAL, SATURATED})
+
+#: Demands larger than this many times the attainable range are rejected: no
+#: method is accurate there (floating point loses the attainable part), and a
+#: physical control loop never asks for them unless it has already failed.
+DEMAND_RANGE_LIMIT = 1e9
 
 
 @dataclass(frozen=True, slots=True)
@@ -203,6 +208,13 @@ class Allocator(abc.ABC):
         self.B = _as_matrix("B", B)
         self.n, self.m = self.B.shape
         self.u_min, self.u_max = self._check_bounds(u_min, u_max)
+        self._set_demand_limit()
+
+    def _set_demand_limit(self) -> None:
+        reach = np.maximum(np.abs(self.u_min), np.abs(self.u_max))
+        with np.errstate(invalid="ignore"):  # 0 * inf: an unused unbounded actuator
+            span = np.where(self.B != 0.0, np.abs(self.B) * reach, 0.0).sum(axis=1)
+        self._demand_limit = DEMAND_RANGE_LIMIT * (1.0 + float(np.max(span)))
 
     # ----------------------------------------------------------------- lifecycle
     def __call__(self, nu_d: ArrayLike) -> AllocationResult:
@@ -242,6 +254,7 @@ class Allocator(abc.ABC):
             lo = self.u_min if u_min is None else u_min
             hi = self.u_max if u_max is None else u_max
             self.u_min, self.u_max = self._check_bounds(lo, hi)
+        self._set_demand_limit()
         self._on_update(B is not None, u_min is not None or u_max is not None)
 
     def reset(self) -> None:  # noqa: B027 - optional hook, most methods are stateless
@@ -263,8 +276,15 @@ class Allocator(abc.ABC):
                 f"nu_d has shape {arr.shape}, expected ({self.n},) "
                 f"to match B of shape {self.B.shape}"
             )
-        if not all_finite(arr):
-            raise ValueError(f"nu_d must be finite, got {arr}")
+        size = max_abs(arr)
+        if size > self._demand_limit:
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"nu_d must be finite, got {arr}")
+            raise ValueError(
+                f"nu_d has an entry of magnitude {size:.3g}, beyond {self._demand_limit:.3g} "
+                f"({DEMAND_RANGE_LIMIT:g} times the attainable range): no allocator is accurate "
+                "there; the demand is out of any physical scale"
+            )
         return arr
 
     def _fallback(self) -> FloatArray:

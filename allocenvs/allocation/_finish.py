@@ -47,6 +47,18 @@ def all_finite(x: np.ndarray) -> bool:
 
 
 @njit(cache=True)
+def max_abs(x: np.ndarray) -> float:
+    """``max |x_i|`` of a 1-D array, or ``inf`` if an entry is not finite."""
+    out = 0.0
+    for i in range(x.shape[0]):
+        v = x[i]
+        if not math.isfinite(v):
+            return math.inf
+        out = max(out, abs(v))
+    return out
+
+
+@njit(cache=True)
 def finish(
     B: np.ndarray, u: np.ndarray, u_min: np.ndarray, u_max: np.ndarray, nu_d: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, float, float, bool, bool]:

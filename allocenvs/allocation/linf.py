@@ -7,11 +7,12 @@ weighted deviation from the preferred control,
     stage 1:  E* = min_u  sum_i Wv_i |(B u - nu_d)_i|           s.t. u_min <= u <= u_max
     stage 2:       min_{u,t}  t
                    s.t.  -t <= Wu_j (u_j - u_pref_j) <= t,   j = 1..m,
-                         sum_i Wv_i |(B u - nu_d)_i| <= E* (1 + 1e-9) + 1e-12 ||nu_d||_1,
+                         sum_i Wv_i |(B u - nu_d)_i| <= E* + 1e-12 sum_i Wv_i span_i,
                          u_min <= u <= u_max.
 
 For an attainable demand ``E* = 0`` and stage 2 is Bodson & Frost's
-``min ||u||_inf s.t. B u = nu_d``: the peak actuator effort is as small as it
+``min ||u||_inf s.t. B u = nu_d`` (``span_i`` is the attainable range of axis
+``i``, so the budget's slack is rounding only): the peak actuator effort is as small as it
 can be, which is what load balancing between redundant actuators asks for
 (for example, to share heat or wear).  Both stages are linear programs solved
 by the bounded simplex method of :mod:`allocenvs.allocation._simplex`
@@ -101,6 +102,7 @@ class LInf(Allocator):
         self._hi[:m] = self.u_max / s
         self._c = np.zeros(N)
         self._c[it] = 1.0
+        self._span = float(self.Wv @ (np.abs(self.B) @ (self.u_max - self.u_min))) + 1e-300
         wup = self.Wu * self.u_pref
         self._b = np.concatenate([np.zeros(n), wup, -wup, [0.0]])
 
@@ -114,7 +116,10 @@ class LInf(Allocator):
         e_star = float(self.Wv @ np.abs(nu_d - first.nu))
         b = self._b.copy()
         b[: self.n] = nu_d
-        b[-1] = e_star * (1.0 + 1e-9) + 1e-12 * float(np.abs(nu_d).sum())
+        # slack for rounding only: relative to the attainable range, not to e_star
+        # (a far-out demand has a huge e_star, and a slack relative to it would let
+        # stage 2 trade away l1 optimality)
+        b[-1] = e_star * (1.0 + 1e-14) + 1e-12 * self._span
         x, code, it = _simplex.lp_with_artificials(
             self._A, b, self._c, self._lo, self._hi, self.max_iter
         )

@@ -161,7 +161,13 @@ class OSQPAllocator(Allocator):
         self._l = np.concatenate([np.zeros(n), self.u_min / self._s])
         self._u = np.concatenate([np.zeros(n), self.u_max / self._s])
         self._solver = osqp.OSQP()
-        self._solver.setup(P, self._q, A, self._l, self._u, **self._settings)
+        try:
+            self._solver.setup(P, self._q, A, self._l, self._u, **self._settings)
+        except Exception as exc:  # OSQP raises its own exception types for bad data
+            raise ValueError(
+                f"OSQP could not set up the problem from B, u_min and u_max ({exc}); "
+                "check that their magnitudes are within floating-point reason"
+            ) from exc
 
     def reset(self) -> None:
         self._setup()

@@ -24,10 +24,13 @@ Each iteration takes one Newton step on the perturbed KKT conditions
 duality measure ``g = (x^T s + w^T z) / (2m)``, and a step of 0.9995 of the
 largest one that keeps ``(x, w, s, z)`` positive.  The start is the centre of
 the box with duals that satisfy stationarity exactly (Petersen & Bodson).
-Internally ``x`` is scaled by ``x_max`` so that the stopping rule
-``2 m g <= tol (f(x) + 1e-6 f_ref)``, with the reference cost
-``f_ref = ||nu_0||^2 + sum h x_max^2 (1 + x_0^2)`` in the scaled variables, does not
-depend on the actuators' units.  There is no
+Internally ``x`` is scaled by ``x_max`` (``y = x / x_max`` in [0, 1]) and the
+stopping rule ``2 m g <= tol min(f(y) + 1e-6 f_ref, g_scale)`` is relative twice
+over: to the cost (with the reference cost ``f_ref = ||nu_0||^2 + sum h x_max^2
+(1 + y_0^2)`` for problems whose optimum is 0) and to the gradient scale
+``g_scale`` (the largest entry of the QP's linear and quadratic terms), which
+bounds the error in ``y`` by about ``tol`` when a far-out demand makes the cost
+a huge constant.  So it does not depend on the actuators' or the demand's units.  There is no
 warm start: every call starts at the centre, so the answer never depends on
 the history.  Actuators with collapsed bounds (``u_min = u_max``) are removed
 from the problem and held at their bound.
@@ -117,6 +120,14 @@ def pdip_box_qp(
     for i in range(m):
         ref += hd2[i] * (1.0 + x0[i] * x0[i])
     ref *= 1e-6
+    # gradient scale: cost change per unit of the box-normalised y; a gap below
+    # tol times this bounds the error in y by about tol, whatever the cost's size
+    # (when the demand is far out of reach the cost is dominated by a constant)
+    grad = 0.0
+    for i in range(m):
+        grad = max(grad, abs(c[i]), 2.0 * hd2[i])
+        for j in range(m):
+            grad = max(grad, 2.0 * abs(BtB[i, j]))
     K = np.empty((m, m))
     rhs = np.empty(m)
     ds = np.empty(m)
@@ -132,7 +143,7 @@ def pdip_box_qp(
             f += r * r
         for i in range(m):
             f += hd2[i] * (x[i] - x0[i]) ** 2
-        if 2.0 * m * gap <= tol * (f + ref):
+        if it > 1 and 2.0 * m * gap <= tol * min(f + ref, grad):
             return x, it - 1, True
         for i in range(m):
             rxs = x[i] * s_[i] - mu

@@ -95,6 +95,8 @@ class RateLimited(Allocator):
         self._u_init = (
             None if u_init is None else _as_vector("u_init", u_init, m, "(one per actuator)")
         )
+        if self._u_init is not None and not np.all(np.isfinite(self._u_init)):
+            raise ValueError(f"u_init must be finite, got {self._u_init}")
         self.reset()
 
     def reset(self) -> None:

@@ -307,7 +307,7 @@ class WLS(Allocator):
             self.B, self._A, self._Wv_s, self._b_tail, nu_d, self.u_min, self.u_max, u0, W0,
             self.max_iter,
         )  # fmt: skip
-        self._u, self._W = u, W
+        self._u, self._W = u.copy(), W  # u is also the result's: keep our own copy
         return u, nu, vce, de, finite, clipped, (OPTIMAL if ok else MAX_ITER), it
 
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:

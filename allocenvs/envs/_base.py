@@ -55,6 +55,8 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
     time_varying_effectiveness: ClassVar[bool] = False
     #: the tasks ``reset(options={"trajectory": ...})`` accepts
     TASKS: ClassVar[tuple[Any, ...]] = (1, 2, 3, "random")
+    #: the keys ``reset(options=...)`` accepts; any other is a TypeError
+    RESET_OPTIONS: ClassVar[tuple[str, ...]] = ("trajectory",)
 
     dt: float
     _u_min: FloatArray
@@ -87,12 +89,15 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         return self._u_min.copy(), self._u_max.copy()
 
     def effectiveness_matrix(self) -> FloatArray:
-        """``B`` now (``nu = B u``); constant-``B`` robots keep it in ``self._B``."""
-        return self._B
+        """``B`` now (``nu = B u``), read-only; constant-``B`` robots keep it in ``self._B``."""
+        view = self._B.view()
+        view.flags.writeable = False
+        return view
 
     @classmethod
     def _check_trajectory(cls, trajectory: Any) -> None:
-        if trajectory not in cls.TASKS:
+        # exact type: True == 1 and 1.0 == 1 in Python, but neither names a task
+        if type(trajectory) not in (int, str) or trajectory not in cls.TASKS:
             names = ", ".join(repr(t) if isinstance(t, str) else str(t) for t in cls.TASKS)
             raise ValueError(f"trajectory must be one of {names}; got {trajectory!r}")
 
@@ -101,7 +106,17 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
-        self._reset_task(dict(options or {}))
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(self.RESET_OPTIONS))
+        if unknown:
+            raise TypeError(
+                f"unknown reset options {unknown}; {type(self).__name__} takes "
+                f"{list(self.RESET_OPTIONS)}"
+            )
+        if self._renderer is not None:  # the scene (path, limits) belongs to the old task
+            self._renderer.close()
+            self._renderer = None
+        self._reset_task(options)
         self._t = 0.0
         u0 = np.clip(np.zeros(len(self._u_min)), self._u_min, self._u_max)
         info = self._step_info(u0, u0)
@@ -176,8 +191,9 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def _step_info(self, u_cmd: FloatArray, u: FloatArray) -> dict[str, Any]:
         info = self._task_info()
-        info["u"] = u.copy()
-        info["saturated"] = (u <= self._u_min) | (u >= self._u_max)
+        u, at_limit, _ = saturate(u, self._u_min, self._u_max)
+        info["u"] = u
+        info["saturated"] = at_limit
         info["time"] = self._t
         info.update(self._raw_allocation_info(self.effectiveness_matrix(), u_cmd, u))
         return info

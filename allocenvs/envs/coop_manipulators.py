@@ -477,7 +477,9 @@ class CoopManipulatorsEnv(RobotEnv):
     ``omega`` in ``[2pi/6, 2pi/3]`` rad/s, ``phi`` in ``[0, 2pi)`` (the thesis
     envelope, where the arms stay away from singularities), ``R_d = I``.
     (d) The allocator's own shares are ``allocator_kwargs={"shares": ...}``
-    (``"sla"``) or ``Wu=share_weights(shares)`` (QP allocators); set both.
+    (``"sla"``) or ``Wu=share_weights(shares)`` (QP allocators).  ``gym.make``
+    hands an ``sla`` allocator's shares to the env for this diagnostic (and
+    refuses two different sets); for a QP allocator give ``shares`` to the env.
 
     ## Version History
 
@@ -779,7 +781,7 @@ class CoopManipulatorsEnv(RobotEnv):
         return {
             "contact_wrenches": self.h_f.copy(),
             "internal_wrench": np.array([h_int[0, 0], h_int[0, 3], h_int[0, 4], h_int[0, 5]]),
-            "internal_wrench_full": h_int,
+            "internal_wrench_full": h_int.copy(),
             "internal_moment": np.cross(delta, f_d),
             "allocation_consistency": float(
                 np.linalg.norm(G @ self._last_u - G @ self.h_f.ravel())

@@ -299,6 +299,7 @@ class QuadrotorEnv(RobotEnv):
     """
 
     #: allocator options per preset and method (SPEC §2.6, U-12, U-13, I-33)
+    RESET_OPTIONS: ClassVar[tuple[str, ...]] = ("trajectory", "initial_state")
     ALLOCATOR_PRESETS: ClassVar[dict[str, dict[str, dict[str, Any]]]] = {
         "default": {
             "wls": {"gamma": 1e6, "Wv": [1.0] * 4, "Wu": [1.0 / 52900.0] * 4},
@@ -384,11 +385,6 @@ class QuadrotorEnv(RobotEnv):
 
     # ------------------------------------------------------------------ task
     def _reset_task(self, options: dict[str, Any]) -> None:
-        unknown = set(options) - {"trajectory", "initial_state"}
-        if unknown:
-            raise TypeError(
-                f"unknown reset options {sorted(unknown)}; expected 'trajectory', 'initial_state'"
-            )
         traj = options.get("trajectory", self.trajectory)
         self._check_trajectory(traj)
         self.current_trajectory = traj

@@ -12,9 +12,11 @@ is well posed, ``"thesis"`` keeps the dissertation's raw settings) and
 from __future__ import annotations
 
 import importlib
+import inspect
 from typing import Any, Literal
 
 import gymnasium as gym
+import numpy as np
 from numpy.typing import ArrayLike
 
 from ..allocation import Allocator
@@ -53,6 +55,20 @@ def allocator_options(
     return {**presets.get(preset, {}).get(allocator, {}), **(overrides or {})}
 
 
+def _share_with_env(cls: type[RobotEnv], opts: dict[str, Any], env_kwargs: dict[str, Any]) -> None:
+    """An env that takes ``shares`` (for its diagnostics) gets the allocator's."""
+    if "shares" not in opts or "shares" not in inspect.signature(cls.__init__).parameters:
+        return
+    if "shares" in env_kwargs:
+        if tuple(np.ravel(env_kwargs["shares"])) != tuple(np.ravel(opts["shares"])):
+            raise ValueError(
+                f"shares={env_kwargs['shares']!r} for the env but {opts['shares']!r} for the "
+                "allocator; give them once, in allocator_kwargs"
+            )
+        return
+    env_kwargs["shares"] = tuple(np.ravel(opts["shares"]))
+
+
 def make_alloc_env(
     env_cls: str | type[RobotEnv],
     allocator: str | Allocator | None = None,
@@ -64,14 +80,21 @@ def make_alloc_env(
 ) -> gym.Env[Any, Any]:
     """Build a robot env, with an allocator in the action path when ``allocator`` is given."""
     cls = _load(env_cls) if isinstance(env_cls, str) else env_cls
-    env = cls(**env_kwargs)
     if allocator is None:
-        if allocator_kwargs:
-            raise TypeError("allocator_kwargs given without an allocator")
-        return env
+        unused = [name for name, value, default in (
+            ("allocator_kwargs", allocator_kwargs, None),
+            ("allocator_preset", allocator_preset, "default"),
+            ("demand_bounds", demand_bounds, "attainable"),
+            ("demand_margin", demand_margin, 2.0),
+        ) if value != default]  # fmt: skip
+        if unused:
+            raise TypeError(f"{', '.join(unused)} given without an allocator (the raw plant)")
+        return cls(**env_kwargs)
     opts = allocator_kwargs
     if isinstance(allocator, str):
         opts = allocator_options(cls, allocator, allocator_preset, allocator_kwargs)
+        _share_with_env(cls, opts, env_kwargs)
+    env = cls(**env_kwargs)
     return AllocationWrapper(env, allocator, opts, demand_bounds=demand_bounds,
                              demand_margin=demand_margin)  # fmt: skip
 

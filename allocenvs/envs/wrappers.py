@@ -59,8 +59,8 @@ class AllocationWrapper(
         A registry name (``"wls"``, ``"dca"``, ...; see
         :data:`allocenvs.allocation.ALLOCATORS`) or a ready allocator.
     allocator_kwargs : dict, optional
-        Options for :func:`~allocenvs.allocation.make_allocator` (ignored for an
-        allocator instance).
+        Options for :func:`~allocenvs.allocation.make_allocator` (a ready
+        allocator takes none here; its ``B`` and bounds must be the env's).
     demand_bounds : "attainable", tuple of arrays, or None
         The action space: the widened attainable box, explicit ``(low, high)``,
         or unbounded.
@@ -85,8 +85,18 @@ class AllocationWrapper(
         B = base.effectiveness_matrix()
         u_min, u_max = base.actuator_limits
         if isinstance(allocator, Allocator):
-            if allocator.B.shape != B.shape:
-                raise ValueError(f"allocator has B of shape {allocator.B.shape}, env has {B.shape}")
+            if allocator_kwargs:
+                raise TypeError(
+                    "allocator_kwargs given with a ready allocator; set its options there"
+                )
+            # the plant saturates to its own limits: an allocator with other bounds or
+            # another B would report a nu that the plant does not produce
+            if allocator.B.shape != B.shape or not np.allclose(allocator.B, B, rtol=1e-12, atol=0):
+                raise ValueError("allocator.B must equal the env's effectiveness_matrix()")
+            if not (
+                np.array_equal(allocator.u_min, u_min) and np.array_equal(allocator.u_max, u_max)
+            ):
+                raise ValueError("allocator.u_min/u_max must equal the env's actuator_limits")
             self.allocator = allocator
         else:
             self.allocator = make_allocator(allocator, B, u_min, u_max, **(allocator_kwargs or {}))
