@@ -424,3 +424,14 @@ def test_result_arrays_do_not_feed_back_into_the_warm_start() -> None:
     again = alloc(nu_d)
     np.testing.assert_allclose(again.u, reference, atol=1e-12)
     assert again.iterations <= 1
+
+
+def test_result_is_a_frozen_dataclass_with_the_contract_fields() -> None:
+    import dataclasses
+
+    res = make_allocator("wls", *_args("wls"))(np.array([1.0, 2.0, 0.1]))
+    names = [f.name for f in dataclasses.fields(res)]
+    assert names == ["u", "nu", "nu_d", "vce", "de", "status", "iterations"]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.vce = 0.0  # type: ignore[misc]
+    assert res == dataclasses.replace(res)  # every field set, equality by value
