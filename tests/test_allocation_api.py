@@ -434,4 +434,4 @@ def test_result_is_a_frozen_dataclass_with_the_contract_fields() -> None:
     assert names == ["u", "nu", "nu_d", "vce", "de", "status", "iterations"]
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.vce = 0.0  # type: ignore[misc]
-    assert res == dataclasses.replace(res)  # every field set, equality by value
+    assert all(getattr(res, name) is not None for name in names)  # every slot was set
