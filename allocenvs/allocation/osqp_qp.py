@@ -137,11 +137,17 @@ class OSQPAllocator(Allocator):
         s = np.maximum(np.abs(self.u_min), np.abs(self.u_max))
         self._s = np.where(np.isfinite(s) & (s > 0), s, 1.0)
         WuS = self.Wu * self._s
-        P = sp.triu(
-            sp.block_diag([2.0 * WuS.T @ WuS, 2.0 * self.gamma * sp.identity(n)]),
-            format="csc",
-        )
-        self._q = np.concatenate([-2.0 * WuS.T @ self.Wu @ self.u_pref, np.zeros(n)])
+        with np.errstate(over="ignore", invalid="ignore"):  # checked just below
+            H = 2.0 * WuS.T @ WuS
+            q = -2.0 * WuS.T @ self.Wu @ self.u_pref
+        if not (np.isfinite(H).all() and np.isfinite(q).all()):
+            raise ValueError(
+                "OSQP could not set up the problem: Wu scaled by the actuator range "
+                f"(max |u_min|, |u_max| = {float(np.max(s)):.3g}) overflows; "
+                "check that the magnitudes of u_min, u_max and Wu are within floating-point reason"
+            )
+        P = sp.triu(sp.block_diag([H, 2.0 * self.gamma * sp.identity(n)]), format="csc")
+        self._q = np.concatenate([q, np.zeros(n)])
         # pattern of A: the whole Wv B block (zeros included, so update(B=...) can fill
         # any entry), then -I for e and I for the box rows
         rows = [np.repeat(np.arange(n), m), np.arange(n), n + np.arange(m)]
