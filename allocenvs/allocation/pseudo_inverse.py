@@ -37,9 +37,11 @@ def weighted_pseudo_inverse(
 ) -> FloatArray:
     """``Wu^-1 (B Wu^-1)^+``: the map from a demand to the least-``||Wu u||`` solution."""
     B = np.asarray(B, dtype=np.float64)
-    Wu_inv = np.linalg.inv(weight_matrix("Wu", Wu, B.shape[1]))
-    P = np.asarray(Wu_inv @ np.linalg.pinv(B @ Wu_inv, rcond=rcond), dtype=np.float64)
-    return P
+    return _pinv_weighted(B, np.linalg.inv(weight_matrix("Wu", Wu, B.shape[1])), rcond)
+
+
+def _pinv_weighted(B: FloatArray, Wu_inv: np.ndarray, rcond: float) -> FloatArray:
+    return np.asarray(Wu_inv @ np.linalg.pinv(B @ Wu_inv, rcond=rcond), dtype=np.float64)
 
 
 class PseudoInverse(Allocator):
@@ -75,11 +77,12 @@ class PseudoInverse(Allocator):
         self.Wu = weight_matrix("Wu", Wu, self.m)
         self.u_pref = preferred_control(u_pref, self.m)
         self.rcond = positive_scalar("rcond", rcond)
+        self._Wu_inv = np.linalg.inv(self.Wu)  # Wu is checked once, not on every update(B=...)
         self._options = {"Wu": Wu, "u_pref": u_pref, "rcond": rcond}
         self._factor()
 
     def _factor(self) -> None:
-        self.P = weighted_pseudo_inverse(self.B, self.Wu, self.rcond)
+        self.P = _pinv_weighted(self.B, self._Wu_inv, self.rcond)
         self._offset = self.u_pref - self.P @ (self.B @ self.u_pref)
 
     def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
