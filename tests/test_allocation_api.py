@@ -408,6 +408,30 @@ def test_demands_beyond_any_physical_scale_are_rejected(method: str) -> None:
         alloc(np.full(alloc.n, 1e15))
 
 
+UNBOUNDED_OK = [m for m in ALL if not ALLOCATORS[m].requires_finite_bounds]
+
+
+@pytest.mark.parametrize("method", UNBOUNDED_OK)
+def test_bad_demands_are_rejected_with_unbounded_actuators(method: str) -> None:
+    """An infinite bound makes the attainable range infinite; NaN/inf still fail loudly."""
+    B = np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 1.0]])
+    if method == "sla":
+        B = np.hstack([np.eye(2), np.eye(2)])
+    m = B.shape[1]
+    lo, hi = np.full(m, -1.0), np.full(m, 1.0)
+    lo[0], hi[0] = -np.inf, np.inf
+    alloc = make_allocator(method, B, lo, hi)
+    for bad in (np.array([np.nan, 0.0]), np.array([np.inf, 0.0]), np.array([-np.inf, 1.0])):
+        with pytest.raises(ValueError, match="nu_d must be finite"):
+            alloc(bad)
+    with pytest.raises(ValueError, match="beyond"):
+        alloc(np.array([1e300, 0.0]))
+    res = alloc(np.array([1e6, 0.5]))  # a large demand is fine: finite, inside the box
+    assert np.all(np.isfinite(res.u)) and np.all(res.u >= lo) and np.all(res.u <= hi)
+    if method in ("wls", "osqp"):  # attainable through the unbounded actuator
+        assert res.vce <= 1e-6 * 1e6
+
+
 def test_osqp_setup_failure_is_a_value_error() -> None:
     p = quadrotor()
     with pytest.raises(ValueError, match="OSQP could not set up"):

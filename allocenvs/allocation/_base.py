@@ -38,6 +38,9 @@ SUCCESS_STATUSES = frozenset({OPTIMAL, SATURATED})
 #: method is accurate there (floating point loses the attainable part), and a
 #: physical control loop never asks for them unless it has already failed.
 DEMAND_RANGE_LIMIT = 1e9
+#: With unbounded actuators the attainable range is infinite; demands beyond
+#: this magnitude are still rejected (squares of them overflow in every method).
+DEMAND_ABS_LIMIT = 1e100
 
 
 @dataclass(frozen=True, slots=True)
@@ -238,7 +241,8 @@ class Allocator(abc.ABC):
         reach = np.maximum(np.abs(self.u_min), np.abs(self.u_max))
         with np.errstate(invalid="ignore"):  # 0 * inf: an unused unbounded actuator
             span = np.where(self.B != 0.0, np.abs(self.B) * reach, 0.0).sum(axis=1)
-        self._demand_limit = DEMAND_RANGE_LIMIT * (1.0 + float(np.max(span)))
+        limit = DEMAND_RANGE_LIMIT * (1.0 + float(np.max(span)))
+        self._demand_limit = min(limit, DEMAND_ABS_LIMIT)
 
     # ----------------------------------------------------------------- lifecycle
     def __call__(self, nu_d: ArrayLike) -> AllocationResult:
@@ -300,14 +304,15 @@ class Allocator(abc.ABC):
                 f"nu_d has shape {arr.shape}, expected ({self.n},) "
                 f"to match B of shape {self.B.shape}"
             )
-        size = max_abs(arr)
+        size = max_abs(arr)  # inf if an entry is not finite
         if size > self._demand_limit:
-            if not np.all(np.isfinite(arr)):
+            if not math.isfinite(size):
                 raise ValueError(f"nu_d must be finite, got {arr}")
             raise ValueError(
                 f"nu_d has an entry of magnitude {size:.3g}, beyond {self._demand_limit:.3g} "
-                f"({DEMAND_RANGE_LIMIT:g} times the attainable range): no allocator is accurate "
-                "there; the demand is out of any physical scale"
+                f"({DEMAND_RANGE_LIMIT:g} times the attainable range, at most "
+                f"{DEMAND_ABS_LIMIT:g}): no allocator is accurate there; the demand is out "
+                "of any physical scale"
             )
         return arr
 
