@@ -146,6 +146,47 @@ def test_wls_weights_and_preferred_control_against_bvls() -> None:
                 np.testing.assert_allclose(u, ref, atol=1e-7 * (1 + np.abs(ref).max()))
 
 
+def test_wls_and_osqp_with_unbounded_actuators_against_bvls() -> None:
+    """Infinite bounds on some actuators: still the optimum BVLS finds."""
+    rng = np.random.default_rng(22)
+    cases = [  # a case where an infinite bound once froze the working set
+        (np.array([[0.0, -2.5, 0.5], [-0.5, 1.0, 0.5]]), np.array([-1.0, -1, -np.inf]),
+         np.array([1.0, 1, np.inf]), np.array([-13.0, -6.0]))
+    ]  # fmt: skip
+    for _ in range(40):
+        n, m = int(rng.integers(1, 5)), int(rng.integers(2, 7))
+        lo, hi = -rng.uniform(0.2, 1, m), rng.uniform(0.2, 1, m)
+        free = rng.random(m) < 0.4
+        lo[free & (rng.random(m) < 0.7)] = -np.inf
+        hi[free & (rng.random(m) < 0.7)] = np.inf
+        cases.append((rng.normal(size=(n, m)), lo, hi, rng.normal(size=n) * 5))
+    for B, lo, hi, nu_d in cases:
+        gamma = 1e3
+        A = np.vstack([np.sqrt(gamma) * B, np.eye(B.shape[1])])
+        b = np.concatenate([np.sqrt(gamma) * nu_d, np.zeros(B.shape[1])])
+        ref = lsq_linear(A, b, bounds=(lo, hi), method="bvls", tol=1e-15).x
+        cost_ref = float(np.sum((A @ ref - b) ** 2))
+        for method, tol in (("wls", 1e-9), ("osqp", 2e-5)):
+            u = make_allocator(method, B, lo, hi, gamma=gamma)(nu_d).u
+            assert np.all(u >= lo) and np.all(u <= hi)
+            cost = float(np.sum((A @ u - b) ** 2))
+            assert cost - cost_ref <= tol * (cost_ref + 1e-9 * float(b @ b)), (method, u, ref)
+
+
+def test_osqp_is_not_fooled_by_a_spurious_infeasibility_certificate() -> None:
+    """Badly scaled B (1e4 x the span): OSQP's default detection called it infeasible."""
+    B = np.array([[1e4, -2e4]])
+    lo, hi = -np.ones(2), np.ones(2)
+    nu_d = np.array([1e5])
+    gamma = 1e6
+    A = np.vstack([np.sqrt(gamma) * B, np.eye(2)])
+    b = np.concatenate([np.sqrt(gamma) * nu_d, np.zeros(2)])
+    ref = lsq_linear(A, b, bounds=(lo, hi), method="bvls", tol=1e-15).x
+    res = make_allocator("osqp", B, lo, hi, gamma=gamma)(nu_d)
+    assert res.status == "optimal"
+    np.testing.assert_allclose(res.u, ref, atol=1e-6)
+
+
 def test_wls_kkt_conditions() -> None:
     """Projected gradient of the stacked problem vanishes at the WLS answer (no solver needed)."""
     rng = np.random.default_rng(5)
@@ -254,6 +295,50 @@ def test_dca_quadrotor_negative_inverse_gives_zero_and_de_one() -> None:
     assert np.all(res.u == 0.0)
     assert res.de == pytest.approx(1.0)
     assert not res.success
+
+
+def _highs_scale_range(B: np.ndarray, lo: np.ndarray, hi: np.ndarray, nu_d: np.ndarray):
+    """HiGHS' smallest and largest ``a >= 0`` with ``B u = a nu_d``, ``lo <= u <= hi``."""
+    m = B.shape[1]
+    A_eq = np.hstack([B, -nu_d[:, None]])
+    out = []
+    for sign in (1.0, -1.0):
+        res = linprog(
+            np.r_[np.zeros(m), sign], A_eq=A_eq, b_eq=np.zeros(B.shape[0]),
+            bounds=[*zip(lo, hi, strict=True), (0.0, 1e4)], method="highs",
+        )  # fmt: skip
+        if res.status == 2:  # no scale at all, 0 included: nu_d's ray misses the set
+            return None
+        assert res.status == 0
+        out.append(float(res.x[-1]))
+    return out[0], out[1]
+
+
+def test_dca_meets_attainable_demands_when_zero_is_outside_the_box() -> None:
+    """u / a leaves the box when 0 does; HiGHS says which scales are attainable."""
+    rng = np.random.default_rng(21)
+    checked = 0
+    for _ in range(60):
+        n, m = int(rng.integers(1, 4)), int(rng.integers(3, 7))
+        B = rng.normal(size=(n, m))
+        lo, hi = -rng.uniform(0.2, 1, m), rng.uniform(0.2, 1, m)
+        stuck = rng.integers(m)  # an actuator failed away from 0
+        lo[stuck] = hi[stuck] = rng.choice([-1, 1]) * rng.uniform(0.1, 0.5)
+        alloc = make_allocator("dca", B, lo, hi)
+        for nu_d in (B @ rng.uniform(lo, hi), rng.normal(size=n)):
+            scales = _highs_scale_range(B, lo, hi, nu_d)
+            res = alloc(nu_d)
+            if scales is None or scales[1] < 1e-6:
+                assert res.status == "no_scale"
+                continue
+            a_lo, a_hi = scales
+            assert np.all(res.u >= lo) and np.all(res.u <= hi)
+            assert res.status == "optimal" and res.de < 1e-7
+            target = min(max(1.0, a_lo), a_hi)  # the attainable scale nearest 1
+            tol = 1e-7 * (1 + np.abs(nu_d).max())
+            np.testing.assert_allclose(res.nu, target * nu_d, atol=tol)
+            checked += 1
+    assert checked > 50
 
 
 def test_dca_zero_demand() -> None:

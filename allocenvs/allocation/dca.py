@@ -7,7 +7,10 @@ Finds the largest scale ``a`` of the demand that the actuators can produce,
 
 and returns ``u / a`` when ``a > 1`` (the demand is attainable and met
 exactly), otherwise ``u`` (the demand is scaled onto the boundary of the
-attainable set, keeping its direction).  This replaces eq. (2.41), whose scale
+attainable set, keeping its direction).  ``u / a`` stays in the box only if 0
+does; when it does not (an actuator failed away from 0, or ``u_min > 0``) a
+second LP bounds the scale to ``a <= 1`` instead, and if the attainable
+scales all exceed 1 a third takes the smallest of them.  This replaces eq. (2.41), whose scale
 ``||nu_d|| / ||nu||`` is inverted (SPEC I-07), by the LP of QCAT's
 ``dir_alloc``; ``a_max = 1e4`` as there.
 
@@ -87,6 +90,7 @@ class DCA(Allocator):
         self._c = np.zeros(m + 1)
         self._c[m] = -1.0
         self._b = np.zeros(self.n)
+        self._zero_in_box = bool(np.all(self.u_min <= 0.0) and np.all(self.u_max >= 0.0))
 
     def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
         self._prepare()
@@ -117,5 +121,32 @@ class DCA(Allocator):
         self.scale = a
         u = x[:m] * self._s
         if a > 1.0:
-            u = u / a
+            if self._zero_in_box:
+                u = u / a
+            else:
+                u, more = self._attain(nu_d, norm)
+                it += more
         return u, OPTIMAL, it
+
+    def _attain(self, nu_d: FloatArray, norm: float) -> tuple[FloatArray, int]:
+        """``u`` with ``B u = a nu_d``, ``a`` as close to 1 as attainable (0 outside the box).
+
+        Then ``u / a`` may leave the box, so the scale is bounded instead: first
+        ``a <= 1`` (maximised: the demand itself, if attainable), and if that is
+        infeasible (the attainable scales start above 1, e.g. an actuator stuck
+        away from 0) the smallest attainable ``a``.  The direction is kept.
+        """
+        m = self.m
+        hi, c = self._hi.copy(), self._c.copy()
+        hi[m] = norm
+        x, code, it = _simplex.lp_with_artificials(self._A, self._b, c, self._lo, hi, self.max_iter)
+        if code == _simplex.INFEASIBLE:
+            c[m] = 1.0
+            hi[m] = self.a_max * norm
+            x, code, more = _simplex.lp_with_artificials(
+                self._A, self._b, c, self._lo, hi, self.max_iter
+            )
+            it += more
+        if code != _simplex.OPTIMAL:  # cannot happen for a > 1 attainable; stay safe
+            return self._zero(), it
+        return x[:m] * self._s, it

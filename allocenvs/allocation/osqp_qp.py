@@ -34,8 +34,10 @@ nearly flat two answers of the same cost may differ.  Solution polishing,
 which would make it exact when the active set is identified, is off by
 default because OSQP 1.x prints a line to stdout on every polished solve with
 no active bound, whatever ``verbose`` says (osqp/osqp issue #785);
-``polish=True`` turns it on.  Any OSQP status other than solved is reported
-as ``"max_iter"``.
+``polish=True`` turns it on.  An iteration or time limit is reported as
+``"max_iter"`` (with the last iterate, clipped to the box); OSQP's
+infeasibility detection is set to 1e-12 because the problem is always
+feasible, and any other status gives the safe fallback with ``"failed"``.
 """
 
 from __future__ import annotations
@@ -61,6 +63,8 @@ from ._base import (
 __all__ = ["OSQPAllocator"]
 
 _SOLVED = ("solved", "solved inaccurate")
+#: statuses whose x is still an ADMM iterate (usable, clipped to the box)
+_ITERATE = ("maximum iterations reached", "run time limit reached")
 
 
 class OSQPAllocator(Allocator):
@@ -118,6 +122,11 @@ class OSQPAllocator(Allocator):
             "polishing": bool(polish),
             "warm_starting": self.warm_start,
             "verbose": False,
+            # The QP is always feasible and strictly convex, so any infeasibility
+            # certificate is spurious; at OSQP's default 1e-4 one appeared on badly
+            # scaled problems (B times the span ~1e4) and its x was garbage.
+            "eps_prim_inf": 1e-12,
+            "eps_dual_inf": 1e-12,
         }
         if settings:
             self._settings.update(settings)
@@ -197,7 +206,9 @@ class OSQPAllocator(Allocator):
         info = res.info
         status = OPTIMAL if info.status in _SOLVED else MAX_ITER
         x = res.x
-        if x is None:  # OSQP gave no iterate: the caller's fallback takes over
+        if x is None or not (status == OPTIMAL or info.status in _ITERATE):
+            # no iterate, or a certificate instead of one: the base class falls back
+            # safely (status "failed") and resets the warm start
             return np.full(self.m, np.nan), status, int(info.iter)
         # non-finite entries are caught by the base class, which falls back safely
         return x[: self.m] * self._s, status, int(info.iter)

@@ -24,6 +24,13 @@ all multipliers are non-negative the iterate is optimal (KKT).  Because the
 problem is strictly convex (``Wu`` nonsingular) the optimum is unique, so the
 warm start from the previous solution and working set (Härkegård; the
 dissertation's "last optimal solution") changes only the iteration count.
+The limit is floating point: the multiplier test cannot see a control term
+below the rounding of the error term, about ``1e-12`` of it.  When
+``gamma ||Wv B||^2 (u span)^2`` exceeds ``||Wu||^2 (u span)^2`` by ~1e12 or more
+(e.g. gamma = 1e6 with ``B`` times the actuator span ~1e4 and ``Wu = 1/span``),
+the error term is still minimised exactly, but how the actuators it leaves
+free share the load may differ between a warm and a cold start.  Scale the
+actuators (or lower gamma) so both terms are visible.
 Termination is finite; ``max_iter`` bounds it, and on the limit the last
 iterate (always feasible) is returned with status ``"max_iter"``.
 """
@@ -104,18 +111,18 @@ def wls_active_set(
             s += A[i, j] * u[j]
         d[i] -= s
 
-    # scale for the multiplier test (lambda has the units of A^T b)
-    amax = 0.0
-    for i in range(r):
-        for j in range(m):
-            amax = max(amax, abs(A[i, j]))
+    # Scale of the multiplier test.  lambda_j = W_j A_j^T d carries the rounding
+    # of d = b - A u, about eps (|b| + sum_k |A_k| |u_k|) per entry, times |A_j|:
+    # the tolerance is 1e-12 of that, from the current iterate (so infinite
+    # bounds do not make it infinite) and per column (so a large sqrt(gamma) Wv B
+    # block does not swamp the Wu rows' multipliers of other actuators).
+    acol = np.zeros(m)
+    for j in range(m):
+        for i in range(r):
+            acol[j] = max(acol[j], abs(A[i, j]))
     bmax = 0.0
     for i in range(r):
         bmax = max(bmax, abs(b[i]))
-    umax_abs = 0.0
-    for j in range(m):
-        umax_abs = max(umax_abs, abs(u_min[j]), abs(u_max[j]))
-    lam_tol = 1e-12 * max(1e-300, amax * (bmax + amax * umax_abs * m))
 
     free = np.empty(m, dtype=np.int64)
     p = np.zeros(m)
@@ -150,6 +157,9 @@ def wls_active_set(
                     s += A[i, j] * p[j]
                 d[i] -= s
             # multipliers of the bounds in the working set
+            scale = bmax
+            for j in range(m):
+                scale += acol[j] * abs(u[j])
             lam_min = 0.0
             i_min = -1
             for j in range(m):
@@ -159,10 +169,10 @@ def wls_active_set(
                 for i in range(r):
                     g += A[i, j] * d[i]
                 lam = W[j] * g
-                if lam < lam_min:
+                if lam < -1e-12 * max(1e-300, acol[j] * scale) and lam < lam_min:
                     lam_min = lam
                     i_min = j
-            if i_min < 0 or lam_min >= -lam_tol:
+            if i_min < 0:
                 return u, W, it, True
             W[i_min] = 0
         else:
@@ -275,8 +285,9 @@ class WLS(Allocator):
         self._A = np.ascontiguousarray(np.vstack([self._Wv_s @ self.B, self.Wu]))
 
     def _cold_start(self) -> tuple[FloatArray, np.ndarray]:
-        mid = 0.5 * (self.u_min + self.u_max)
-        u0 = np.where(np.isfinite(mid), mid, np.clip(self.u_pref, self.u_min, self.u_max))
+        finite = np.isfinite(self.u_min) & np.isfinite(self.u_max)
+        mid = 0.5 * (np.where(finite, self.u_min, 0.0) + np.where(finite, self.u_max, 0.0))
+        u0 = np.where(finite, mid, np.clip(self.u_pref, self.u_min, self.u_max))
         return u0, np.zeros(self.m, dtype=np.int64)
 
     def reset(self) -> None:
