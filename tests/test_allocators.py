@@ -187,6 +187,32 @@ def test_osqp_is_not_fooled_by_a_spurious_infeasibility_certificate() -> None:
     np.testing.assert_allclose(res.u, ref, atol=1e-6)
 
 
+@pytest.mark.parametrize(("k_B", "k_u"), [(1e-4, 1.0), (1.0, 1e-4), (1e4, 1.0), (1e3, 1e3)])
+def test_qp_methods_do_not_depend_on_units(k_B: float, k_u: float) -> None:
+    """B -> k_B B, u -> k_u u, nu -> k_B k_u nu, Wu -> Wu / k_u, gamma -> gamma / (k_B k_u)^2
+    is the same QP in other units: the answer is k_u times BVLS' unit-scale one."""
+    rng = np.random.default_rng(24)
+    k = k_B * k_u
+    for _ in range(15):
+        n, m = int(rng.integers(1, 5)), int(rng.integers(2, 8))
+        B = rng.normal(size=(n, m))
+        lo, hi = -rng.uniform(0.2, 1, m), rng.uniform(0.2, 1, m)
+        Wu = rng.uniform(0.5, 2, m)
+        gamma = 10 ** rng.uniform(0, 4)
+        nu_d = B @ rng.uniform(lo, hi) * rng.choice([0.5, 1.0, 3.0])
+        A = np.vstack([np.sqrt(gamma) * B, np.diag(Wu)])
+        b = np.concatenate([np.sqrt(gamma) * nu_d, np.zeros(m)])
+        ref = lsq_linear(A, b, bounds=(lo, hi), method="bvls", tol=1e-15).x
+        cost_ref = float(np.sum((A @ ref - b) ** 2))
+        for method, tol in (("wls", 1e-9), ("pdip", 1e-7), ("osqp", 2e-5)):
+            alloc = make_allocator(
+                method, B * k_B, lo * k_u, hi * k_u, gamma=gamma / k**2, Wu=Wu / k_u
+            )
+            u = alloc(nu_d * k).u / k_u
+            cost = float(np.sum((A @ u - b) ** 2))
+            assert cost - cost_ref <= tol * (cost_ref + 1e-9 * float(b @ b)), (method, k_B, k_u)
+
+
 def test_wls_kkt_conditions() -> None:
     """Projected gradient of the stacked problem vanishes at the WLS answer (no solver needed)."""
     rng = np.random.default_rng(5)
@@ -262,6 +288,44 @@ def test_dca_matches_lp_scale_and_keeps_direction(problem: Problem) -> None:
             assert np.all(res.u == np.clip(0.0, problem.u_min, problem.u_max))
         if interior and problem.name != "rank_deficient":
             assert res.status == "optimal"  # 0 inside the box: some positive scale exists
+
+
+@pytest.mark.parametrize(
+    ("k_B", "k_u"), [(1e-4, 1.0), (1.0, 1e-4), (1e-6, 1e-6), (1e4, 1.0), (1e3, 1e3)]
+)
+def test_lp_methods_do_not_depend_on_units(k_B: float, k_u: float) -> None:
+    """A change of units (B -> k_B B, u -> k_u u, nu -> k_B k_u nu) changes no LP answer.
+
+    The oracle is HiGHS on the unit-scale problem; ours runs in the new units.
+    """
+    rng = np.random.default_rng(23)
+    for _ in range(15):
+        n, m = int(rng.integers(1, 5)), int(rng.integers(2, 8))
+        B = rng.normal(size=(n, m))
+        if rng.random() < 0.3 and n > 1:
+            B[-1] = B[0] * rng.normal()  # rank-deficient
+        lo, hi = -rng.uniform(0.2, 1, m), rng.uniform(0.2, 1, m)
+        Wv = rng.uniform(0.5, 3, n)
+        nu_d = B @ rng.uniform(lo, hi) * rng.choice([0.5, 1.0, 3.0])
+        unit = Problem("unit", B, lo, hi, {})
+        k = k_B * k_u
+        Bk, lok, hik, nuk = B * k_B, lo * k_u, hi * k_u, nu_d * k
+        res = make_allocator("simplex", Bk, lok, hik, Wv=Wv)(nuk)
+        obj = float(Wv @ np.abs(Bk @ res.u - nuk)) / k
+        ref = _highs_l1(unit, nu_d, Wv)
+        assert obj == pytest.approx(ref, abs=1e-8 * (1 + float(np.abs(nu_d).sum())))
+        dca = make_allocator("dca", Bk, lok, hik)
+        res = dca(nuk)
+        a_ref = _highs_dca_scale(unit, nu_d)
+        assert dca.scale == pytest.approx(a_ref, rel=1e-7, abs=1e-9)
+        if a_ref > 1e-9:
+            np.testing.assert_allclose(
+                res.nu / k, min(a_ref, 1.0) * nu_d, atol=1e-8 * (1 + np.abs(nu_d).max())
+            )
+        res = make_allocator("linf", Bk, lok, hik, Wv=Wv)(nuk)
+        assert float(Wv @ np.abs(Bk @ res.u - nuk)) / k == pytest.approx(
+            ref, abs=1e-8 * (1 + float(np.abs(nu_d).sum()))
+        )
 
 
 def test_dca_closed_form_for_square_b() -> None:

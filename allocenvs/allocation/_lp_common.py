@@ -1,4 +1,10 @@
-"""Shared set-up of the LP-based allocators: column scaling and status mapping."""
+"""Shared set-up of the LP-based allocators: column and row scaling, status mapping.
+
+The simplex tolerances are absolute, so the callers scale the LP to O(1) data:
+columns by the actuator range (scaled bounds in [-1, 1]) and rows of ``B S`` by
+their largest entry (so ``Wv |B| span`` of 1e-12 or 1e12 solves like 1).
+Neither changes the solution, only the numbers the pivots see.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +18,12 @@ def column_scale(u_min: FloatArray, u_max: FloatArray) -> FloatArray:
     """Per-actuator scale ``max(|u_min|, |u_max|)`` so that scaled bounds lie in [-1, 1]."""
     s = np.maximum(np.abs(u_min), np.abs(u_max))
     return np.where(s > 0.0, s, 1.0)
+
+
+def row_scale(BS: FloatArray) -> FloatArray:
+    """Per-row scale ``max_j |BS_ij|`` (1 for a zero row) of the column-scaled ``B S``."""
+    r = np.max(np.abs(BS), axis=1) if BS.shape[1] else np.ones(BS.shape[0])
+    return np.where(r > 0.0, r, 1.0)
 
 
 def status_name(code: int) -> str:

@@ -21,7 +21,8 @@ dissertation (projected into the box if 0 lies outside it) with status
 
 The LP is solved by the two-phase bounded simplex method of
 :mod:`allocenvs.allocation._simplex`, with actuators scaled by
-``max(|u_min|, |u_max|)`` and the demand by its norm.  For an overactuated
+``max(|u_min|, |u_max|)``, the rows of ``B`` by their largest entry after
+that, and the demand by its norm.  For an overactuated
 ``B`` the ``u`` that achieves the optimal scale is not unique; the method
 returns the vertex it reaches, deterministically (no secondary objective, as
 in the dissertation).  The last scale is available as :attr:`DCA.scale`.
@@ -37,7 +38,7 @@ from numpy.typing import ArrayLike
 
 from . import _simplex
 from ._base import NO_SCALE, OPTIMAL, Allocator, FloatArray, positive_int, positive_scalar
-from ._lp_common import column_scale, status_name
+from ._lp_common import column_scale, row_scale, status_name
 
 __all__ = ["DCA"]
 
@@ -84,7 +85,9 @@ class DCA(Allocator):
         m = self.m
         self._s = column_scale(self.u_min, self.u_max)
         self._A = np.zeros((self.n, m + 1))
-        self._A[:, :m] = self.B * self._s
+        BS = self.B * self._s
+        self._rho = row_scale(BS)  # B u = a nu_d row by row over rho: same solutions
+        self._A[:, :m] = BS / self._rho[:, None]
         self._lo = np.concatenate([self.u_min / self._s, [0.0]])
         self._hi = np.concatenate([self.u_max / self._s, [0.0]])
         self._c = np.zeros(m + 1)
@@ -100,12 +103,13 @@ class DCA(Allocator):
 
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
         m = self.m
-        norm = math.sqrt(float(nu_d @ nu_d))
-        if norm < _ZERO:
+        d = nu_d / self._rho  # in units of the attainable range (rows of B S)
+        norm = math.sqrt(float(d @ d))
+        if norm < _ZERO:  # no direction to keep: the demand is zero on this scale
             self.scale = 1.0
             return self._zero(), OPTIMAL, 0
-        # column of the scaled demand a' = a ||nu_d||, so that a' is O(|B u|)
-        self._A[:, m] = -nu_d / norm
+        # column of the (row-scaled) demand, a' = a ||d||, so that a' is O(|B u|)
+        self._A[:, m] = -d / norm
         self._hi[m] = self.a_max * norm
         x, code, it = _simplex.lp_with_artificials(
             self._A, self._b, self._c, self._lo, self._hi, self.max_iter

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike
 
 from . import _simplex
 from ._base import OPTIMAL, Allocator, FloatArray, positive_int, preferred_control, weight_vector
-from ._lp_common import column_scale, status_name
+from ._lp_common import column_scale, row_scale, status_name
 from .simplex import Simplex
 
 __all__ = ["LInf"]
@@ -82,7 +82,10 @@ class LInf(Allocator):
         r = n + 2 * m + 1
         A = np.zeros((r, N))
         ie, it, isp, ism, isE = m, m + 2 * n, m + 2 * n + 1, m + 2 * n + 1 + m, N - 1
-        A[:n, :m] = self.B * s
+        BS = self.B * s
+        rho = row_scale(BS)  # as in stage 1: rows of B S by their largest entry,
+        self._rho = rho  # with e' = e / rho, so the l1 budget weighs Wv rho
+        A[:n, :m] = BS / rho[:, None]
         A[:n, ie : ie + n] = np.eye(n)
         A[:n, ie + n : ie + 2 * n] = -np.eye(n)
         ws = self.Wu * s
@@ -92,8 +95,10 @@ class LInf(Allocator):
         A[n + m : n + 2 * m, :m] = -np.diag(ws)
         A[n + m : n + 2 * m, it] = -1.0
         A[n + m : n + 2 * m, ism : ism + m] = np.eye(m)
-        A[-1, ie : ie + n] = self.Wv
-        A[-1, ie + n : ie + 2 * n] = self.Wv
+        wr = self.Wv * rho
+        self._wmax = float(np.max(wr))  # the budget row is divided by it too
+        A[-1, ie : ie + n] = wr / self._wmax
+        A[-1, ie + n : ie + 2 * n] = wr / self._wmax
         A[-1, isE] = 1.0
         self._A = A
         self._lo = np.zeros(N)
@@ -115,11 +120,11 @@ class LInf(Allocator):
             return first.u, first.status, first.iterations
         e_star = float(self.Wv @ np.abs(nu_d - first.nu))
         b = self._b.copy()
-        b[: self.n] = nu_d
+        b[: self.n] = nu_d / self._rho
         # slack for rounding only: relative to the attainable range, not to e_star
         # (a far-out demand has a huge e_star, and a slack relative to it would let
         # stage 2 trade away l1 optimality)
-        b[-1] = e_star * (1.0 + 1e-14) + 1e-12 * self._span
+        b[-1] = (e_star * (1.0 + 1e-14) + 1e-12 * self._span) / self._wmax
         x, code, it = _simplex.lp_with_artificials(
             self._A, b, self._c, self._lo, self._hi, self.max_iter
         )

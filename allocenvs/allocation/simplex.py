@@ -14,8 +14,9 @@ error slack has the size n of the virtual control, not m)
 which is eq. (2.28) with ``w = e+ + e-``.  It has a feasible basis from the
 start (the error slacks), so a single phase of the bounded-variable primal
 simplex method (:mod:`allocenvs.allocation._simplex`) solves it.  Actuators are
-scaled by ``max(|u_min|, |u_max|)`` inside, so the pivot tolerances do not
-depend on their units (``u = Omega^2`` of a quadrotor ranges up to 5e4).
+scaled by ``max(|u_min|, |u_max|)`` inside and the rows of ``B`` by their
+largest entry after that, so the pivot tolerances do not depend on the units
+of either (``u = Omega^2`` of a quadrotor ranges up to 5e4).
 
 There is no secondary objective (the dissertation: it "does not satisfy any
 secondary control objective"): when ``nu_d`` is attainable every ``u`` with
@@ -33,7 +34,7 @@ from numpy.typing import ArrayLike
 
 from . import _simplex
 from ._base import Allocator, FloatArray, positive_int, weight_vector
-from ._lp_common import column_scale, status_name
+from ._lp_common import column_scale, row_scale, status_name
 
 __all__ = ["Simplex"]
 
@@ -71,11 +72,17 @@ class Simplex(Allocator):
     def _prepare(self) -> None:
         n, m = self.n, self.m
         self._s = column_scale(self.u_min, self.u_max)
+        BS = self.B * self._s
+        # rows scaled too: e' = e / rho, so the l1 cost weight becomes Wv rho
+        # (normalised; neither scaling changes the minimiser)
+        self._rho = row_scale(BS)
         eye = np.eye(n)
-        self._A = np.ascontiguousarray(np.hstack([self.B * self._s, eye, -eye]))
+        self._A = np.ascontiguousarray(np.hstack([BS / self._rho[:, None], eye, -eye]))
         self._lo = np.concatenate([self.u_min / self._s, np.zeros(2 * n)])
         self._hi = np.concatenate([self.u_max / self._s, np.full(2 * n, np.inf)])
-        self._c = np.concatenate([np.zeros(m), self.Wv, self.Wv])
+        w = self.Wv * self._rho
+        w = w / np.max(w)
+        self._c = np.concatenate([np.zeros(m), w, w])
         x0, up = _simplex._start_point(self._lo, self._hi)
         self._x0, self._up0 = x0, up
         self._nu0 = self._A[:, :m] @ x0[:m]
@@ -85,9 +92,10 @@ class Simplex(Allocator):
 
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
         n, m = self.n, self.m
-        res = nu_d - self._nu0
+        b = nu_d / self._rho
+        res = b - self._nu0
         basis = np.where(res >= 0.0, m + np.arange(n), m + n + np.arange(n))
         x, code, it = _simplex.lp_from_basis(
-            self._A, nu_d, self._c, self._lo, self._hi, self._x0, basis, self._up0, self.max_iter
+            self._A, b, self._c, self._lo, self._hi, self._x0, basis, self._up0, self.max_iter
         )
         return x[:m] * self._s, status_name(code), it
