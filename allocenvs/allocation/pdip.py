@@ -30,7 +30,13 @@ over: to the cost (with the reference cost ``f_ref = ||nu_0||^2 + sum h x_max^2
 (1 + y_0^2)`` for problems whose optimum is 0) and to the gradient scale
 ``g_scale`` (the largest entry of the QP's linear and quadratic terms), which
 bounds the error in ``y`` by about ``tol`` when a far-out demand makes the cost
-a huge constant.  So it does not depend on the actuators' or the demand's units.  There is no
+a huge constant.  So it does not depend on the actuators' or the demand's units
+(a change of units that keeps the problem, ``gamma`` and ``Wu`` included, keeps
+the answer).  What it cannot resolve is a control term below ~1e-9 of the error
+term's curvature (``gamma ||Wv B||^2`` against ``||Wu||^2`` in box units, e.g.
+gamma = 1e6 with ``B`` times the span ~1e3): the error is minimised, but the
+split among redundant actuators is then only approximate, and the normal
+equations' conditioning stops a tighter ``tol`` from helping.  There is no
 warm start: every call starts at the centre, so the answer never depends on
 the history.  Actuators with collapsed bounds (``u_min = u_max``) are removed
 from the problem and held at their bound.
