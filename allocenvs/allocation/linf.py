@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike
 
 from . import _simplex
 from ._base import OPTIMAL, Allocator, FloatArray, positive_int, preferred_control, weight_vector
-from ._lp_common import column_scale, row_scale, status_name
+from ._lp_common import column_scale, status_name
 from .simplex import Simplex
 
 __all__ = ["LInf"]
@@ -82,10 +82,10 @@ class LInf(Allocator):
         r = n + 2 * m + 1
         A = np.zeros((r, N))
         ie, it, isp, ism, isE = m, m + 2 * n, m + 2 * n + 1, m + 2 * n + 1 + m, N - 1
-        BS = self.B * s
-        rho = row_scale(BS)  # as in stage 1: rows of B S by their largest entry,
-        self._rho = rho  # with e' = e / rho, so the l1 budget weighs Wv rho
-        A[:n, :m] = BS / rho[:, None]
+        # stage 1's row scale (rows of B S by their largest entry), with e' = e / rho,
+        # so the l1 budget weighs Wv rho
+        rho = self._rho = self._stage1._rho
+        A[:n, :m] = self.B * s / rho[:, None]
         A[:n, ie : ie + n] = np.eye(n)
         A[:n, ie + n : ie + 2 * n] = -np.eye(n)
         ws = self.Wu * s
