@@ -460,7 +460,7 @@ def test_bad_state_or_input_raises_value_error_naming_it(
     bad_u[0] = np.inf
     with pytest.raises(ValueError, match=r"^u must be finite"):
         call(good_x, bad_u, *args)
-    with pytest.raises(ValueError, match=r"^u must be a vector"):
+    with pytest.raises(ValueError, match=r"^u must be an array of real numbers"):
         call(good_x, ["a"] * n_u, *args)
     if function == "step":
         with pytest.raises(ValueError, match=r"^dt must be"):

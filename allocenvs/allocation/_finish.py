@@ -9,12 +9,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ..core.jit import njit_cached
 
 ZERO_NORM = 1e-12  # SPEC §1.3: a norm below this counts as zero
 
 
-@njit(cache=True)
+@njit_cached
 def vce_de(nu_d: np.ndarray, nu: np.ndarray) -> tuple[float, float]:
     """VCE (eq. 2.56) and DE (eq. 2.57) with the zero cases of SPEC §1.3."""
     n = nu_d.shape[0]
@@ -37,7 +38,7 @@ def vce_de(nu_d: np.ndarray, nu: np.ndarray) -> tuple[float, float]:
     return vce, math.sqrt(d2)
 
 
-@njit(cache=True)
+@njit_cached
 def all_finite(x: np.ndarray) -> bool:
     """True when every entry of the 1-D array ``x`` is finite."""
     for i in range(x.shape[0]):
@@ -46,7 +47,7 @@ def all_finite(x: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit_cached
 def max_abs(x: np.ndarray) -> float:
     """``max |x_i|`` of a 1-D array, or ``inf`` if an entry is not finite."""
     out = 0.0
@@ -58,7 +59,7 @@ def max_abs(x: np.ndarray) -> float:
     return out
 
 
-@njit(cache=True)
+@njit_cached
 def finish(
     B: np.ndarray, u: np.ndarray, u_min: np.ndarray, u_max: np.ndarray, nu_d: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, float, float, bool, bool]:

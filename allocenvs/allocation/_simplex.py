@@ -27,7 +27,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ..core.jit import njit_cached
 
 REFACTOR = 16
 DUAL_TOL = 1e-10
@@ -41,7 +42,7 @@ SINGULAR = 3
 INFEASIBLE = 4
 
 
-@njit(cache=True)
+@njit_cached
 def _invert(M: np.ndarray) -> tuple[np.ndarray, bool]:
     """Gauss-Jordan inverse with partial pivoting; ``ok`` is False if singular."""
     r = M.shape[0]
@@ -74,7 +75,7 @@ def _invert(M: np.ndarray) -> tuple[np.ndarray, bool]:
     return inv, True
 
 
-@njit(cache=True)
+@njit_cached
 def _refactor(
     A: np.ndarray, b: np.ndarray, x: np.ndarray, basis: np.ndarray, is_basic: np.ndarray
 ) -> tuple[np.ndarray, bool]:
@@ -100,7 +101,7 @@ def _refactor(
     return Binv, True
 
 
-@njit(cache=True)
+@njit_cached
 def _primal(
     A: np.ndarray,
     b: np.ndarray,
@@ -224,7 +225,7 @@ def _primal(
     return ITERATION_LIMIT, max_iter
 
 
-@njit(cache=True)
+@njit_cached
 def _start_point(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Nonbasic start: each variable at its bound nearest zero."""
     N = lo.shape[0]
@@ -239,7 +240,7 @@ def _start_point(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return x, at_upper
 
 
-@njit(cache=True)
+@njit_cached
 def lp_from_basis(
     A: np.ndarray,
     b: np.ndarray,
@@ -269,7 +270,7 @@ def lp_from_basis(
     return x, status, it
 
 
-@njit(cache=True)
+@njit_cached
 def lp_with_artificials(
     A: np.ndarray, b: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iter: int
 ) -> tuple[np.ndarray, int, int]:

@@ -47,9 +47,10 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike
 
+from ..core.jit import njit_cached
+from ..core.linalg import cholesky_solve
 from ._base import (
     MAX_ITER,
     OPTIMAL,
@@ -61,12 +62,11 @@ from ._base import (
     weight_matrix,
     weight_vector,
 )
-from ._linalg import cholesky_solve
 
 __all__ = ["PDIP", "pdip_box_qp"]
 
 
-@njit(cache=True)
+@njit_cached
 def _max_step(v: np.ndarray, dv: np.ndarray, alpha: float) -> float:
     for i in range(v.shape[0]):
         if dv[i] < 0.0:
@@ -74,7 +74,7 @@ def _max_step(v: np.ndarray, dv: np.ndarray, alpha: float) -> float:
     return alpha
 
 
-@njit(cache=True)
+@njit_cached
 def pdip_box_qp(
     Bs: np.ndarray, nu0: np.ndarray, hd2: np.ndarray, x0: np.ndarray, tol: float, max_iter: int
 ) -> tuple[np.ndarray, int, bool]:

@@ -39,6 +39,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core.spatial import grasp_matrix, skew
 from ._base import FloatArray, positive_int
 from .pseudo_inverse import PseudoInverse
 
@@ -52,32 +53,6 @@ __all__ = [
     "skew",
     "virtual_centre_offset",
 ]
-
-
-def skew(r: ArrayLike) -> FloatArray:
-    """The cross-product matrix ``r^`` with ``r^ v = r x v``."""
-    x, y, z = np.asarray(r, dtype=np.float64)
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-
-
-def grasp_matrix(r: ArrayLike, R_c: ArrayLike | None = None) -> FloatArray:
-    """Grasp matrix ``G = [G_1 ... G_N]``, ``G_i = [[I, 0], [(R_c r_i)^, I]]`` (eq. 4.15).
-
-    ``r`` has shape ``(N, 3)``: object centre to contact point ``i``, in the
-    object frame; ``R_c`` rotates the object frame to the world (default I).
-    """
-    r = np.atleast_2d(np.asarray(r, dtype=np.float64))
-    if r.ndim != 2 or r.shape[1] != 3:
-        raise ValueError(f"r must have shape (N, 3), got {r.shape}")
-    R = np.eye(3) if R_c is None else np.asarray(R_c, dtype=np.float64)
-    if R.shape != (3, 3):
-        raise ValueError(f"R_c must have shape (3, 3), got {R.shape}")
-    blocks = []
-    for ri in r:
-        Gi = np.eye(6)
-        Gi[3:, :3] = skew(R @ ri)
-        blocks.append(Gi)
-    return np.hstack(blocks)
 
 
 def _check_shares(shares: ArrayLike, count: int) -> FloatArray:

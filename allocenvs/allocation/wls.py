@@ -41,9 +41,10 @@ import math
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike
 
+from ..core.jit import njit_cached
+from ..core.linalg import lstsq_columns
 from ._base import (
     MAX_ITER,
     OPTIMAL,
@@ -55,12 +56,11 @@ from ._base import (
     weight_matrix,
 )
 from ._finish import finish
-from ._linalg import lstsq_columns
 
 __all__ = ["WLS", "wls_active_set"]
 
 
-@njit(cache=True)
+@njit_cached
 def wls_active_set(
     A: np.ndarray,
     Wv_s: np.ndarray,
@@ -208,7 +208,7 @@ def wls_active_set(
     return u, W, max_iter, False
 
 
-@njit(cache=True)
+@njit_cached
 def _wls_finished(
     B: np.ndarray,
     A: np.ndarray,

@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ..core.jit import njit_cached
 
 
-@njit(cache=True)
+@njit_cached
 def saturate(u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     """``(clip(u, lo, hi), mask of entries at a limit, all entries finite)``.
 
@@ -30,7 +31,7 @@ def saturate(u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray,
     return out, at, finite
 
 
-@njit(cache=True)
+@njit_cached
 def all_finite32(x: np.ndarray) -> bool:
     """True when every entry of the float32 vector ``x`` is finite."""
     for i in range(x.shape[0]):

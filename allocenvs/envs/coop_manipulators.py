@@ -21,12 +21,15 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 import scipy.linalg
 from gymnasium import spaces
-from numba import njit
 from numpy.typing import NDArray
 
-from ..allocation.sla import grasp_matrix, share_weights
-from ..plants import _so3, ur5
+from ..allocation.sla import share_weights
+from ..core import spatial
+from ..core.jit import njit_cached
+from ..core.linalg import cholesky_solve
+from ..core.spatial import grasp_matrix
 from ..plants import grasped_object as obj_plant
+from ..plants import ur5
 from ._base import FloatArray, RobotEnv
 
 __all__ = [
@@ -152,7 +155,7 @@ class CoopControlParams:
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit_cached
 def _control_step(
     q: np.ndarray,
     qd: np.ndarray,
@@ -195,12 +198,12 @@ def _control_step(
         p, R, J, jdqd = ur5.arm_kinematics(q_ref[k], qd_ref[k], arms[k])
         e = np.empty(6)
         e[:3] = p_r[k] - p
-        e[3:] = _so3.log_so3(R_r[k] @ R.T)
+        e[3:] = spatial.log_so3(R_r[k] @ R.T)
         rhs = a_r[k] + K_DV * (v_r[k] - J @ qd_ref[k]) + K_PV * e - jdqd
         A = J.T @ J
         for i in range(6):
             A[i, i] += lam * lam
-        qdd_ref[k] = ur5._cholesky_solve(A, J.T @ rhs)
+        qdd_ref[k] = cholesky_solve(A, J.T @ rhs)
 
     tau = np.zeros((n_arms, 6))
     n_clipped = 0
@@ -689,7 +692,7 @@ class CoopManipulatorsEnv(RobotEnv):
         g = self.p_c + self._r @ self.R_c.T
         self._stretch = np.linalg.norm(self._p_e - g, axis=1)
         self._G = grasp_matrix(self._r, self.R_c)
-        self._rot_c = _so3.log_so3(np.ascontiguousarray(self.R_c))
+        self._rot_c = spatial.log_so3(np.ascontiguousarray(self.R_c))
         h = self.h_f.ravel()
         G = self._G
         self._h_int = h - G.T @ np.linalg.solve(G @ G.T, G @ h)
@@ -718,7 +721,7 @@ class CoopManipulatorsEnv(RobotEnv):
         p_r = p_d + self.e_imp[:, :3]
         R_r = np.empty((2, 3, 3))
         for k in range(2):
-            R_r[k] = _so3.exp_so3(np.ascontiguousarray(self.e_imp[k, 3:])) @ self._R_ci[k]
+            R_r[k] = spatial.exp_so3(np.ascontiguousarray(self.e_imp[k, 3:])) @ self._R_ci[k]
         v_r = tw_d + self.ed_imp
         a_r = acc_d + edd
         self._p_r = p_r

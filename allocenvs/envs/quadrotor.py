@@ -8,10 +8,10 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 from gymnasium import spaces
-from numba import njit
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
+from ..core.jit import njit_cached
 from ..plants import quadrotor as plant
 from ._base import FloatArray, RobotEnv
 
@@ -78,7 +78,7 @@ def _zoh(k: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
     return phi, gam
 
 
-@njit(cache=True)
+@njit_cached
 def _filter(
     phi: np.ndarray, gam: np.ndarray, k: np.ndarray, r: np.ndarray, x: np.ndarray, out: np.ndarray
 ) -> None:
@@ -120,7 +120,7 @@ def reference_sequence(
     return out
 
 
-@njit(cache=True)
+@njit_cached
 def _observe(s: np.ndarray, row: np.ndarray, buf: np.ndarray) -> float:
     """Fill ``buf[:32]`` from the state and the reference row; return the squared 3-D error."""
     for i in range(16):

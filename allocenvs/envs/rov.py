@@ -7,9 +7,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
-from numba import njit
 from numpy.typing import NDArray
 
+from ..core.jit import njit_cached
 from ..plants import rov as plant
 from ._base import FloatArray, RobotEnv
 from .reference import ReferenceModel
@@ -41,13 +41,13 @@ N_OBS = 24
 _PRESET_OF_FRAME = {"body": "physical", "inertial_literal": "thesis"}
 
 
-@njit(cache=True)
+@njit_cached
 def _wrap(a: float) -> float:
     """Angle in (-pi, pi]."""
     return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
 
 
-@njit(cache=True)
+@njit_cached
 def _refresh(
     x: np.ndarray,
     inertial: bool,
@@ -90,7 +90,7 @@ def _refresh(
     obs[20] = _wrap(obs[20])
 
 
-@njit(cache=True)
+@njit_cached
 def _advance_filter(xin: np.ndarray, phi: np.ndarray, gam: np.ndarray, r: np.ndarray) -> None:
     """``xin <- Phi xin + Gam r`` per DoF (the exact ZOH step of :class:`ReferenceModel`)."""
     for i in range(xin.shape[0]):

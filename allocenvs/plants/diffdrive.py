@@ -31,12 +31,12 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import finite as _finite
-from ._validate import positive as _positive
-from ._validate import vector as _vector
+from ..core.checks import finite as _finite
+from ..core.checks import positive as _positive
+from ..core.checks import vector as _vector
+from ..core.jit import njit_cached
 
 __all__ = [
     "DiffDriveParams",
@@ -248,7 +248,7 @@ def odometry(
     return np.array([x + d * math.cos(heading), y + d * math.sin(heading), psi + dpsi])
 
 
-@njit(cache=True)
+@njit_cached
 def _step_unchecked(x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray) -> np.ndarray:
     """Exact-arc step; ``p = DiffDriveParams.as_array()``.  No argument checks."""
     r_d = p[0]

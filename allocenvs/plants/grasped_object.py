@@ -47,11 +47,15 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from . import _so3
-from .ur5 import _cholesky_solve, arm_terms
+from ..core import spatial
+from ..core.checks import array as _array
+from ..core.checks import rotation as _rot
+from ..core.jit import njit_cached
+from ..core.linalg import cholesky_solve
+from ..core.spatial import grasp_matrix, skew, so3_exp, so3_log
+from .ur5 import arm_terms
 
 FloatArray = NDArray[np.float64]
 
@@ -129,7 +133,7 @@ class ObjectParams:
                 "ObjectParams needs mass > 0, edge > 0, gravity >= 0, got "
                 f"mass={self.mass}, edge={self.edge}, gravity={self.gravity}"
             )
-        inertia = _finite_array("ObjectParams.inertia", self.inertia, (3, 3))
+        inertia = _array("ObjectParams.inertia", self.inertia, (3, 3))
         if np.abs(inertia - inertia.T).max() > 1e-12 or np.linalg.eigvalsh(inertia)[0] <= 0.0:
             raise ValueError(
                 f"ObjectParams.inertia must be symmetric positive definite, got {inertia.tolist()}"
@@ -137,8 +141,8 @@ class ObjectParams:
         r = np.array(self.r, dtype=np.float64)
         if r.ndim != 2 or r.shape[1] != 3 or r.shape[0] < 1:
             raise ValueError(f"ObjectParams.r has shape {r.shape}, expected (N, 3)")
-        r = _finite_array("ObjectParams.r", r, r.shape)
-        R_ci = _finite_array("ObjectParams.R_ci", self.R_ci, (r.shape[0], 3, 3))
+        r = _array("ObjectParams.r", r, r.shape)
+        R_ci = _array("ObjectParams.R_ci", self.R_ci, (r.shape[0], 3, 3))
         for i, R in enumerate(R_ci):
             if np.abs(R.T @ R - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0.0:
                 raise ValueError(f"ObjectParams.R_ci[{i}] must be a rotation, got {R.tolist()}")
@@ -195,43 +199,6 @@ def _to_tuple(arr: FloatArray) -> Any:
     return tuple(_to_tuple(row) for row in arr)
 
 
-def _finite_array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> FloatArray:
-    arr = np.array(value, dtype=np.float64)
-    if arr.shape != shape:
-        raise ValueError(f"{name} has shape {arr.shape}, expected {shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    return arr
-
-
-def _rotation(name: str, value: ArrayLike) -> FloatArray:
-    R = _finite_array(name, value, (3, 3))
-    err = np.abs(R.T @ R - np.eye(3)).max()
-    if err > 1e-6 or np.linalg.det(R) < 0.0:
-        raise ValueError(f"{name} must be a rotation matrix (|R^T R - I| = {err:.3g})")
-    return R
-
-
-# ---------------------------------------------------------------------------
-# SO(3)
-# ---------------------------------------------------------------------------
-
-
-def skew(w: ArrayLike) -> FloatArray:
-    """The cross-product matrix ``w^`` (3 x 3) with ``w^ v = w x v``."""
-    return np.asarray(_so3.skew(_finite_array("w", w, (3,))), dtype=np.float64)
-
-
-def so3_exp(w: ArrayLike) -> FloatArray:
-    """Rotation matrix ``exp(w^)``: rotation by ``|w|`` rad about ``w`` (Rodrigues)."""
-    return np.asarray(_so3.exp_so3(_finite_array("w", w, (3,))), dtype=np.float64)
-
-
-def so3_log(R: ArrayLike) -> FloatArray:
-    """Rotation vector ``w`` (3,), ``|w| <= pi``, with ``exp(w^) = R``."""
-    return np.asarray(_so3.log_so3(_rotation("R", R)), dtype=np.float64)
-
-
 # ---------------------------------------------------------------------------
 # Grasp geometry and contact
 # ---------------------------------------------------------------------------
@@ -243,32 +210,13 @@ def _check_object(params: object) -> ObjectParams:
     return params
 
 
-def grasp_matrix(r: ArrayLike, R_c: ArrayLike | None = None) -> FloatArray:
-    """Grasp matrix ``G = [G_1 ... G_N]`` (6 x 6N), ``G_i = [[I, 0], [(R_c r_i)^, I]]`` (eq. 4.15).
-
-    ``G h`` is the net wrench about the object centre of the contact wrenches
-    ``h = [f_1; n_1; ...; f_N; n_N]`` (world frame).  ``r`` (N, 3): object centre
-    to contact ``i`` in the object frame; ``R_c`` object to world (default I).
-    """
-    r_arr = np.asarray(r, dtype=np.float64)
-    if r_arr.ndim != 2 or r_arr.shape[1] != 3 or r_arr.shape[0] < 1:
-        raise ValueError(f"r has shape {r_arr.shape}, expected (N, 3)")
-    r_arr = _finite_array("r", r_arr, r_arr.shape)
-    R = np.eye(3) if R_c is None else _rotation("R_c", R_c)
-    G = np.zeros((6, 6 * r_arr.shape[0]))
-    for i, ri in enumerate(r_arr):
-        G[:, 6 * i : 6 * i + 6] = np.eye(6)
-        G[3:, 6 * i : 6 * i + 3] = skew(R @ ri)
-    return G
-
-
 def grasp_frames(
     p_c: ArrayLike, R_c: ArrayLike, params: ObjectParams
 ) -> tuple[FloatArray, FloatArray]:
     """World positions ``g_i = p_c + R_c r_i`` (N, 3) and rotations ``R_c R_ci`` (N, 3, 3)."""
     params = _check_object(params)
-    p = _finite_array("p_c", p_c, (3,))
-    R = _rotation("R_c", R_c)
+    p = _array("p_c", p_c, (3,))
+    R = _rot("R_c", R_c)
     r = np.array(params.r)
     return p + r @ R.T, np.einsum("ij,njk->nik", R, np.array(params.R_ci))
 
@@ -294,14 +242,14 @@ def contact_wrench(
     cp = ContactParams() if params is None else params
     if not isinstance(cp, ContactParams):
         raise TypeError(f"params must be a ContactParams, got {type(cp).__name__}")
-    pe = _finite_array("p_e", p_e, (3,))
-    Re = _rotation("R_e", R_e)
-    te = _finite_array("twist_e", twist_e, (6,))
-    pc = _finite_array("p_c", p_c, (3,))
-    Rc = _rotation("R_c", R_c)
-    tc = _finite_array("twist_c", twist_c, (6,))
-    ri = _finite_array("r", r, (3,))
-    Rci = _rotation("R_ci", R_ci)
+    pe = _array("p_e", p_e, (3,))
+    Re = _rot("R_e", R_e)
+    te = _array("twist_e", twist_e, (6,))
+    pc = _array("p_c", p_c, (3,))
+    Rc = _rot("R_c", R_c)
+    tc = _array("twist_c", twist_c, (6,))
+    ri = _array("r", r, (3,))
+    Rci = _rot("R_ci", R_ci)
 
     rw = Rc @ ri
     g = pc + rw
@@ -318,7 +266,7 @@ def contact_wrench(
 
 
 def _check_wrenches(h_f: ArrayLike, count: int) -> FloatArray:
-    return _finite_array("h_f", h_f, (count, 6))
+    return _array("h_f", h_f, (count, 6))
 
 
 def object_dynamics(
@@ -330,8 +278,8 @@ def object_dynamics(
     ``i`` (rows in the order of ``params.r``).  See the module docstring.
     """
     params = _check_object(params)
-    R = _rotation("R_c", R_c)
-    tw = _finite_array("twist_c", twist_c, (6,))
+    R = _rot("R_c", R_c)
+    tw = _array("twist_c", twist_c, (6,))
     h = _check_wrenches(h_f, params.n_contacts)
     net = grasp_matrix(params.r, R) @ h.ravel()
     w = tw[3:]
@@ -356,7 +304,7 @@ def object_step(
     """
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt must be finite and > 0, got {dt!r}")
-    p = _finite_array("p_c", p_c, (3,))
+    p = _array("p_c", p_c, (3,))
     acc = object_dynamics(R_c, twist_c, h_f, params)
     tw = np.asarray(twist_c, dtype=np.float64) + dt * acc
     R = so3_exp(tw[3:] * dt) @ np.asarray(R_c, dtype=np.float64)
@@ -396,7 +344,7 @@ def pack_contact(params: ContactParams) -> FloatArray:
     )
 
 
-@njit(cache=True)
+@njit_cached
 def contact_kernel(
     p_e: np.ndarray,
     R_e: np.ndarray,
@@ -416,7 +364,7 @@ def contact_kernel(
     g_dot = twist_c[:3] + np.cross(w_c, rw)
     f = C[0] * (p_e - p_c - rw) + C[1] * (twist_e[:3] - g_dot)
     R_g = R_c @ R_ci
-    n = C[2] * _so3.log_so3(R_e @ R_g.T) + C[3] * (twist_e[3:] - w_c)
+    n = C[2] * spatial.log_so3(R_e @ R_g.T) + C[3] * (twist_e[3:] - w_c)
     clamped = False
     if C[4] != 0.0:
         normal = R_g[:, 2].copy()
@@ -429,7 +377,7 @@ def contact_kernel(
     return h, clamped
 
 
-@njit(cache=True)
+@njit_cached
 def coupled_step(
     q: np.ndarray,
     qd: np.ndarray,
@@ -481,7 +429,7 @@ def coupled_step(
             normal = (R_c @ R_ci)[:, 2].copy()
             DJ[:3] -= np.outer(normal, normal @ DJ[:3])
         A = M + dt * (J.T @ DJ) if implicit_damping else M
-        dqd = _cholesky_solve(A, dt * (tau[k] - h - J.T @ hk))
+        dqd = cholesky_solve(A, dt * (tau[k] - h - J.T @ hk))
         qd_new[k] = qd[k] + dqd
         q_new[k] = q[k] + dt * qd_new[k]
 
@@ -502,5 +450,5 @@ def coupled_step(
     tw_new[2] -= dt * obj[1]
     tw_new[3:] = w + dt * np.linalg.solve(I_w, moment - np.cross(w, I_w @ w))
     p_new = p_c + dt * tw_new[:3]
-    R_new = _so3.exp_so3(dt * tw_new[3:]) @ R_c
+    R_new = spatial.exp_so3(dt * tw_new[3:]) @ R_c
     return q_new, qd_new, p_new, R_new, tw_new, h_f

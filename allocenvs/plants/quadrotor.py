@@ -54,12 +54,12 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import count as _count
-from ._validate import positive as _positive
-from ._validate import vector as _vector
+from ..core.checks import count as _count
+from ..core.checks import positive as _positive
+from ..core.checks import vector as _vector
+from ..core.jit import njit_cached
 
 __all__ = [
     "INERTIA_PHYSICAL",
@@ -399,7 +399,7 @@ def step(
     return _step_unchecked(x, u, _positive("dt", dt), p._packed, _count("n_sub", n_sub))
 
 
-@njit(cache=True)
+@njit_cached
 def _derivative(s: np.ndarray, cmd: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     """Write the state derivative at ``s`` into ``out``; ``cmd`` = K_m sqrt(sat(u))."""
     if p[_P_ROTOR] != 0.0:
@@ -446,7 +446,7 @@ def _derivative(s: np.ndarray, cmd: np.ndarray, p: np.ndarray, out: np.ndarray) 
     out[15] = d4
 
 
-@njit(cache=True)
+@njit_cached
 def _step_unchecked(
     x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray, n_sub: int
 ) -> np.ndarray:

@@ -45,12 +45,12 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import count as _count
-from ._validate import positive as _positive
-from ._validate import vector as _vector
+from ..core.checks import count as _count
+from ..core.checks import positive as _positive
+from ..core.checks import vector as _vector
+from ..core.jit import njit_cached
 
 __all__ = [
     "B_THESIS_EQ_4_4",
@@ -377,7 +377,7 @@ def step(
     return _step_unchecked(x, u, _positive("dt", dt), p._packed, _count("n_sub", n_sub))
 
 
-@njit(cache=True)
+@njit_cached
 def _derivative(s: np.ndarray, tau: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     """Write the state derivative at ``s`` for the wrench ``tau`` into ``out``."""
     m11, m22, m33 = p[0], p[1], p[2]
@@ -400,7 +400,7 @@ def _derivative(s: np.ndarray, tau: np.ndarray, p: np.ndarray, out: np.ndarray) 
     out[5] = (tau[2] - (m22 - m11) * u_s * v_s) / m33
 
 
-@njit(cache=True)
+@njit_cached
 def _step_unchecked(
     x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray, n_sub: int
 ) -> np.ndarray:

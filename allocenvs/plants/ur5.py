@@ -45,8 +45,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
+
+from ..core.checks import vector as _vector
+from ..core.jit import njit_cached
+from ..core.linalg import cholesky_solve
 
 FloatArray = NDArray[np.float64]
 
@@ -202,15 +205,6 @@ def _check_params(params: object) -> UR5Params:
     if not isinstance(params, UR5Params):
         raise TypeError(f"params must be a UR5Params, got {type(params).__name__}")
     return params
-
-
-def _vector(name: str, value: ArrayLike, size: int) -> FloatArray:
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.shape != (size,):
-        raise ValueError(f"{name} has shape {arr.shape}, expected ({size},)")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    return arr
 
 
 # ---------------------------------------------------------------------------
@@ -479,42 +473,42 @@ def pack(params: UR5Params) -> FloatArray:
 Vec3 = tuple[float, float, float]
 
 
-@njit(cache=True, inline="always")
+@njit_cached(inline="always")
 def _cross(a: Vec3, b: Vec3) -> Vec3:
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(cache=True, inline="always")
+@njit_cached(inline="always")
 def _add(a: Vec3, b: Vec3) -> Vec3:
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
-@njit(cache=True, inline="always")
+@njit_cached(inline="always")
 def _sub(a: Vec3, b: Vec3) -> Vec3:
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@njit(cache=True, inline="always")
+@njit_cached(inline="always")
 def _scale(s: float, a: Vec3) -> Vec3:
     return (s * a[0], s * a[1], s * a[2])
 
 
-@njit(cache=True, inline="always")
+@njit_cached(inline="always")
 def _dot(a: Vec3, b: Vec3) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True, inline="always")
+@njit_cached(inline="always")
 def _row(x: np.ndarray, i: int) -> Vec3:
     return (x[i, 0], x[i, 1], x[i, 2])
 
 
-@njit(cache=True, inline="always")
+@njit_cached(inline="always")
 def _zaxis(Rw: np.ndarray, i: int) -> Vec3:
     return (Rw[i, 0, 2], Rw[i, 1, 2], Rw[i, 2, 2])
 
 
-@njit(cache=True, inline="always")
+@njit_cached(inline="always")
 def _matvec(A: np.ndarray, i: int, v: Vec3) -> Vec3:
     return (
         A[i, 0, 0] * v[0] + A[i, 0, 1] * v[1] + A[i, 0, 2] * v[2],
@@ -523,7 +517,7 @@ def _matvec(A: np.ndarray, i: int, v: Vec3) -> Vec3:
     )
 
 
-@njit(cache=True)
+@njit_cached
 def _frames(q: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World rotations (7, 3, 3) and origins (7, 3) of DH frames 0..6."""
     Rw = np.empty((N_JOINTS + 1, 3, 3))
@@ -556,7 +550,7 @@ def _frames(q: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return Rw, ow
 
 
-@njit(cache=True)
+@njit_cached
 def _jacobian_k(Rw: np.ndarray, ow: np.ndarray) -> np.ndarray:
     J = np.empty((6, N_JOINTS))
     pe = _row(ow, N_JOINTS)
@@ -569,7 +563,7 @@ def _jacobian_k(Rw: np.ndarray, ow: np.ndarray) -> np.ndarray:
     return J
 
 
-@njit(cache=True)
+@njit_cached
 def _com_inertia_world(
     Rw: np.ndarray, ow: np.ndarray, P: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -604,7 +598,7 @@ def _com_inertia_world(
     return m, c, Iw
 
 
-@njit(cache=True)
+@njit_cached
 def _newton_euler_world(
     qd: np.ndarray,
     Rw: np.ndarray,
@@ -652,7 +646,7 @@ def _newton_euler_world(
     return h, jdqd
 
 
-@njit(cache=True)
+@njit_cached
 def _crba_world(
     Rw: np.ndarray, ow: np.ndarray, m: np.ndarray, c: np.ndarray, Iw: np.ndarray
 ) -> np.ndarray:
@@ -689,7 +683,7 @@ def _crba_world(
     return M
 
 
-@njit(cache=True)
+@njit_cached
 def arm_terms(
     q: np.ndarray, qd: np.ndarray, P: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -705,7 +699,7 @@ def arm_terms(
     return ow[N_JOINTS].copy(), Rw[N_JOINTS].copy(), _jacobian_k(Rw, ow), M, h
 
 
-@njit(cache=True)
+@njit_cached
 def arm_kinematics(
     q: np.ndarray, qd: np.ndarray, P: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -716,39 +710,9 @@ def arm_kinematics(
     return ow[N_JOINTS].copy(), Rw[N_JOINTS].copy(), _jacobian_k(Rw, ow), jdqd
 
 
-@njit(cache=True)
-def _cholesky_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solve ``A x = b`` for symmetric positive definite ``A`` (small, dense)."""
-    n = b.shape[0]
-    L = np.zeros((n, n))
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        L[j, j] = math.sqrt(s)
-        for i in range(j + 1, n):
-            t = A[i, j]
-            for k in range(j):
-                t -= L[i, k] * L[j, k]
-            L[i, j] = t / L[j, j]
-    y = np.empty(n)
-    for i in range(n):
-        t = b[i]
-        for k in range(i):
-            t -= L[i, k] * y[k]
-        y[i] = t / L[i, i]
-    x = np.empty(n)
-    for i in range(n - 1, -1, -1):
-        t = y[i]
-        for k in range(i + 1, n):
-            t -= L[k, i] * x[k]
-        x[i] = t / L[i, i]
-    return x
-
-
-@njit(cache=True)
+@njit_cached
 def arm_qdd(
     M: np.ndarray, h: np.ndarray, J: np.ndarray, tau: np.ndarray, h_f: np.ndarray
 ) -> np.ndarray:
     """Compiled: ``qdd = M^-1 (tau - h - J^T h_f)`` from the outputs of :func:`arm_terms`."""
-    return _cholesky_solve(M, tau - h - J.T @ h_f)
+    return cholesky_solve(M, tau - h - J.T @ h_f)

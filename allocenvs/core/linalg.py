@@ -11,10 +11,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from .jit import njit_cached
 
 
-@njit(cache=True)
+@njit_cached
 def lstsq_columns(A: np.ndarray, d: np.ndarray, cols: np.ndarray, ncols: int) -> np.ndarray:
     """Least squares ``min ||A[:, cols[:ncols]] p - d||`` by Householder QR.
 
@@ -78,7 +79,7 @@ def lstsq_columns(A: np.ndarray, d: np.ndarray, cols: np.ndarray, ncols: int) ->
     return p
 
 
-@njit(cache=True)
+@njit_cached
 def cholesky_solve(H: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """Solve ``H x = rhs`` for symmetric positive definite ``H`` (copied)."""
     m = H.shape[0]
