@@ -19,8 +19,8 @@ import tempfile
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-import numba
 from numba import njit
+from numba.core import config as _config
 
 __all__ = ["njit_cached"]
 
@@ -33,9 +33,9 @@ def _use_temporary_cache() -> bool:
     """Point numba's cache at a private temporary directory; False if none is writable."""
     global _fallback_done
     if _fallback_done:
-        return bool(numba.config.CACHE_DIR)
+        return bool(getattr(_config, "CACHE_DIR", ""))
     _fallback_done = True
-    if numba.config.CACHE_DIR:  # the user's choice; it failed too
+    if getattr(_config, "CACHE_DIR", ""):  # the user's choice; it failed too
         return False
     uid = os.getuid() if hasattr(os, "getuid") else "user"
     path = os.path.join(tempfile.gettempdir(), f"allocenvs-numba-cache-{uid}")
@@ -45,7 +45,7 @@ def _use_temporary_cache() -> bool:
         probe.close()
     except OSError:
         return False
-    numba.config.CACHE_DIR = path
+    setattr(_config, "CACHE_DIR", path)  # noqa: B010 (numba sets its config dynamically)
     return True
 
 
@@ -57,15 +57,15 @@ def njit_cached(fn: F | None = None, **options: Any) -> Any:
 
     def decorate(f: F) -> F:
         try:
-            return njit(cache=True, **options)(f)  # type: ignore[no-any-return]
+            return njit(cache=True, **options)(f)
         except RuntimeError as exc:
             if "no locator available" not in str(exc):
                 raise
         if _use_temporary_cache():
             try:
-                return njit(cache=True, **options)(f)  # type: ignore[no-any-return]
+                return njit(cache=True, **options)(f)
             except RuntimeError:
                 pass
-        return njit(**options)(f)  # type: ignore[no-any-return]
+        return njit(**options)(f)
 
     return decorate if fn is None else decorate(fn)
