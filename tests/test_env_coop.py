@@ -298,9 +298,11 @@ def test_options_change_the_plant() -> None:
 
 
 def test_sla_shares_reach_the_env_diagnostic() -> None:
-    env = gym.make("allocenvs:CoopManipulators-Alloc-v0", allocator="sla",
-                   allocator_kwargs={"shares": (0.7, 0.3)})  # fmt: skip
-    np.testing.assert_allclose(env.unwrapped.shares, [0.7, 0.3])
-    with pytest.raises(ValueError, match="give them once"):
-        gym.make("allocenvs:CoopManipulators-Alloc-v0", allocator="sla",
-                 allocator_kwargs={"shares": (0.7, 0.3)}, shares=(0.6, 0.4))  # fmt: skip
+    """``internal_moment`` is Delta x f_d with the allocator's own shares (eq. 3.121)."""
+    env = gym.make("allocenvs:CoopManipulators-Alloc-v0", allocator_kwargs={"shares": (0.7, 0.3)})
+    env.reset(seed=0)
+    info = env.step(np.array([0.0, 0.0, 68.67, 0.0, 0.0, 0.0]))[4]
+    R_c = env.unwrapped.R_c
+    delta = R_c @ (0.7 * np.array([-0.1, 0, 0]) + 0.3 * np.array([0.1, 0, 0]))
+    f_d = (env.unwrapped.effectiveness_matrix() @ info["u"])[:3]
+    np.testing.assert_allclose(info["internal_moment"], np.cross(delta, f_d), atol=1e-12)

@@ -1,4 +1,4 @@
-"""The differential-drive task and Aicardi's controller (SPEC §3; T-07, T-08, T-14)."""
+"""The differential-drive task and Aicardi's controller (§3.1, §4.2; eq. 3.15, 3.17, 4.3)."""
 
 from __future__ import annotations
 
@@ -64,7 +64,7 @@ def test_observation_layout_matches_info() -> None:
     theta = math.atan2(yg - y, xg - x)
     assert obs[7] == pytest.approx(theta, abs=1e-6)
     assert obs[6] == pytest.approx(math.remainder(theta - psi, 2 * math.pi), abs=1e-6)
-    # SPEC §3.4: at t = 0, r = 1.25, alpha = -pi/2, theta = 0 -> nu_d = (0, -1.571)
+    # §3.1: at t = 0, r = 1.25, alpha = -pi/2, theta = 0 -> nu_d = (0, -1.571)
     assert obs[5] == pytest.approx(1.25) and obs[6] == pytest.approx(-math.pi / 2)
     nu_d, _ = AicardiController().predict(obs)
     np.testing.assert_allclose(nu_d, [0.0, -math.pi / 2], atol=1e-6)
@@ -105,7 +105,7 @@ THESIS = {
 @pytest.mark.parametrize(("allocator", "trajectory"), sorted(THESIS))
 def test_thesis_tables_are_reproduced(allocator: str, trajectory: int) -> None:
     """T-14: VCE max within 0.15 and VCE avg within 0.05 of the thesis tables."""
-    vce, _, info = _run(allocator, trajectory, allocator_preset="thesis")
+    vce, _, info = _run(allocator, trajectory, preset="thesis")
     vmax, vavg = THESIS[(allocator, trajectory)]
     assert abs(vce.max() - vmax) <= 0.15
     assert abs(vce.mean() - vavg) <= 0.05
@@ -155,7 +155,7 @@ def test_goal_termination_option() -> None:
 def test_bad_constructor_arguments() -> None:
     with pytest.raises(ValueError, match="trajectory"):
         DiffDriveEnv(trajectory=7)
-    with pytest.raises(ValueError, match="dt"):
-        DiffDriveEnv(dt=0.0)
+    with pytest.raises(ValueError, match="control_dt"):
+        DiffDriveEnv(control_dt=0.0)
     with pytest.raises(ValueError, match="render_mode"):
         DiffDriveEnv(render_mode="ascii")

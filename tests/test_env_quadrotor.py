@@ -12,12 +12,29 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from scipy.linalg import expm
 
 import allocenvs  # noqa: F401  (registers the ids)
+from agents.classical import controller_for
 from agents.classical.quadrotor_backstepping import QuadrotorController
-from allocenvs.envs import ReferenceModel
-from allocenvs.envs.quadrotor import OBS_INDEX, OBS_NAMES, QuadrotorEnv, reference_sequence
+from allocenvs.envs.quadrotor import OBS_INDEX, QuadrotorEnv
 from allocenvs.plants import quadrotor as plant
+
+REF = slice(OBS_INDEX["reference"].start, OBS_INDEX["reference_acceleration"].stop)
+
+
+def filtered(r: np.ndarray, k: float, dt: float) -> np.ndarray:
+    """Independent oracle for eq. (3.41)-(3.43) at k1 = k2 = k: exact ZOH, read before each step."""
+    A = np.array([[-2 * k, 1.0, 0.0], [-k * k, 0.0, k * k], [0.0, 0.0, 0.0]])
+    E = expm(A * dt)
+    x = np.zeros((r.shape[1], 2))
+    out = np.empty((r.shape[0], 3 * r.shape[1]))
+    for j, rj in enumerate(r):
+        d1 = -2 * k * x[:, 0] + x[:, 1]
+        out[j] = np.concatenate([x[:, 0], d1, -2 * k * d1 + k * k * (rj - x[:, 0])])
+        x = x @ E[:2, :2].T + np.outer(rj, E[:2, 2])
+    return out
+
 
 STEPS = 10_000  # 10 s at 1 kHz
 TRANSIENT = 2_000  # the first 2 s: the reference model starts at rest, ẍ_d(0) = k^2
@@ -32,9 +49,10 @@ def closed_loop(
     seed: int = 0,
 ) -> dict[str, np.ndarray | bool | int]:
     """Run the controller on the env; return the per-step metrics and how the episode ended."""
-    env = gym.make("allocenvs:Quadrotor-Alloc-v0", allocator=allocator, allocator_preset=preset,
-                   demand_bounds=None, trajectory=trajectory, params=params)  # fmt: skip
-    ctrl = QuadrotorController(params=params)
+    env = gym.make("allocenvs:Quadrotor-Alloc-v0", allocator=allocator, preset=preset,
+                   demand_bounds=None, trajectory=trajectory, params=params,
+                   terminate_on_divergence=True)  # fmt: skip
+    ctrl = controller_for(env)
     obs, _ = env.reset(seed=seed)
     vce, de, err, zero = [], [], [], 0
     terminated = False
@@ -74,12 +92,12 @@ def test_unbounded_actuators_track_every_trajectory(trajectory: int) -> None:
 
 
 def test_lp_tracks_trajectory_1_with_the_real_limits() -> None:
-    """SPEC §5.8: the LP is robust; rms 0.05 m, well below the 0.1 m of unmanaged saturation.
+    """The LP is robust (§4.4): rms 0.05 m, well below the 0.1 m of unmanaged saturation.
 
     0.07 m: the LP keeps the demanded direction within DE 0.1 while saturated,
     so it tracks at least as well as the unsaturated loop after its transient.
     """
-    run = closed_loop(1, "simplex")
+    run = closed_loop(1, "simplex", preset="thesis")
     assert not run["terminated"]
     assert rms(run["err"]) < 0.07
     assert run["vce"].max() < 2.0  # thesis 7.52 (its average 3.19 is not reached; docstring)
@@ -88,7 +106,7 @@ def test_lp_tracks_trajectory_1_with_the_real_limits() -> None:
 
 def test_dca_returns_the_null_vector_so_de_max_is_one() -> None:
     """u_min = 0 is on the boundary: any negative entry of B^-1 nu_d gives a = 0, u = 0 (§2.1)."""
-    run = closed_loop(1, "dca")
+    run = closed_loop(1, "dca", preset="thesis")
     assert run["u_zero"] > 0
     assert run["de"].max() == pytest.approx(1.0, abs=1e-12)  # Tables 4.15-4.17: DE max = 1
     assert not run["terminated"]  # and it survives (thesis: it does on trajectories 1 and 2)
@@ -96,7 +114,8 @@ def test_dca_returns_the_null_vector_so_de_max_is_one() -> None:
 
 @pytest.mark.parametrize("trajectory", [2, 3])
 def test_unmanaged_saturation_diverges_on_trajectories_2_and_3(trajectory: int) -> None:
-    run = closed_loop(trajectory, "none")
+    """The thesis' finding, on its plant (Table 4.13's inertia, the printed gyroscopic signs)."""
+    run = closed_loop(trajectory, "none", preset="thesis")
     assert run["terminated"] and len(run["err"]) < STEPS
 
 
@@ -160,35 +179,34 @@ def test_reference_is_eq_4_14_through_the_reference_model(trajectory: int, k: fl
     env = QuadrotorEnv(trajectory=trajectory)
     obs, info = env.reset(seed=0)
     assert obs[OBS_INDEX["k_att"]] == info["attitude_filter_bandwidth"] == 10 * k
-    model = ReferenceModel([k] * 4, [k] * 4, env.dt)
+    t = np.arange(300) * env.dt
+    r = np.column_stack([np.cos(2 * np.pi * t / 3), np.sin(np.pi * t / 3), 1 + 0 * t, 0 * t])
+    expected = filtered(r, k, env.dt)
     u = plant.hover_command()
     for j in range(300):
-        t = j * env.dt
-        r = [np.cos(2 * np.pi * t / 3), np.sin(np.pi * t / 3), 1.0, 0.0]
-        d, dd, ddd = model.outputs(r)
-        model.advance(r)
-        row = np.concatenate([d, dd, ddd])
-        np.testing.assert_allclose(obs[16:28], row.astype(np.float32), rtol=1e-6, atol=1e-6)
+        row = expected[j]
+        d = row[:4]
+        np.testing.assert_allclose(obs[REF], row.astype(np.float32), rtol=1e-6, atol=1e-6)
         np.testing.assert_allclose(info["reference"], d, rtol=1e-12, atol=1e-14)
         state = info["state"]
         np.testing.assert_allclose(obs[28:32], (d - state[[0, 1, 2, 5]]), atol=1e-6)
         obs, _, _, _, info = env.step(u)
-    assert len(OBS_NAMES) == env.observation_space.shape[0] == 33
+    assert env.observation_space.shape[0] == 33
 
 
 def test_reference_table_extends_past_the_first_chunk() -> None:
-    """The table is computed in 10 s chunks; the filter state carries over the seam."""
+    """The table is computed in chunks; the filter state carries over the seam."""
     n = 10_050
     t = np.arange(n) * 1e-3
     r = np.column_stack([np.cos(2 * np.pi * t / 3), np.sin(np.pi * t / 3), np.ones(n), 0 * t])
-    expected = reference_sequence(r, 3.0, 1e-3)
-    env = QuadrotorEnv(terminate_on_divergence=False)
+    expected = filtered(r, 3.0, 1e-3)
+    env = QuadrotorEnv(terminate_on_divergence=False, duration=20.0)
     obs, _ = env.reset(seed=0)
     u = np.zeros(4)
     for j in range(n - 1):
         obs = env.step(u)[0]
         if j >= 9_990:
-            np.testing.assert_allclose(obs[16:28], expected[j + 1], rtol=1e-6, atol=1e-6)
+            np.testing.assert_allclose(obs[REF], expected[j + 1], rtol=1e-6, atol=1e-6)
 
 
 def test_random_references_are_seeded_and_tracked() -> None:
@@ -205,16 +223,18 @@ def test_random_references_are_seeded_and_tracked() -> None:
 def test_reward_terms_and_divergence_limits() -> None:
     env = QuadrotorEnv()
     env.reset(seed=0)
-    _, reward, _, _, info = env.step(np.zeros(4))
+    obs, reward, _, _, info = env.step(np.zeros(4))
     terms = info["reward_terms"]
-    assert set(terms) == {"alive", "tracking", "heading"}
-    assert reward == pytest.approx(sum(terms.values()))
-    assert terms["tracking"] == pytest.approx(-env.dt * info["tracking_error"] ** 2)
+    assert set(terms) == {"tracking"}
+    e_psi = obs[OBS_INDEX["error"]][3]
+    expected = env.dt * np.exp(-(info["tracking_error"] ** 2) - 0.1 * e_psi**2)
+    assert reward == pytest.approx(expected) and 0 < reward <= env.dt
     x0 = np.zeros(16)
     x0[4] = 1.6  # pitch past pi/2
     env.reset(seed=0, options={"initial_state": x0})
     assert env.step(np.zeros(4))[2]
     lenient = QuadrotorEnv(terminate_on_divergence=False)
+    assert QuadrotorEnv(preset="thesis").terminate_on_divergence is False
     lenient.reset(seed=0, options={"initial_state": x0})
     assert not lenient.step(np.zeros(4))[2]
     with pytest.raises(TypeError, match="unknown reset options"):

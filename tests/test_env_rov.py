@@ -1,4 +1,4 @@
-"""The ROV LUMA task and its PD + feedforward controller (SPEC §4; eq. 3.44, 4.8)."""
+"""The ROV LUMA task and its PD + feedforward controller (§3.2, §4.3; eq. 3.44, 4.8)."""
 
 from __future__ import annotations
 
@@ -9,30 +9,32 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from agents.classical import controller_for
 from agents.classical.rov_pd import ROVPDController
+from allocenvs.envs import attainable_box
 from allocenvs.envs.rov import OBS_INDEX, TRAJECTORIES, ROVEnv
 from allocenvs.plants import rov as plant
 
-PRESETS = ("physical", "thesis")
+PRESETS = ("default", "thesis")
+PLANT = {"default": "physical", "thesis": "thesis"}
 
 
 def _run(allocator: str, preset: str, trajectory: int, seconds: float = 60.0, **kw: Any):
-    """Closed loop over ``seconds``; per sample: time, position error, psi error, VCE, scale."""
-    dt = float(kw.get("dt", 0.05))
-    steps = round(seconds / dt)
+    """Closed loop over ``seconds``; per step: time, position error, psi error, VCE, scale, sat."""
     env = gym.make("allocenvs:ROV-Alloc-v0", allocator=allocator, demand_bounds=None,
-                   preset=preset, terminate_on_divergence=False, max_episode_steps=steps,
+                   preset=preset, terminate_on_divergence=False, duration=seconds,
                    **kw)  # fmt: skip
-    ctrl = ROVPDController(preset)
-    obs, _ = env.reset(seed=0, options={"trajectory": trajectory})
+    ctrl = controller_for(env)
+    base = env.unwrapped
+    obs, _ = base.reset(seed=0, options={"trajectory": trajectory})
     rows = []
-    for _ in range(steps):
-        nu_d, _ = ctrl.predict(obs)
-        obs, _, terminated, truncated, info = env.step(nu_d)
+    truncated = terminated = False
+    while not (terminated or truncated):
+        nu_d = ctrl.act(obs.astype(np.float64), None)
+        obs, _, terminated, truncated, info = base.step(nu_d)
         scale = float(np.linalg.norm(info["nu"])) / max(float(np.linalg.norm(info["nu_d"])), 1e-12)
-        rows.append((info["time"], info["tracking_error"], info["psi_error"], info["vce"], scale))
-        if terminated or truncated:
-            break
+        rows.append((info["time"], info["tracking_error"], info["psi_error"], info["vce"], scale,
+                     float(np.any(info["saturated"]))))  # fmt: skip
     return np.array(rows)
 
 
@@ -50,11 +52,11 @@ def test_reference_converges_to_the_filtered_circle(trajectory: int) -> None:
     steady chi_d is A_n |H(j0.4)| cos(0.4 (t - dt/2) + arg H(j0.4)); the transient decays as
     exp(-3t), nothing left after 20 s.  Without the half-step delay the error is 2e-2 m.
     """
-    env = ROVEnv(trajectory=trajectory)
+    env = ROVEnv(trajectory=trajectory, control_dt=0.05, physics_dt=0.01)
     _, info = env.reset(seed=0)
     a_n, w, dt = TRAJECTORIES[trajectory], 0.4, env.dt
-    # reference model from rest at 0: chi_d_ddot(0) = k1 k2 r(0) (SPEC §1.3: 18 A_n in x)
-    np.testing.assert_allclose(info["reference_ddot"], [18 * a_n, 0.0, 0.5], rtol=1e-12)
+    # reference model from rest at 0: chi_d_ddot(0) = k1 k2 r(0) (18 A_n in x)
+    np.testing.assert_allclose(info["reference_acceleration"], [18 * a_n, 0.0, 0.5], rtol=1e-12)
     H = 18.0 / ((1j * w) ** 2 + 9.0 * (1j * w) + 18.0)
     for k in range(1, 1200):
         *_, info = env.step(np.zeros(4))
@@ -65,14 +67,14 @@ def test_reference_converges_to_the_filtered_circle(trajectory: int) -> None:
         want = np.array([z.real, z.imag])
         np.testing.assert_allclose(info["reference"][:2], want, atol=3e-3)
         # the rate also carries the hold's sawtooth ripple (~k1 k2 A_n w dt^2 / 4 = 2e-3)
-        np.testing.assert_allclose(info["reference_dot"][:2], w * np.array([-z.imag, z.real]),
+        np.testing.assert_allclose(info["reference_rate"][:2], w * np.array([-z.imag, z.real]),
                                    atol=6e-3)  # fmt: skip
-        # chi_d_ddot, read just after r steps (SPEC §1.4), is not the smooth -w^2 chi_d: it
+        # chi_d_ddot, read just after r steps (U-08), is not the smooth -w^2 chi_d: it
         # carries the jump k1 k2 (r_k - r_(k-1)); check it against (3.43) itself
-        want_dd = -9.0 * info["reference_dot"][:2] + 18.0 * (
+        want_dd = -9.0 * info["reference_rate"][:2] + 18.0 * (
             info["reference_input"][:2] - info["reference"][:2]
         )
-        np.testing.assert_allclose(info["reference_ddot"][:2], want_dd, atol=1e-9)
+        np.testing.assert_allclose(info["reference_acceleration"][:2], want_dd, atol=1e-9)
         assert info["reference"][2] == pytest.approx(1.0, abs=1e-3)
     # the poles (6, 3) of Table 4.9: |H(j0.4)| = 18 / |(6 + 0.4j)(3 + 0.4j)|
     assert abs(H) == pytest.approx(0.989032, abs=1e-6)
@@ -86,7 +88,7 @@ def test_observation_layout_matches_info_and_plant(preset: str) -> None:
     for _ in range(30):
         obs, _, _, _, info = env.step(rng.uniform(-10, 16, 4).astype(np.float32))
     x = info["state"]
-    params = plant.ROVParams.preset(preset)
+    params = plant.ROVParams.preset(PLANT[preset])
     eta_dot = plant.pose_rate(x, params)
     o = obs.astype(np.float64)
     np.testing.assert_allclose(o[OBS_INDEX["eta"]][:2], x[:2], rtol=1e-6)
@@ -94,21 +96,22 @@ def test_observation_layout_matches_info_and_plant(preset: str) -> None:
     np.testing.assert_allclose(o[OBS_INDEX["eta_dot"]], eta_dot, rtol=1e-5, atol=1e-7)
     nu_b = plant.rotation_matrix(x[2]).T @ eta_dot
     np.testing.assert_allclose(o[OBS_INDEX["nu_b"]], nu_b, rtol=1e-5, atol=1e-7)
-    if preset == "physical":
+    if preset == "default":
         np.testing.assert_allclose(nu_b, x[3:], atol=1e-12)
-    np.testing.assert_allclose(o[OBS_INDEX["chi_d"]], info["reference"], rtol=1e-6)
-    np.testing.assert_allclose(o[OBS_INDEX["chi_d_dot"]], info["reference_dot"], rtol=1e-6)
-    np.testing.assert_allclose(o[OBS_INDEX["chi_d_ddot"]], info["reference_ddot"], rtol=1e-6)
+    np.testing.assert_allclose(o[OBS_INDEX["reference"]], info["reference"], rtol=1e-6)
+    np.testing.assert_allclose(o[OBS_INDEX["reference_rate"]], info["reference_rate"], rtol=1e-6)
+    np.testing.assert_allclose(
+        o[OBS_INDEX["reference_acceleration"]], info["reference_acceleration"], rtol=1e-6
+    )
     err = info["reference"] - x[:3]
     err[2] = math.remainder(err[2], 2 * math.pi)
     np.testing.assert_allclose(o[OBS_INDEX["error"]], err, rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(o[OBS_INDEX["error_dot"]], info["reference_dot"] - eta_dot,
+    np.testing.assert_allclose(o[OBS_INDEX["error_rate"]], info["reference_rate"] - eta_dot,
                                rtol=1e-5, atol=1e-6)  # fmt: skip
     assert info["tracking_error"] == pytest.approx(math.hypot(*err[:2]))
     assert info["psi_error"] == pytest.approx(err[2])
-    reward_terms = info["reward_terms"]
-    assert reward_terms["position"] == pytest.approx(-env.dt * (err[0] ** 2 + err[1] ** 2))
-    assert reward_terms["heading"] == pytest.approx(-env.dt * err[2] ** 2)
+    expected = env.dt * math.exp(-(err[0] ** 2 + err[1] ** 2) - err[2] ** 2)
+    assert info["reward_terms"]["tracking"] == pytest.approx(expected, rel=1e-5)
 
 
 def test_reset_is_deterministic_and_random_tasks_differ() -> None:
@@ -128,7 +131,7 @@ def test_arguments_are_checked() -> None:
     with pytest.raises(ValueError, match="trajectory"):
         ROVEnv(trajectory=4)
     with pytest.raises(ValueError, match="preset"):
-        ROVEnv(preset="thesis", params=plant.ROVParams())
+        ROVEnv(preset="physical")
     with pytest.raises(TypeError, match="B_variant"):
         ROVEnv(B_variant="thesis_eq_4_4", params=plant.ROVParams())
     env = ROVEnv(preset="thesis", B_variant="thesis_eq_4_4")
@@ -137,12 +140,12 @@ def test_arguments_are_checked() -> None:
 
 
 def test_thesis_allocator_preset_is_table_4_9() -> None:
-    wls = gym.make("allocenvs:ROV-Alloc-v0", allocator="wls", allocator_preset="thesis")
+    wls = gym.make("allocenvs:ROV-Alloc-v0", allocator="wls", preset="thesis")
     alloc = wls.get_wrapper_attr("allocator")
     np.testing.assert_allclose(alloc.Wv, np.diag([10.0, 10.0, 25.0]))
     np.testing.assert_allclose(alloc.Wu, np.eye(4))
     assert alloc.gamma == 1e3
-    pdip = gym.make("allocenvs:ROV-Alloc-v0", allocator="pdip", allocator_preset="thesis")
+    pdip = gym.make("allocenvs:ROV-Alloc-v0", allocator="pdip", preset="thesis")
     alloc = pdip.get_wrapper_attr("allocator")
     assert alloc.gamma == 1e3 and alloc.tol == 1e-4
 
@@ -150,15 +153,15 @@ def test_thesis_allocator_preset_is_table_4_9() -> None:
 # ------------------------------------------------------------ the controller
 @pytest.mark.parametrize("preset", PRESETS)
 def test_output_law_linearises_exactly(preset: str) -> None:
-    """With tau = nu_d the plant's eta_ddot equals nu_bar (SPEC §4.6, I-18).
+    """With tau = nu_d the plant's eta_ddot equals nu_bar (eq. 3.44, I-18).
 
     eta_ddot is taken independently, by differentiating the plant's pose rate along
     its own dynamics (central difference).
     """
-    params = plant.ROVParams.preset(preset)
-    ctrl = ROVPDController(preset)
+    params = plant.ROVParams.preset(PLANT[preset])
+    ctrl = ROVPDController(params)
     B = plant.effectiveness(params)
-    big = plant.ROVParams.preset(preset, thrust_min=-1e9, thrust_max=1e9)
+    big = plant.ROVParams.preset(PLANT[preset], thrust_min=-1e9, thrust_max=1e9)
     rng = np.random.default_rng(1)
     for _ in range(20):
         x = rng.normal(size=6)
@@ -178,12 +181,12 @@ def test_output_law_linearises_exactly(preset: str) -> None:
         np.testing.assert_allclose(eta_ddot, nu_bar, rtol=1e-6, atol=1e-6)
 
 
-def test_sampled_pd_is_unstable_at_the_thesis_period() -> None:
-    """K_D dt > 2: at dt = 0.05 s the held PD demand overshoots, unsaturated it diverges.
+def test_sampled_pd_is_unstable_at_the_thesis_period_and_stable_at_1_ms() -> None:
+    """K_D dt > 2: held at 0.05 s the PD overshoots; run at the physics rate it is stable (D-01).
 
     Independent answer: the sampled double integrator x+ = x + dt v + dt^2/2 a,
     v+ = v + dt a under a = -K_P x - K_D v has spectral radius 2.0 (x, y) and 3.7
-    (psi) at dt = 0.05, and below 1 at dt = 0.01.
+    (psi) at dt = 0.05, and below 1 at dt = 0.001.
     """
 
     def radius(kp: float, kd: float, dt: float) -> float:
@@ -191,77 +194,103 @@ def test_sampled_pd_is_unstable_at_the_thesis_period() -> None:
         return float(max(abs(np.linalg.eigvals(A))))
 
     assert radius(30, 60, 0.05) > 1.9 and radius(30, 95, 0.05) > 3.5
-    assert radius(30, 60, 0.01) < 1 and radius(30, 95, 0.01) < 1
+    assert radius(30, 60, 0.001) < 1 and radius(30, 95, 0.001) < 1
     big = plant.ROVParams.preset("physical", thrust_min=-1e9, thrust_max=1e9)
-    env = gym.make("allocenvs:ROV-Alloc-v0", allocator="none", demand_bounds=None, params=big)
-    ctrl = ROVPDController()
+    env = gym.make("allocenvs:ROV-Alloc-v0", allocator="pinv", demand_bounds=None, params=big,
+                   control_dt=0.05, physics_dt=0.01)  # fmt: skip
+    ctrl = controller_for(env)
     obs, _ = env.reset(seed=0)
     for k in range(100):  # noqa: B007 (k is read after the loop)
         obs, _, terminated, _, _ = env.step(ctrl.predict(obs)[0])
         if terminated:
             break
     assert terminated and k < 60
+    rows = _run("pinv", "default", 1, seconds=5.0, params=big)
+    assert len(rows) == 5000 and rows[:, 1].max() < 0.01  # 1 ms: it tracks
 
 
 @pytest.mark.parametrize("preset", PRESETS)
 @pytest.mark.parametrize("trajectory", [1, 2, 3])
 def test_unbounded_thrusters_track_closely(preset: str, trajectory: int) -> None:
-    """Ideal actuators, dt = 0.01 s (stable sampled loop, see above): near-exact tracking.
+    """Ideal actuators at 1 ms: near-exact tracking.
 
     The feedback linearisation makes the error obey e'' + K_D e' + K_P e = 0 from
-    e(0) = e'(0) = 0, so it stays zero in continuous time.  What is left is the kick the
-    zero-order hold gives at the start, where chi_d_ddot jumps (18 A_n m/s^2 decaying with
-    poles 3 and 6), carried by the slow error pole (s^2 + 60 s + 30: -0.51 s^-1).  Its
-    tail after 5 s is a few mm and after 30 s it is gone.  What remains is the hold of the
-    feedforward: within a step the filter runs with r held, so chi_d has the jerk
+    e(0) = e'(0) = 0, so it stays zero in continuous time.  What is left is the hold of
+    the feedforward: within a step the filter runs with r held, so chi_d has the jerk
     -k1 k2 chi_d_dot that a held chi_d_ddot misses, an acceleration error of
-    k1 k2 |chi_d_dot| dt / 2 at the circle's rate w, so the steady error is
-    k1 k2 A_n w |H(jw)| dt / (2 |K_P - w^2 + j w K_D|) (2.6 mm for A_n = 2.8, dt = 0.01;
-    observed 2.4 mm).  Bounded here by 1.2 times that.
+    k1 k2 |chi_d_dot| dt / 2, so the steady error is about
+    k1 k2 A_n w |H(jw)| dt / (2 |K_P - w^2 + j w K_D|) (0.26 mm for A_n = 2.8, dt = 1 ms),
+    and the start's kick, which the slow error pole (-0.51 1/s) carries for a few seconds.
     """
-    big = plant.ROVParams.preset(preset, thrust_min=-1e9, thrust_max=1e9)
-    rows = _run("none", preset, trajectory, dt=0.01, params=big)
+    big = plant.ROVParams.preset(PLANT[preset], thrust_min=-1e9, thrust_max=1e9)
+    rows = _run("pinv", preset, trajectory, seconds=30.0, params=big)
     t, e, epsi = rows[:, 0], rows[:, 1], rows[:, 2]
-    assert len(t) == 6000
-    w, dt, a_n = 0.4, 0.01, TRAJECTORIES[trajectory]
+    assert len(t) == 30000
+    w, dt, a_n = 0.4, 1e-3, TRAJECTORIES[trajectory]
     H = 18.0 / ((1j * w) ** 2 + 9.0 * (1j * w) + 18.0)
     e_hold = 18.0 * a_n * w * abs(H) * dt / (2 * abs(30.0 - w**2 + 1j * w * 60.0))
-    assert _rms(e[t > 5]) < 5e-3
-    assert _rms(e[t > 30]) < 1.2 * e_hold
+    assert _rms(e[t > 5]) < 1e-3
+    assert _rms(e[t > 20]) < 1.2 * e_hold
     assert _rms(epsi[t > 5]) < 1e-4
 
 
-# ------------------------------------------- real limits, trajectory 1 (physical)
+# ------------------------------------------- real limits, trajectory 1 (thesis plant)
+def test_unallocated_run_on_chi_d1_tracks_but_saturates_where_the_circle_is_unattainable() -> None:
+    """§4.3 says the vehicle tracks chi_d1 without allocation and without saturating.  At 1 ms
+    it tracks (a few cm), but it cannot avoid saturation, for two reasons checked here
+    independently of the simulation:
+
+    * the reference model's start: from rest it demands chi_d_ddot(0) = 18 A_n = 37.8 m/s^2,
+      M chi_d_ddot = 1.7 kN in x, and still more than the attainable f_x after 1 s;
+    * the circle itself: its steady wrench (M A_n w^2 along the radius, no yaw moment) lies
+      outside the attainable set on part of every lap (HiGHS: no u in [-10, 16]^4 with
+      B u = that wrench), e.g. 20 N of -y force needs the four thrusters near -10 N, where
+      the moment cannot be balanced.
+    """
+    from scipy.optimize import linprog
+
+    env = ROVEnv(preset="thesis")
+    B, (lo_u, hi_u) = env.effectiveness_matrix(), env.actuator_limits
+    _, hi = attainable_box(B, lo_u, hi_u)
+    m = np.array([46.0, 61.0])
+    start = m * np.abs(env.reset(seed=0)[1]["reference_acceleration"][:2])
+    assert start[0] * np.exp(-3.0) > hi[0]  # (the feedforward decays no faster than e^-3t)
+    theta = np.linspace(0, 2 * np.pi, 72, endpoint=False)
+    a = TRAJECTORIES[1] * 0.4**2
+    unattainable = 0
+    for th in theta:
+        wrench = np.array([-m[0] * a * np.cos(th), -m[1] * a * np.sin(th), 0.0])
+        res = linprog(np.zeros(4), A_eq=B, b_eq=wrench, bounds=list(zip(lo_u, hi_u, strict=True)))
+        unattainable += res.status == 2
+    assert 0.1 < unattainable / theta.size < 0.9
+    rows = _run("pinv", "thesis", 1, seconds=40.0)
+    t, e, sat = rows[:, 0], rows[:, 1], rows[:, 5]
+    assert sat[t < 1].mean() == 1.0
+    assert 0.1 < sat[t > 20].mean() < 0.9
+    assert _rms(e[t > 20]) < 0.05
+
+
 @pytest.mark.parametrize("allocator", ["wls", "simplex", "pdip"])
 def test_allocators_track_chi_d1_with_real_limits(allocator: str) -> None:
-    """The allocators the thesis reports tracking chi_d1 do, with the physical preset.
+    """The allocators the thesis reports tracking chi_d1 do, on the thesis plant at 1 ms.
 
-    Not to millimetres: at dt = 0.05 the PD is held in a saturation limit cycle (test
-    above) and the circle needs more than the thrusters give at 15-19 % of its phases
-    (SPEC §4.3), so after 5 s the error is 0.26-0.36 m, against ~A_n = 2.1 m for a vehicle
-    that does not follow (the DCA below).  Bound: A_n/4 (about twice the worst observed)
-    for the position; 0.4 rad for the heading of WLS (0.12) and PDIP (0.25).  The LP
-    trades the heading for x and y (rms 1.2 rad), as the thesis describes ("psi, which
-    registers intense deviation periodically"), so its heading is not bounded here.
+    Where the circle is unattainable (test above) each gives up something else: WLS, with
+    the yaw weighted most (eq. 4.9), the position a little; the LP, which weighs every axis
+    alike, the heading.  Bounds: 5 cm of position, 0.1 rad of heading, after 20 s.
     """
-    rows = _run(allocator, "physical", 1, allocator_preset="thesis")
+    rows = _run(allocator, "thesis", 1, seconds=40.0)
     t, e, epsi = rows[:, 0], rows[:, 1], rows[:, 2]
-    assert len(t) == 1200
-    assert _rms(e[t > 5]) < TRAJECTORIES[1] / 4
-    if allocator != "simplex":
-        assert _rms(epsi[t > 5]) < 0.4
+    assert _rms(e[t > 20]) < 0.05
+    assert _rms(epsi[t > 20]) < 0.1
 
 
-def test_dca_loses_chi_d1_by_lagging() -> None:
-    """The DCA does not track chi_d1 here (thesis: it does); the ROVEnv docstring says why.
-
-    After the saturated start the demand is ~300 times the attainable set and the DCA
-    keeps its direction, so the achieved wrench is nu_d scaled by a ~ 0.004: a PD with
-    gains a K_P, a K_D, whose natural frequency sqrt(a K_P) ~ 0.33 rad/s is below the
-    circle's 0.4 rad/s.  The vehicle circles ~85 deg behind the reference, the error
-    stays ~A_n and keeps the demand large.
+def test_dca_keeps_the_direction_and_lags_chi_d1() -> None:
+    """The DCA scales the whole demand down to what is attainable, so while the start's demand
+    is far out of reach every axis gets the same small fraction of its PD: it is the slowest
+    to converge (thesis: it tracks chi_d1 smoothly).  Compared with WLS on the same run.
     """
-    rows = _run("dca", "physical", 1, allocator_preset="thesis")
-    t, e, scale = rows[:, 0], rows[:, 1], rows[:, 4]
-    assert _rms(e[t > 30]) > TRAJECTORIES[1]
-    assert np.median(scale[t > 30]) < 0.01
+    dca = _run("dca", "thesis", 1, seconds=30.0)
+    wls = _run("wls", "thesis", 1, seconds=30.0)
+    t = dca[:, 0]
+    assert _rms(dca[t > 10, 1]) > 5 * _rms(wls[t > 10, 1])
+    assert np.median(dca[t > 10, 4]) < 0.5  # the demand stays mostly out of reach

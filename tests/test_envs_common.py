@@ -1,8 +1,9 @@
-"""Every registered id, raw and with every allocator: checkers, determinism, the info contract."""
+"""Every registered id x allocator x preset: checkers, determinism, the info contract, rendering."""
 
 from __future__ import annotations
 
 import importlib
+import pickle
 import subprocess
 import sys
 import warnings
@@ -14,18 +15,13 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import allocenvs
 from allocenvs.allocation import ALLOCATORS
-from allocenvs.envs import ENV_IDS, AllocationWrapper, RobotEnv
+from allocenvs.envs import ENV_IDS, RECOMMENDED_ALLOCATORS, AllocationWrapper, RobotEnv
 
-ALLOC_KEYS = {"nu_d", "u", "nu", "vce", "de", "saturated", "alloc_status", "alloc_iterations"}
-
-
+ALLOC_KEYS = {"nu_d", "u_cmd", "u", "nu", "vce", "de", "saturated", "alloc_status",
+              "alloc_iterations", "reward_terms", "time", "state", "reference",
+              "reference_rate", "reference_acceleration", "tracking_error"}  # fmt: skip
 IDS = list(ENV_IDS)
-
-
-def test_every_registered_id_has_its_env_class() -> None:
-    for path, _ in ENV_IDS.values():
-        module, name = path.split(":")
-        assert issubclass(getattr(importlib.import_module(module), name), RobotEnv)
+PRESETS = ("default", "thesis")
 
 
 def _methods(env_id: str) -> list[str]:
@@ -34,99 +30,155 @@ def _methods(env_id: str) -> list[str]:
     return [m for m in sorted(ALLOCATORS) if m != "sla"]
 
 
-CASES = [(i, None) for i in IDS] + [(i, m) for i in IDS for m in _methods(i)]
-CASE_IDS = [f"{i}-{m or 'raw'}" for i, m in CASES]
+CASES = [(i, None, p) for i in IDS for p in PRESETS] + [
+    (i, m, p) for i in IDS for m in _methods(i) for p in PRESETS
+]
+CASE_IDS = [f"{i}-{m or 'raw'}-{p}" for i, m, p in CASES]
 
 
-def make(env_id: str, allocator: str | None, **kw):
+def make(env_id: str, allocator: str | None = "recommended", **kw):
+    if allocator == "recommended":
+        return gym.make(f"allocenvs:{env_id}", **kw)
     return gym.make(f"allocenvs:{env_id}", allocator=allocator, **kw)
 
 
-def test_import_registers_the_issue_ids() -> None:
+def test_every_id_has_its_class_and_recommended_allocator() -> None:
     assert allocenvs.__version__
-    for env_id in ("DiffDrive-Alloc-v0", "ROV-Alloc-v0", "Quadrotor-Alloc-v0",
-                   "CoopManipulators-Alloc-v0"):  # fmt: skip
+    for env_id, path in ENV_IDS.items():
         assert env_id in gym.registry
+        module, name = path.split(":")
+        cls = getattr(importlib.import_module(module), name)
+        assert issubclass(cls, RobotEnv)
+        assert cls.RECOMMENDED_ALLOCATOR == RECOMMENDED_ALLOCATORS[env_id]
+        assert set(cls.PRESETS) == set(PRESETS)
+        # OBS_INDEX covers the observation exactly, without overlaps
+        covered = np.zeros(cls.OBS_INDEX[max(cls.OBS_INDEX, key=lambda k: cls.OBS_INDEX[k].stop)]
+                           .stop, dtype=int)  # fmt: skip
+        for sl in cls.OBS_INDEX.values():
+            covered[sl] += 1
+        assert np.all(covered == 1), env_id
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_make_allocates_by_default_and_none_is_the_raw_plant(env_id: str) -> None:
+    env = make(env_id)
+    base = env.unwrapped
+    assert env.spec.kwargs["allocator"] == RECOMMENDED_ALLOCATORS[env_id]
+    assert base.allocator is not None and base.allocator.name == RECOMMENDED_ALLOCATORS[env_id]
+    assert env.get_wrapper_attr("allocator") is base.allocator
+    n_v, n_u = base.effectiveness_matrix().shape
+    assert env.action_space.shape == (n_v,)  # the virtual control nu_d
+    raw = make(env_id, None)
+    assert raw.unwrapped.allocator is None
+    assert raw.action_space.shape == (n_u,)  # the actuator command u
+    lo, hi = raw.unwrapped.actuator_limits
+    np.testing.assert_array_equal(raw.action_space.low, lo.astype(np.float32))
+    np.testing.assert_array_equal(raw.action_space.high, hi.astype(np.float32))
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_spec_and_async_vector_envs_recreate_the_same_env(env_id: str) -> None:
+    env = make(env_id, preset="thesis")
+    again = gym.make(env.spec)
+    assert again.unwrapped.preset == "thesis"
+    a = env.reset(seed=3)[0]
+    b = again.reset(seed=3)[0]
+    np.testing.assert_array_equal(a, b)
+    action = env.action_space.sample()
+    np.testing.assert_array_equal(env.step(action)[0], again.step(action)[0])
+    if env_id == "CoopManipulators-Alloc-v0":
+        return  # the async check costs a few seconds per id; the arms are covered by the rest
+    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="async")
+    try:
+        obs, _ = vec.reset(seed=3)
+        np.testing.assert_array_equal(obs[0], a)
+        obs, *_ = vec.step(np.stack([action, action]))
+        assert obs.shape == (2, *env.observation_space.shape)
+    finally:
+        vec.close()
 
 
 def test_prefix_form_works_in_a_fresh_interpreter() -> None:
     """``gym.make("allocenvs:...")`` needs no prior import (what subprocess vector envs do)."""
     code = (
-        "import gymnasium as gym; e = gym.make('allocenvs:DiffDrive-Alloc-v0', allocator='wls');"
+        "import gymnasium as gym; e = gym.make('allocenvs:DiffDrive-Alloc-v0');"
         "o, _ = e.reset(seed=0); print(e.step(e.action_space.sample())[4]['alloc_status'])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() in {"optimal", "saturated"}
 
 
-@pytest.mark.parametrize(("env_id", "allocator"), CASES, ids=CASE_IDS)
-def test_gymnasium_env_checker(env_id: str, allocator: str | None) -> None:
-    env = make(env_id, allocator)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        gym_check_env(env.unwrapped if allocator is None else env, skip_render_check=True)
-
-
-@pytest.mark.parametrize(("env_id", "allocator"), CASES, ids=CASE_IDS)
-def test_sb3_env_checker(env_id: str, allocator: str | None) -> None:
+@pytest.mark.parametrize(("env_id", "allocator", "preset"), CASES, ids=CASE_IDS)
+def test_checkers_and_the_info_contract(env_id: str, allocator: str | None, preset: str) -> None:
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = make(env_id, allocator)
+    env = make(env_id, allocator, preset=preset)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        gym_check_env(env.unwrapped, skip_render_check=True)
         sb3_check_env(env, warn=False, skip_render_check=True)
-
-
-@pytest.mark.parametrize(("env_id", "allocator"), CASES, ids=CASE_IDS)
-def test_info_contract_limits_and_determinism(env_id: str, allocator: str | None) -> None:
     runs = []
     for _ in range(2):
-        env = make(env_id, allocator)
+        env = make(env_id, allocator, preset=preset)
         obs, info = env.reset(seed=123)
         base = env.unwrapped
-        assert isinstance(base, RobotEnv)
+        assert ALLOC_KEYS <= set(info), ALLOC_KEYS - set(info)
+        # after reset nothing was demanded: every key is there and consistent
+        assert info["alloc_status"] == "reset" and info["vce"] == 0.0 and info["de"] == 0.0
+        np.testing.assert_allclose(info["nu"], base.effectiveness_matrix() @ info["u"], atol=1e-12)
+        np.testing.assert_array_equal(info["nu_d"], info["nu"])
         u_min, u_max = base.actuator_limits
-        assert base.dt > 0 and base.effectiveness_matrix().shape[1] == u_min.shape[0]
         env.action_space.seed(7)
-        trace = [obs]
-        infos = []
-        for _ in range(25):
+        trace, infos = [obs], []
+        for _ in range(20):
             B = base.effectiveness_matrix().copy()  # the B the step allocates with
             obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
             assert ALLOC_KEYS <= set(info), ALLOC_KEYS - set(info)
-            assert "state" in info and "reference" in info and "reward_terms" in info
             u = info["u"]
             assert np.all(u >= u_min) and np.all(u <= u_max)
-            np.testing.assert_allclose(info["nu"], B @ u, atol=1e-9)
-            assert info["vce"] == pytest.approx(np.linalg.norm(info["nu_d"] - info["nu"]), abs=1e-9)
-            assert np.isfinite(reward)
+            np.testing.assert_allclose(info["nu"], B @ u, rtol=1e-12, atol=1e-9)
+            err = np.linalg.norm(info["nu_d"] - info["nu"])
+            assert info["vce"] == pytest.approx(err, rel=1e-9, abs=1e-9)
+            assert info["alloc_status"] == ("raw" if allocator is None else info["alloc_status"])
+            assert np.isfinite(reward) and reward >= 0.0
             assert reward == pytest.approx(sum(info["reward_terms"].values()))
             trace.append(obs)
             infos.append(np.concatenate([info["u"], info["nu_d"], [info["vce"], reward]]))
             if terminated or truncated:
                 break
         runs.append((np.array(trace), np.array(infos)))
-    assert runs[0][0].shape == runs[1][0].shape
     assert np.array_equal(runs[0][0], runs[1][0])  # bit-identical observations
     assert np.array_equal(runs[0][1], runs[1][1])  # and commands, demands, errors, rewards
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_bad_actions_are_value_errors(env_id: str) -> None:
-    for allocator in (None, "wls"):
+def test_bad_actions(env_id: str) -> None:
+    for allocator in (None, "recommended"):
         env = make(env_id, allocator)
         env.reset(seed=0)
         n = env.action_space.shape[0]
-        with pytest.raises(ValueError, match="finite"):
+        with pytest.raises(ValueError, match=r"NaN|finite"):
             env.step(np.full(n, np.nan, dtype=np.float32))
-        with pytest.raises(ValueError, match="finite"):
-            env.step(np.full(n, np.inf, dtype=np.float32))
         with pytest.raises(ValueError, match="shape"):
             env.step(np.zeros(n + 1, dtype=np.float32))
+        with pytest.raises(ValueError, match="action"):
+            env.step(np.zeros(n, dtype=complex) + 1j)
+        with pytest.raises(TypeError, match="action"):
+            env.step("go")
+    raw = make(env_id, None)
+    raw.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):  # outside the (finite) actuator box
+        raw.step(np.full(raw.action_space.shape, np.inf))
+    # with an allocator +-inf is clipped like any out-of-range demand, bounded or not
+    for preset in PRESETS:
+        env = make(env_id, preset=preset)
+        env.reset(seed=0)
+        info = env.step(np.full(env.action_space.shape, np.inf))[4]
+        assert np.all(np.isfinite(info["u"])) and np.all(np.isfinite(info["nu_d"]))
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_out_of_range_actions_are_saturated(env_id: str) -> None:
+def test_out_of_range_actions_are_saturated_or_clipped(env_id: str) -> None:
     env = make(env_id, None)
     env.reset(seed=0)
     u_min, u_max = env.unwrapped.actuator_limits
@@ -134,67 +186,30 @@ def test_out_of_range_actions_are_saturated(env_id: str) -> None:
     info = env.step(big)[4]
     np.testing.assert_allclose(info["u"], np.where(big > u_max, u_max, u_min))
     assert np.all(info["saturated"])
-    wrapped = make(env_id, "wls")
+    B = env.unwrapped.effectiveness_matrix()
+    np.testing.assert_allclose(info["nu_d"], B @ big, rtol=1e-12)  # the raw demand: B u_cmd
+    wrapped = make(env_id)
     wrapped.reset(seed=0)
     high = wrapped.action_space.high.astype(np.float64)
     info = wrapped.step(high * 10 + 1.0)[4]
     np.testing.assert_allclose(info["nu_d"], high, rtol=1e-6)  # clipped to the action space
 
 
-def test_wrapper_rejects_foreign_envs_and_unknown_presets() -> None:
+def test_wrapper_rejects_foreign_envs_a_second_allocator_and_unknown_presets() -> None:
     with pytest.raises(TypeError, match="RobotEnv"):
         AllocationWrapper(gym.make("CartPole-v1"), "wls")
-    with pytest.raises(ValueError, match="allocator_preset"):
-        make("DiffDrive-Alloc-v0", "wls", allocator_preset="nonsense")
+    env = make("DiffDrive-Alloc-v0")
+    with pytest.raises(ValueError, match="already has an allocator"):
+        AllocationWrapper(env, "dca")
+    raw = make("DiffDrive-Alloc-v0", None)
+    AllocationWrapper(raw, "dca")  # a raw plant takes one
+    assert raw.unwrapped.allocator.name == "dca"
+    with pytest.raises(ValueError, match="preset"):
+        make("DiffDrive-Alloc-v0", preset="nonsense")
     with pytest.raises(ValueError, match="unknown allocator"):
         make("DiffDrive-Alloc-v0", "wsl")
-    with pytest.raises(TypeError, match="allocator_kwargs given without an allocator"):
-        make("DiffDrive-Alloc-v0", None, allocator_kwargs={"gamma": 1.0})
-
-
-def test_human_render_runs_headless() -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    env = make("DiffDrive-Alloc-v0", "wls", render_mode="human")
-    env.reset(seed=0)
-    assert env.render() is None
-    env.step(env.action_space.sample())
-    env.close()
-
-
-@pytest.mark.parametrize("env_id", IDS)
-def test_rgb_render(env_id: str) -> None:
-    env = make(env_id, "wls", render_mode="rgb_array")
-    env.reset(seed=0)
-    env.step(env.action_space.sample())
-    frame = env.render()
-    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
-    assert frame.std() > 0  # something was drawn
-    env.close()
-
-
-@pytest.mark.parametrize("env_id", IDS)
-def test_reset_options_and_effectiveness_are_guarded(env_id: str) -> None:
-    env = make(env_id, None)
-    with pytest.raises(TypeError, match="unknown reset options"):
-        env.reset(seed=0, options={"trajectroy": 2})
-    with pytest.raises(ValueError, match="trajectory"):
-        env.reset(seed=0, options={"trajectory": True})
-    with pytest.raises(ValueError, match="trajectory"):
-        env.reset(seed=0, options={"trajectory": 7})
-    env.reset(seed=0, options={"trajectory": 2})
-    B = env.unwrapped.effectiveness_matrix()
-    before = B.copy()
-    try:  # read-only, or a copy: either way the env's B cannot be changed from outside
-        B[0, 0] += 1.0
-    except ValueError as exc:
-        assert "read-only" in str(exc)
-    np.testing.assert_array_equal(env.unwrapped.effectiveness_matrix(), before)
-
-
-def test_raw_plant_rejects_allocator_only_options() -> None:
-    for kw in ({"allocator_preset": "thesis"}, {"demand_bounds": None}, {"demand_margin": 3.0}):
+    for kw in ({"allocator_kwargs": {"gamma": 1.0}}, {"demand_bounds": None},
+               {"demand_margin": 3.0}):  # fmt: skip
         with pytest.raises(TypeError, match="without an allocator"):
             make("DiffDrive-Alloc-v0", None, **kw)
 
@@ -217,12 +232,102 @@ def test_ready_allocator_must_match_the_plant() -> None:
         make("ROV-Alloc-v0", good, allocator_kwargs={"gamma": 1.0})
 
 
+def test_widened_allocator_bounds_cannot_make_nu_disagree_with_the_plant() -> None:
+    """``nu`` is what the plant produces: ``B`` times the command it applied."""
+    env = make("ROV-Alloc-v0")
+    env.reset(seed=0)
+    alloc = env.get_wrapper_attr("allocator")
+    alloc.update(u_max=np.full(4, 100.0))  # wider than the thrusters can go
+    info = env.step(env.action_space.high)[4]
+    B = env.unwrapped.effectiveness_matrix()
+    assert np.all(info["u"] <= 16.0) and np.any(info["u_cmd"] > 16.0)
+    np.testing.assert_allclose(info["nu"], B @ info["u"], atol=1e-12)
+    assert info["vce"] == pytest.approx(np.linalg.norm(info["nu_d"] - B @ info["u"]))
+    # reset restores the allocator's bounds to the plant's
+    env.reset(seed=0)
+    np.testing.assert_array_equal(alloc.u_max, np.full(4, 16.0))
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_reset_options_and_effectiveness_are_guarded(env_id: str) -> None:
+    env = make(env_id, None)
+    with pytest.raises(TypeError, match="unknown reset options"):
+        env.reset(seed=0, options={"trajectroy": 2})
+    with pytest.raises(ValueError, match="trajectory"):
+        env.reset(seed=0, options={"trajectory": True})
+    with pytest.raises(ValueError, match="trajectory"):
+        env.reset(seed=0, options={"trajectory": 7})
+    env.reset(seed=0, options={"trajectory": 2})
+    B = env.unwrapped.effectiveness_matrix()
+    before = B.copy()
+    with pytest.raises(ValueError, match="read-only"):
+        B[0, 0] += 1.0
+    np.testing.assert_array_equal(env.unwrapped.effectiveness_matrix(), before)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_envs_pickle_and_truncate_by_time(env_id: str) -> None:
+    env = make(env_id, duration=0.05, control_dt=0.01)
+    env.reset(seed=0)
+    copy = pickle.loads(pickle.dumps(env.unwrapped))
+    action = env.action_space.sample()
+    np.testing.assert_array_equal(env.unwrapped.step(action)[0], copy.step(action)[0])
+    env.reset(seed=0)
+    steps, truncated = 0, False
+    while not truncated:
+        *_, terminated, truncated, _ = env.step(env.action_space.sample() * 0)
+        steps += 1
+        assert not terminated
+    assert steps == 5
+
+
+# --------------------------------------------------------------------- render
+def test_human_render_runs_headless() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    env = make("DiffDrive-Alloc-v0", render_mode="human")
+    env.reset(seed=0)
+    assert env.render() is None
+    env.step(env.action_space.sample())
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_rgb_render_shows_the_scene_and_the_allocation(env_id: str) -> None:
+    env = make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    frame = env.render()
+    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
+    assert frame.std() > 0  # something was drawn
+    # the actuator panel changes when the command does
+    env.step(env.action_space.high)
+    assert not np.array_equal(frame, env.render())
+    env.close()
+
+
+def test_frame_list_follows_simulated_time() -> None:
+    """``rgb_array_list`` gives one frame per 1/render_fps s of simulation, at any rate."""
+    env = make("Quadrotor-Alloc-v0", render_mode="rgb_array_list")
+    fps = env.metadata["render_fps"]
+    env.reset(seed=0)
+    frames = env.render()
+    assert len(frames) == 1  # the reset frame
+    n = 400  # 0.4 s at 1 kHz
+    for _ in range(n):
+        env.step(env.action_space.sample() * 0 + env.action_space.high * 0.3)
+    frames = env.render()
+    assert len(frames) == round(n * 1e-3 * fps)
+    assert env.render() == []  # returned frames are gone
+    env.close()
+
+
 def test_render_follows_the_task_after_reset() -> None:
-    env = make("DiffDrive-Alloc-v0", "wls", render_mode="rgb_array")
+    env = make("DiffDrive-Alloc-v0", render_mode="rgb_array")
     env.reset(seed=0, options={"trajectory": 1})
     first = env.render()
     env.reset(seed=0, options={"trajectory": 3})
     second = env.render()
-    assert "trajectory 3" in env.unwrapped._renderer.setup["title"]
     assert first.shape == second.shape and not np.array_equal(first, second)
     env.close()

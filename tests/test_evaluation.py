@@ -12,8 +12,8 @@ from agents.evaluation import evaluate_grid, run_episode
 
 def test_run_episode_scores_match_a_hand_loop() -> None:
     env = gym.make("allocenvs:DiffDrive-Alloc-v0", allocator="wls", demand_bounds=None)
-    res = run_episode(AicardiController(), env, env_id="DiffDrive-Alloc-v0", allocator="wls",
-                      trajectory=2, keep_traces=True)  # fmt: skip
+    res = run_episode(AicardiController(), env, env_id="DiffDrive-Alloc-v0", trajectory=2,
+                      keep_traces=True)  # fmt: skip
     obs, _ = env.reset(seed=0, options={"trajectory": 2})
     ctrl = AicardiController()
     vce, de, err = [], [], []
@@ -31,6 +31,7 @@ def test_run_episode_scores_match_a_hand_loop() -> None:
     assert res.rmse == pytest.approx(np.sqrt(np.mean(np.square(err))))
     assert res.traces["nu_d"].shape == (500, 2)
     assert set(res.row()) >= {"vce_max", "de_mean", "rmse", "allocator", "trajectory"}
+    assert res.allocator == "wls" and res.preset == "default"
 
 
 def test_any_predict_object_is_scored() -> None:
@@ -41,19 +42,26 @@ def test_any_predict_object_is_scored() -> None:
     env = gym.make("allocenvs:DiffDrive-Alloc-v0", allocator="dca")
     res = run_episode(Still(), env, trajectory=1, max_steps=30)
     assert res.steps == 30 and res.vce_max == 0.0 and res.de_max == 0.0
-    assert res.final_error == pytest.approx(1.0)  # never moved from the start (SPEC §3.4)
+    assert res.final_error == pytest.approx(1.0)  # never moved from the start (§3.1)
 
 
-def test_skip_drops_leading_samples() -> None:
-    env = gym.make("allocenvs:DiffDrive-Alloc-v0", allocator="none", demand_bounds=None)
-    full = run_episode(AicardiController(), env, trajectory=1, keep_traces=True, max_steps=40)
-    cut = run_episode(AicardiController(), env, trajectory=1, skip=10, max_steps=40)
-    assert cut.vce_max == pytest.approx(full.traces["vce"][10:].max())
+def test_rov_metrics_skip_its_first_0_45_s() -> None:
+    """U-07: the thesis drops the ROV's first 9 samples of 0.05 s, a window of 0.45 s."""
+    env = gym.make("allocenvs:ROV-Alloc-v0", preset="thesis")
+    ctrl = controller_for(env)
+    res = run_episode(ctrl, env, trajectory=1, keep_traces=True, max_steps=1000)
+    t, vce = res.traces["time"], res.traces["vce"]
+    assert res.vce_max == pytest.approx(vce[t > 0.45 + 1e-12].max())
+    assert vce[t <= 0.45].max() > res.vce_max  # the start is what the window drops
 
 
 def test_grid_and_controller_lookup() -> None:
     rows = evaluate_grid(["DiffDrive-Alloc-v0"], ["wls", "dca"], [1, 3], max_steps=20)
     assert [(r.allocator, r.trajectory) for r in rows] == [("wls", 1), ("wls", 3), ("dca", 1),
                                                            ("dca", 3)]  # fmt: skip
-    with pytest.raises(ValueError, match="no classical controller"):
-        controller_for("CartPole-v1")
+    with pytest.raises(TypeError, match="allocenvs environment"):
+        controller_for(gym.make("CartPole-v1"))
+    with pytest.raises(ValueError, match="raw plant"):
+        controller_for(gym.make("allocenvs:DiffDrive-Alloc-v0", allocator=None))
+    with pytest.raises(ValueError, match="RescaleAction"):
+        controller_for(gym.wrappers.RescaleAction(gym.make("allocenvs:DiffDrive-Alloc-v0"), -1, 1))

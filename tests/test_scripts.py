@@ -52,7 +52,7 @@ def test_evaluate_classical_short_run(tmp_path: Path, capsys: pytest.CaptureFixt
     argv = ["--env", "DiffDrive-Alloc-v0", "--allocator", "wls", "--allocator", "simplex",
             "--trajectory", "1", "--max-steps", "20", "--output", str(out)]  # fmt: skip
     assert script.main(argv) == 0
-    assert "| DiffDrive-Alloc-v0 | wls | 1 |" in capsys.readouterr().out
+    assert "| DiffDrive-Alloc-v0 | default | wls | 1 |" in capsys.readouterr().out
     with open(out.with_suffix(".csv")) as fh:
         rows = list(csv.DictReader(fh))
     assert [r["allocator"] for r in rows] == ["wls", "simplex"]
@@ -62,8 +62,8 @@ def test_evaluate_classical_short_run(tmp_path: Path, capsys: pytest.CaptureFixt
 def test_benchmark_envs_short_run(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     bench = load("benchmark_envs")
     out = tmp_path / "envs"
-    argv = ["--steps", "20", "--env", "Quadrotor-Alloc-v0", "--env", "CoopManipulators-Alloc-v0",
-            "--output", str(out)]  # fmt: skip
+    argv = ["--steps", "20", "--frames", "2", "--env", "Quadrotor-Alloc-v0", "--env",
+            "CoopManipulators-Alloc-v0", "--output", str(out)]  # fmt: skip
     assert bench.main(argv) == 0
     table = capsys.readouterr().out
     assert "| Quadrotor-Alloc-v0 | wls | 0.001 |" in table
@@ -74,3 +74,4 @@ def test_benchmark_envs_short_run(tmp_path: Path, capsys: pytest.CaptureFixture)
         assert float(r["real_time_factor"]) > 0
         assert 0.0 <= float(r["allocation_share"]) < 1.0
         assert (r["allocator"] == "raw") == (float(r["allocation_share"]) == 0.0)
+    assert "render frames/s" in table

@@ -1,18 +1,18 @@
-"""Lyapunov steering of Aicardi et al. (1995) for the differential drive (SPEC §3.4).
+"""Lyapunov steering of Aicardi et al. (1995) for the differential drive (eq. 3.7, 3.15).
 
 With the target waypoint at distance ``r``, direction ``theta`` (from the
-inertial x axis, so the goal heading is 0) and bearing ``alpha = theta - psi``
-seen from the robot (all in the observation of
-:class:`~allocenvs.envs.diffdrive.DiffDriveEnv`, indices 5-7):
+inertial x axis, so the goal heading is 0, U-03) and bearing
+``alpha = theta - psi`` seen from the robot (all in the observation of
+:class:`~allocenvs.envs.diffdrive.DiffDriveEnv`, read through its ``OBS_INDEX``):
 
     v_d     = k_r r cos(alpha)
     omega_d = k_alpha alpha + k_r cos(alpha) sinc(alpha) (alpha + k_theta theta)
 
 (eq. 3.15 with 3.7; ``sinc(a) = sin(a)/a``), which makes
 ``V = (r^2 + alpha^2 + k_theta theta^2)/2`` decrease (eq. 3.14-3.17; the
-symbol mu of eq. 3.17 is ``k_theta``, SPEC I-05).  Gains of Table 4.3:
+symbol mu of eq. 3.17 is ``k_theta``, I-05).  Gains of Table 4.3:
 ``k_r = 1``, ``k_alpha = 1``, ``k_theta = 0.5``.  Waypoint switching is the
-env's task logic (SPEC §3.4), so the controller is stateless.
+env's task logic (U-02), so the controller is stateless.
 """
 
 from __future__ import annotations
@@ -22,9 +22,15 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from allocenvs.envs.diffdrive import OBS_INDEX
+
 from ._policy import ClassicalPolicy
 
 __all__ = ["AicardiController"]
+
+_R = OBS_INDEX["distance"].start
+_ALPHA = OBS_INDEX["alpha"].start
+_THETA = OBS_INDEX["theta"].start
 
 
 class AicardiController(ClassicalPolicy):
@@ -38,7 +44,7 @@ class AicardiController(ClassicalPolicy):
         self.k_r, self.k_alpha, self.k_theta = float(k_r), float(k_alpha), float(k_theta)
 
     def act(self, obs: NDArray[np.float64], state: None) -> NDArray[np.float64]:
-        r, alpha, theta = obs[5], obs[6], obs[7]
+        r, alpha, theta = obs[_R], obs[_ALPHA], obs[_THETA]
         sinc = np.sinc(alpha / np.pi)  # sin(a)/a with sinc(0) = 1
         v = self.k_r * r * math.cos(alpha)
         omega = self.k_alpha * alpha + self.k_r * math.cos(alpha) * sinc * (

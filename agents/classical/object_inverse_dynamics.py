@@ -1,4 +1,4 @@
-"""Object-level inverse dynamics for the cooperating arms (SPEC §6.7, dissertation §3.4.7).
+"""Object-level inverse dynamics for the cooperating arms (dissertation §3.4.7, I-48).
 
 The desired wrench on the carried box, the demand ``nu_d = h_c`` that the
 allocator shares between the arms, is the box's inverse dynamics along the
@@ -7,7 +7,7 @@ desired trajectory:
     h_c = M_o [pddot_d; wdot_d] + G_o - h_ext,    G_o = [0, 0, M g, 0, 0, 0]^T,
 
 with ``h_ext = 0`` and ``D_o = 0`` (Coriolis neglected [T]).  This is eq. (3.113)
-with its sign corrected (SPEC I-48): as printed, (3.113) is the wrench the
+with its sign corrected (I-48): as printed, (3.113) is the wrench the
 object exerts on the arms.  The rotational inertia is taken about the desired
 orientation, ``R_d I_o R_d^T`` (``0.03 I``, isotropic, so it does not matter).
 
@@ -20,10 +20,9 @@ part of the control scheme of Fig. 3.11.  ``kp`` and ``kd`` add an optional
 object-level PD on the pose error (not in the thesis; default 0):
 ``M_o [kp e_p + kd (pdot_d - v_c); kp e_o + kd (w_d - w_c)]``.
 
-The controller reads only the env's observation (indices in the env's
-docstring): ``pddot_d`` (18-20), ``log R_d`` (21-23), ``wdot_d`` (27-29) and,
-for the optional PD, the pose error (30-35) and the velocities (6-11, 15-17,
-24-26).
+The controller reads only the env's observation, through its ``OBS_INDEX``:
+the reference acceleration, orientation and angular acceleration and, for
+the optional PD, the pose errors and the velocities.
 """
 
 from __future__ import annotations
@@ -33,17 +32,12 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from allocenvs.core.spatial import so3_exp
+from allocenvs.envs.coop_manipulators import OBS_INDEX as IX
+
 from ._policy import ClassicalPolicy
 
 __all__ = ["ObjectInverseDynamicsController"]
-
-
-def _rotation(w: NDArray[np.float64]) -> NDArray[np.float64]:
-    t = float(np.linalg.norm(w))
-    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    if t < 1e-12:
-        return np.eye(3) + K
-    return np.eye(3) + math.sin(t) / t * K + (1.0 - math.cos(t)) / t**2 * (K @ K)
 
 
 class ObjectInverseDynamicsController(ClassicalPolicy):
@@ -70,9 +64,10 @@ class ObjectInverseDynamicsController(ClassicalPolicy):
         kd: float = 0.0,
     ) -> None:
         super().__init__()
-        for name, value in (("mass", mass), ("gravity", gravity)):
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not (math.isfinite(mass) and mass > 0):
+            raise ValueError(f"mass must be a positive number, got {mass!r}")
+        if not (math.isfinite(gravity) and gravity >= 0):
+            raise ValueError(f"gravity must be a number >= 0, got {gravity!r}")
         for name, value in (("kp", kp), ("kd", kd)):
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a non-negative number, got {value!r}")
@@ -86,13 +81,16 @@ class ObjectInverseDynamicsController(ClassicalPolicy):
         self.kp, self.kd = float(kp), float(kd)
 
     def act(self, obs: NDArray[np.float64], state: None) -> NDArray[np.float64]:
-        a_d, rot_d, wdot_d = obs[18:21], obs[21:24], obs[27:30]
-        R_d = _rotation(rot_d)
-        lin = a_d.copy()
-        ang = wdot_d.copy()
+        R_d = so3_exp(obs[IX["reference_orientation"]])
+        lin = obs[IX["reference_acceleration"]].copy()
+        ang = obs[IX["reference_angular_acceleration"]].copy()
         if self.kp or self.kd:
-            lin += self.kp * obs[30:33] + self.kd * (obs[15:18] - obs[6:9])
-            ang += self.kp * obs[33:36] + self.kd * (obs[24:27] - obs[9:12])
+            lin += self.kp * obs[IX["position_error"]] + self.kd * (
+                obs[IX["reference_rate"]] - obs[IX["velocity"]]
+            )
+            ang += self.kp * obs[IX["orientation_error"]] + self.kd * (
+                obs[IX["reference_angular_velocity"]] - obs[IX["angular_velocity"]]
+            )
         force = self.mass * lin + np.array([0.0, 0.0, self.mass * self.gravity])
         torque = R_d @ self.inertia @ R_d.T @ ang
         return np.concatenate([force, torque])

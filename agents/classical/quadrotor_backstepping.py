@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from allocenvs.envs import ReferenceModel
-from allocenvs.envs.quadrotor import OBS_INDEX, OBS_NAMES
+from allocenvs.envs.quadrotor import OBS_INDEX
 from allocenvs.plants.quadrotor import QuadrotorParams, attitude_command
 
 from ._policy import ClassicalPolicy
@@ -60,7 +60,10 @@ __all__ = ["TABLE_4_14", "QuadrotorController"]
 #: integral-backstepping gains k1..k9 of Table 4.14 (roll k1-k3, pitch k4-k6, yaw k7-k9)
 TABLE_4_14: tuple[float, ...] = (20.0, 0.0, 20.0, 20.0, 0.0, 20.0, 5.5, 0.1, 4.0)
 
-_K_ATT = OBS_INDEX["k_att"]
+_N_OBS = max(sl.stop for sl in OBS_INDEX.values())
+_STATE = slice(0, OBS_INDEX["rotor_speeds"].stop)  # position .. rotor speeds (16)
+_REF = slice(OBS_INDEX["reference"].start, OBS_INDEX["reference_acceleration"].stop)  # 12
+_K_ATT = OBS_INDEX["k_att"].start
 
 
 @dataclass
@@ -97,9 +100,11 @@ class QuadrotorController(ClassicalPolicy):
         thesis trajectories).
     tilt_limit : float, optional
         Clip ``phi_raw`` and ``theta_raw`` to this many rad (off by default, U-17).
-    min_tilt_cos : float
-        Lower bound of ``c_phi c_theta`` in the altitude law, so that the thrust
-        stays finite when the vehicle tips over.
+    min_tilt_cos : float, optional
+        Lower bound of ``c_phi c_theta`` in the altitude law (D-05).  None
+        (default) divides by the tilt as the law is written (I-35), with only
+        a guard against dividing by zero: the demand grows without bound as
+        the vehicle tips over, and the allocator decides what is left of it.
     """
 
     def __init__(
@@ -114,7 +119,7 @@ class QuadrotorController(ClassicalPolicy):
         k_dz: float | None = None,
         attitude_bandwidth: float | None = None,
         tilt_limit: float | None = None,
-        min_tilt_cos: float = 0.1,
+        min_tilt_cos: float | None = None,
     ) -> None:
         super().__init__()
         self.params = QuadrotorParams() if params is None else params
@@ -132,8 +137,8 @@ class QuadrotorController(ClassicalPolicy):
             raise ValueError(f"attitude_bandwidth must be positive, got {attitude_bandwidth!r}")
         if tilt_limit is not None and not tilt_limit > 0:
             raise ValueError(f"tilt_limit must be positive, got {tilt_limit!r}")
-        if not 0 < min_tilt_cos <= 1:
-            raise ValueError(f"min_tilt_cos must lie in (0, 1], got {min_tilt_cos!r}")
+        if min_tilt_cos is not None and not 0 < min_tilt_cos <= 1:
+            raise ValueError(f"min_tilt_cos must lie in (0, 1] or be None, got {min_tilt_cos!r}")
         self.dt, self.k_p, self.k_d = float(dt), float(k_p), float(k_d)
         self.gains = tuple(float(v) for v in g)
         self.altitude_law = altitude_law
@@ -143,7 +148,7 @@ class QuadrotorController(ClassicalPolicy):
         self.k_dz = float(k_dz) if k_dz is not None else (0.4 if literal else 0.4 * grav)
         self.attitude_bandwidth = attitude_bandwidth
         self.tilt_limit = tilt_limit
-        self.min_tilt_cos = float(min_tilt_cos)
+        self.min_tilt_cos = min_tilt_cos
         self._inertia = self.params.inertia_diag
         s_roll, s_pitch = (1.0, 1.0) if self.params.gyro_signs == "thesis" else (-1.0, 1.0)
         self._gyro = (s_roll * self.params.rotor_inertia, s_pitch * self.params.rotor_inertia)
@@ -152,13 +157,12 @@ class QuadrotorController(ClassicalPolicy):
         return _State()
 
     def act(self, obs: NDArray[np.float64], state: _State) -> NDArray[np.float64]:
-        if obs.shape != (len(OBS_NAMES),):
+        if obs.shape != (_N_OBS,):
             raise ValueError(
-                f"observation has shape {obs.shape}, expected ({len(OBS_NAMES)},) "
-                "(QuadrotorEnv's layout)"
+                f"observation has shape {obs.shape}, expected ({_N_OBS},) (QuadrotorEnv's layout)"
             )
-        x, y, z, phi, theta, psi, vx, vy, vz, wx, wy, wz, o1, o2, o3, o4 = obs[:16].tolist()
-        xd, yd, zd, psid, vxd, vyd, vzd, wpsid, axd, ayd, azd, apsid = obs[16:28].tolist()
+        x, y, z, phi, theta, psi, vx, vy, vz, wx, wy, wz, o1, o2, o3, o4 = obs[_STATE].tolist()
+        xd, yd, zd, psid, vxd, vyd, vzd, wpsid, axd, ayd, azd, apsid = obs[_REF].tolist()
         if state.filters is None:
             k_att = self.attitude_bandwidth or float(obs[_K_ATT])
             if not k_att > 0:
@@ -183,7 +187,11 @@ class QuadrotorController(ClassicalPolicy):
         if self.altitude_law == "thesis_literal":
             thrust = azd + self.k_pz * ez + self.k_dz * ez_dot + m * g
         else:
-            tilt = max(math.cos(phi) * math.cos(theta), self.min_tilt_cos)
+            tilt = math.cos(phi) * math.cos(theta)
+            if self.min_tilt_cos is not None:
+                tilt = max(tilt, self.min_tilt_cos)
+            elif abs(tilt) < 1e-9:  # on its side: keep the demand finite (D-05)
+                tilt = math.copysign(1e-9, tilt)
             thrust = m * (g + azd + self.k_pz * ez + self.k_dz * ez_dot) / tilt
 
         # integral backstepping (3.63)-(3.68), typos fixed (I-36)

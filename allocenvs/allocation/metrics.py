@@ -15,7 +15,10 @@ from numpy.typing import ArrayLike
 
 from ._finish import ZERO_NORM, vce_de
 
-__all__ = ["direction_error", "vce_and_de", "virtual_control_error"]
+__all__ = ["direction_error", "vce_and_de", "vce_de_kernel", "virtual_control_error"]
+
+#: the compiled ``(vce, de)`` of one sample, callable from other compiled code
+vce_de_kernel = vce_de
 
 
 def _pair(nu_d: ArrayLike, nu: ArrayLike) -> tuple[np.ndarray, np.ndarray]:

@@ -61,6 +61,7 @@ def make_allocator(
     Raises ``ValueError`` for an unknown name (suggesting the nearest one) and
     ``TypeError`` for an option the method does not take (listing those it does).
     """
+    name = {"pinv": "none"}.get(name, name)  # interim alias until the registry is renamed
     try:
         cls = ALLOCATORS[name]
     except (KeyError, TypeError):

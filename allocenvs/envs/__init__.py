@@ -4,15 +4,21 @@ Importing :mod:`allocenvs` registers the ids (Gymnasium 1.x has no plugin
 auto-registration; ``gym.make("allocenvs:Id-v0")`` imports it for you).
 """
 
-from ._base import RobotEnv
-from .reference import ReferenceModel
-from .registration import ENV_IDS, make_alloc_env, register_envs
-from .wrappers import AllocationWrapper, attainable_box
+from ._base import Preset, RobotEnv, attainable_box
+from .faults import Fault, FaultSchedule
+from .reference import ReferenceModel, ReferenceTable
+from .registration import ENV_IDS, RECOMMENDED_ALLOCATORS, make_alloc_env, register_envs
+from .wrappers import AllocationWrapper
 
 __all__ = [
     "ENV_IDS",
+    "RECOMMENDED_ALLOCATORS",
     "AllocationWrapper",
+    "Fault",
+    "FaultSchedule",
+    "Preset",
     "ReferenceModel",
+    "ReferenceTable",
     "RobotEnv",
     "attainable_box",
     "make_alloc_env",

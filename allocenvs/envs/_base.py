@@ -1,98 +1,348 @@
-"""The common skeleton of the robot environments: the raw plant, its limits and its info.
+"""The skeleton every robot environment shares: presets, allocation in the step, one info writer.
 
-A :class:`RobotEnv` is the *raw plant*: its action is the actuator vector
-``u``, which the plant saturates to ``[u_min, u_max]`` as a real actuator does.
-Putting an allocator in the action path (so that the action is the virtual
-control ``nu_d``) is the job of
-:class:`~allocenvs.envs.wrappers.AllocationWrapper`.
+A :class:`RobotEnv` is a robot with its task (reference, reward, episode end).
+Its step has one path, whether or not an allocator is attached:
 
-Every step's ``info`` carries the allocation contract, filled here for the raw
-plant (where the "demand" is ``B`` times the commanded ``u``) and overwritten
-by the wrapper with the allocator's own values:
+1. the action is turned into a demand and a command: with an allocator (the
+   default of ``gym.make``) the action is the virtual control ``nu_d``,
+   clipped to the action space, and the allocator answers with ``u_cmd``;
+   without one (``allocator=None``, the raw plant) the action is ``u_cmd``
+   itself and the demand is ``nu_d = B u_cmd``;
+2. the plant saturates the command to its own limits, ``u = sat(u_cmd)`` (a
+   real actuator does; an allocator's ``u_cmd`` is already inside them unless
+   its bounds differ from the plant's, e.g. an actuator fault it was not told
+   about);
+3. ``nu = B u`` is what the plant produces, with ``B`` taken before the
+   physics step (time-varying effectiveness); ``vce = ||nu_d - nu||`` and the
+   direction error ``de`` are computed from these;
+4. the physics advance ``control_dt`` with ``u`` held.
 
-=================== ======================================================
-key                 meaning
-=================== ======================================================
-``nu_d``            demanded virtual control
-``u``               actuator command applied (after saturation)
-``nu``              achieved virtual control ``B @ u``
-``vce``, ``de``     virtual control and direction errors (eq. 2.56, 2.57)
-``saturated``       bool mask of actuators at a limit
-``alloc_status``    allocator status (``"raw"`` without an allocator)
+The allocation keys of ``info``, written by :meth:`RobotEnv._info` after
+``reset`` and after every step:
+
+==================== ==================================================================
+key                  meaning
+==================== ==================================================================
+``nu_d``             demanded virtual control (after clipping to the action space)
+``u_cmd``            actuator command sent to the plant (the allocator's answer)
+``u``                actuator command the plant applied, ``sat(u_cmd)``
+``nu``               achieved virtual control ``B u``
+``vce``, ``de``      virtual control and direction errors (eq. 2.56, 2.57)
+``saturated``        bool mask of actuators at a limit
+``alloc_status``     allocator status; ``"raw"`` without an allocator, ``"reset"`` after reset
 ``alloc_iterations`` allocator iterations (0 without an allocator)
-``reward_terms``    the reward's terms, by name
-=================== ======================================================
+``reward_terms``     the reward's terms, by name
+``time``             simulated time since reset, s
+``state``            the plant state (physical units)
+``reference``        the reference now; ``reference_rate`` and ``reference_acceleration``
+                     its first two derivatives
+``tracking_error``   the scalar tracking error the reward and the metrics use
+==================== ==================================================================
 
-plus each robot's state and reference in physical units.
+plus each robot's own keys (its docstring).  After ``reset`` no demand has
+been made: ``u_cmd = u`` is the actuators' resting command, ``nu_d = nu = B u``
+and ``vce = de = 0``.
+
+Presets (:attr:`RobotEnv.PRESETS`): ``"default"`` is the well-posed setup and
+``"thesis"`` the dissertation's literal one; a preset sets the plant
+parameters, the allocator options per method, the demand bounds and
+termination on divergence together.  Every fine-grained keyword still
+overrides its preset.
 """
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from gymnasium import Env, spaces
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from ..allocation.metrics import vce_and_de
-from ._fast import all_finite32, saturate
+from ..allocation import Allocator, make_allocator
+from ..core.checks import positive, real_array
+from ._fast import actuate, all_finite32, at_limit_mask, clip_demand, finite_command
+from .faults import FaultSchedule
+
+__all__ = ["DemandBounds", "FloatArray", "Preset", "RobotEnv", "attainable_box"]
 
 FloatArray = NDArray[np.float64]
+DemandBounds = Literal["attainable"] | tuple[ArrayLike, ArrayLike] | None
+
+#: a demand this large is treated as "as large as floating point allows": an unbounded
+#: action space admits +-inf, which the env turns into this before allocating
+DEMAND_CLIP = 1e300
+
+
+@dataclass(frozen=True)
+class Preset:
+    """What a preset sets, beyond the plant parameters each env reads from its name.
+
+    Attributes
+    ----------
+    description : str
+        One line for the docs.
+    allocator_options : mapping
+        Options per allocator name, the starting point of ``allocator_kwargs``.
+    demand_bounds : "attainable" or None
+        The action space with an allocator: the widened attainable box, or
+        unbounded (the dissertation feeds the controller's demand as it is).
+    terminate_on_divergence : bool
+        End the episode when the robot is lost (the thesis tables include
+        diverged runs that ran to the end, so ``"thesis"`` turns it off).
+    """
+
+    description: str
+    allocator_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    demand_bounds: Literal["attainable"] | None = "attainable"
+    terminate_on_divergence: bool = True
+
+
+def attainable_box(
+    B: ArrayLike, u_min: ArrayLike, u_max: ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """Per-axis bounds of ``{B u : u_min <= u <= u_max}`` (interval arithmetic, exact per axis)."""
+    B = np.asarray(B, dtype=np.float64)
+    lo = np.asarray(u_min, dtype=np.float64)
+    hi = np.asarray(u_max, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        a, b = B * lo, B * hi
+    a = np.where(B == 0, 0.0, a)
+    b = np.where(B == 0, 0.0, b)
+    return np.minimum(a, b).sum(axis=1), np.maximum(a, b).sum(axis=1)
 
 
 class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
-    """Base of the raw-plant environments; see the module docstring.
+    """Base of the robot environments; see the module docstring.
 
-    Subclasses set ``dt``, ``_u_min``, ``_u_max`` and ``observation_space`` in
-    ``__init__`` (before calling :meth:`_init_action_space`) and implement
-    :meth:`effectiveness_matrix`, :meth:`_reset_task`, :meth:`_advance`,
-    :meth:`_observation`, :meth:`_reward`, :meth:`_diverged` and
-    :meth:`_task_info`.
+    Subclasses call ``super().__init__`` first, then set ``_u_min``, ``_u_max``,
+    ``_B`` (constant-``B`` robots), ``observation_space`` and call
+    :meth:`_init_spaces`; they implement :meth:`_reset_task`, :meth:`_advance`,
+    :meth:`_observation`, :meth:`_reward`, :meth:`_diverged`,
+    :meth:`_task_info` and the render hooks.
+
+    Parameters
+    ----------
+    preset : {"default", "thesis"}
+        See :attr:`PRESETS`.
+    control_dt : float
+        Control period (one env step), s.
+    physics_dt : float
+        Integration step, s; must divide ``control_dt``.
+    duration : float
+        Episode length in simulated seconds (truncation).
+    terminate_on_divergence : bool or None
+        None: the preset's.
+    render_mode : {"human", "rgb_array", "rgb_array_list"} or None
+        ``"rgb_array"`` draws the current state on ``render()``;
+        ``"rgb_array_list"`` collects one frame per ``1/render_fps`` s of
+        simulated time and ``render()`` returns those since the last call (use
+        it to record videos); ``"human"`` shows those frames in a window, paced
+        to real time.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}  # noqa: RUF012
+    metadata = {  # noqa: RUF012 (Gymnasium's convention: a class attribute)
+        "render_modes": ["human", "rgb_array", "rgb_array_list"],
+        "render_fps": 25,
+    }
+    #: the presets every env offers
+    PRESETS: ClassVar[dict[str, Preset]] = {}
+    #: the allocator ``gym.make`` attaches when none is named
+    RECOMMENDED_ALLOCATOR: ClassVar[str] = "wls"
+    #: slices of the observation vector by name (controllers read it through this)
+    OBS_INDEX: ClassVar[dict[str, slice]] = {}
+    #: metrics (VCE/DE maxima and means) count from this time, s
+    METRIC_START: ClassVar[float] = 0.0
     #: True when ``B`` changes with the state (the allocator is then updated each step)
     time_varying_effectiveness: ClassVar[bool] = False
     #: the tasks ``reset(options={"trajectory": ...})`` accepts
     TASKS: ClassVar[tuple[Any, ...]] = (1, 2, 3, "random")
     #: the keys ``reset(options=...)`` accepts; any other is a TypeError
-    RESET_OPTIONS: ClassVar[tuple[str, ...]] = ("trajectory",)
+    RESET_OPTIONS: ClassVar[tuple[str, ...]] = ("trajectory", "faults", "faults_known")
 
-    dt: float
     _u_min: FloatArray
     _u_max: FloatArray
     _B: FloatArray
 
-    def __init__(self, render_mode: str | None = None, terminate_on_divergence: bool = True):
+    def __init__(
+        self,
+        *,
+        preset: str,
+        control_dt: float,
+        physics_dt: float,
+        duration: float,
+        terminate_on_divergence: bool | None,
+        render_mode: str | None,
+    ) -> None:
+        if preset not in self.PRESETS:
+            raise ValueError(
+                f"preset must be one of {sorted(self.PRESETS)} for {type(self).__name__}, "
+                f"got {preset!r}"
+            )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode must be one of {self.metadata['render_modes']} or None, "
                 f"got {render_mode!r}"
             )
-        self.render_mode = render_mode
-        self.terminate_on_divergence = bool(terminate_on_divergence)
-        self._renderer: Any = None
-        #: set by AllocationWrapper, which fills the allocation keys of info itself
-        self._external_allocation = False
-
-    def _init_action_space(self) -> None:
-        self.action_space = spaces.Box(
-            low=self._u_min.astype(np.float32),
-            high=self._u_max.astype(np.float32),
-            dtype=np.float32,
+        self.preset = preset
+        self.control_dt = positive("control_dt", control_dt)
+        physics_dt = positive("physics_dt", physics_dt)
+        n_sub = round(self.control_dt / physics_dt)
+        if n_sub < 1 or abs(n_sub * physics_dt - self.control_dt) > 1e-9 * self.control_dt:
+            raise ValueError(
+                f"physics_dt must divide control_dt, got control_dt={control_dt!r} and "
+                f"physics_dt={physics_dt!r} (ratio {self.control_dt / physics_dt:.6g})"
+            )
+        self.physics_dt = self.control_dt / n_sub
+        self.n_substeps = int(n_sub)
+        self.duration = positive("duration", duration)
+        self._n_steps = max(1, round(self.duration / self.control_dt))
+        spec = self.PRESETS[preset]
+        self.terminate_on_divergence = (
+            spec.terminate_on_divergence
+            if terminate_on_divergence is None
+            else bool(terminate_on_divergence)
         )
+        self.render_mode = render_mode
+        self._renderer: Any = None
+        self.allocator: Allocator | None = None
+        self._demand_lo: FloatArray | None = None
+        self._demand_hi: FloatArray | None = None
+        self._faults = FaultSchedule.empty()
+        self._k = 0
+        self._frames: list[NDArray[np.uint8]] = []
+        self._next_frame = 0.0
+        self._trail: list[FloatArray] = []
+
+    @property
+    def dt(self) -> float:
+        """The control period, s (alias of :attr:`control_dt`)."""
+        return self.control_dt
+
+    def _init_spaces(self) -> None:
+        """The raw plant's action space; call once ``_u_min``/``_u_max`` are set."""
+        self._u_min.setflags(write=False)
+        self._u_max.setflags(write=False)
+        self._lim_lo = self._u_min.copy()
+        self._lim_hi = self._u_max.copy()
+        self._gain = np.ones(self._u_min.shape[0])
+        self.action_space = spaces.Box(
+            low=self._u_min.astype(np.float32), high=self._u_max.astype(np.float32),
+            dtype=np.float32,
+        )  # fmt: skip
+        self._u_rest = np.clip(np.zeros(self._u_min.shape[0]), self._u_min, self._u_max)
+        self._last = (self._u_rest, self._u_rest, self._u_rest, self._u_rest, 0.0, 0.0)
+
+    # ------------------------------------------------------------- allocation
+    def attach_allocator(
+        self,
+        allocator: str | Allocator,
+        allocator_kwargs: Mapping[str, Any] | None = None,
+        demand_bounds: DemandBounds | Literal["preset"] = "preset",
+        demand_margin: float = 2.0,
+    ) -> Allocator:
+        """Put an allocator in the action path; the action becomes ``nu_d``.
+
+        Called by :class:`~allocenvs.envs.wrappers.AllocationWrapper` (and so by
+        ``gym.make``).  ``allocator`` is a registry name, whose options start
+        from this env's preset and are updated by ``allocator_kwargs``, or a
+        ready :class:`~allocenvs.allocation.Allocator` whose ``B`` and bounds
+        must be the plant's.  ``demand_bounds``: ``"attainable"`` (the box
+        bounding ``{B u}``, widened by ``demand_margin`` about its centre),
+        explicit ``(low, high)``, None (unbounded), or ``"preset"``.
+        """
+        if self.allocator is not None:
+            raise ValueError(
+                f"{type(self).__name__} already has an allocator "
+                f"({type(self.allocator).__name__}); an AllocationWrapper on an env that "
+                "already allocates would allocate twice"
+            )
+        B = self.effectiveness_matrix()
+        if isinstance(allocator, Allocator):
+            if allocator_kwargs:
+                raise TypeError(
+                    "allocator_kwargs given with a ready allocator; set its options there"
+                )
+            if allocator.B.shape != B.shape or not np.allclose(allocator.B, B, rtol=1e-12, atol=0):
+                raise ValueError("allocator.B must equal the env's effectiveness_matrix()")
+            if not (
+                np.array_equal(allocator.u_min, self._u_min)
+                and np.array_equal(allocator.u_max, self._u_max)
+            ):
+                raise ValueError("allocator.u_min/u_max must equal the env's actuator_limits")
+            alloc = allocator
+        elif isinstance(allocator, str):
+            opts = {**self.allocator_options(allocator), **dict(allocator_kwargs or {})}
+            alloc = make_allocator(allocator, B, self._u_min, self._u_max, **opts)
+        else:
+            raise TypeError(
+                f"allocator must be a registry name, an Allocator or None, got "
+                f"{type(allocator).__name__}"
+            )
+        if isinstance(demand_bounds, str) and demand_bounds == "preset":
+            demand_bounds = self.PRESETS[self.preset].demand_bounds
+        low, high = self._demand_box(B, demand_bounds, demand_margin)
+        self.allocator = alloc
+        self._demand_lo, self._demand_hi = low, high
+        self.action_space = spaces.Box(low=low.astype(np.float32), high=high.astype(np.float32),
+                                       dtype=np.float32)  # fmt: skip
+        return alloc
+
+    def allocator_options(self, name: str) -> dict[str, Any]:
+        """This env's preset options for the allocator ``name`` (a copy)."""
+        opts = self.PRESETS[self.preset].allocator_options
+        return {k: (list(v) if isinstance(v, tuple | list) else v)
+                for k, v in opts.get(name, {}).items()}  # fmt: skip
+
+    def _demand_box(
+        self, B: FloatArray, demand_bounds: DemandBounds, margin: float
+    ) -> tuple[FloatArray, FloatArray]:
+        n = B.shape[0]
+        if demand_bounds is None:
+            return np.full(n, -np.inf), np.full(n, np.inf)
+        if isinstance(demand_bounds, str):
+            if demand_bounds != "attainable":
+                raise ValueError(
+                    "demand_bounds must be 'attainable', 'preset', (low, high) or None, "
+                    f"got {demand_bounds!r}"
+                )
+            margin = positive("demand_margin", margin)
+            lo, hi = attainable_box(B, self._u_min, self._u_max)
+            mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            return mid - margin * half, mid + margin * half
+        try:
+            low_raw, high_raw = demand_bounds
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"demand_bounds must be 'attainable', (low, high) or None, got {demand_bounds!r}"
+            ) from None
+        low = np.broadcast_to(np.asarray(low_raw, dtype=np.float64), (n,)).copy()
+        high = np.broadcast_to(np.asarray(high_raw, dtype=np.float64), (n,)).copy()
+        if np.any(np.isnan(low)) or np.any(np.isnan(high)) or np.any(low > high):
+            raise ValueError(f"demand_bounds must satisfy low <= high, got {low} and {high}")
+        return low, high
 
     # ----------------------------------------------------------- public API
     @property
     def actuator_limits(self) -> tuple[FloatArray, FloatArray]:
-        """``(u_min, u_max)``, the bounds the plant saturates to."""
+        """``(u_min, u_max)``, the nominal bounds the plant saturates to (copies)."""
         return self._u_min.copy(), self._u_max.copy()
 
     def effectiveness_matrix(self) -> FloatArray:
         """``B`` now (``nu = B u``), read-only; constant-``B`` robots keep it in ``self._B``."""
-        view = self._B.view()
-        view.flags.writeable = False
-        return view
+        return self._B
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the reset, s."""
+        return self._k * self.control_dt
+
+    @property
+    def faults(self) -> FaultSchedule:
+        """The actuator faults of this episode (see :mod:`allocenvs.envs.faults`)."""
+        return self._faults
 
     @classmethod
     def _check_trajectory(cls, trajectory: Any) -> None:
@@ -113,90 +363,180 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
                 f"unknown reset options {unknown}; {type(self).__name__} takes "
                 f"{list(self.RESET_OPTIONS)}"
             )
-        if self._renderer is not None:  # the scene (path, limits) belongs to the old task
-            self._renderer.close()
-            self._renderer = None
+        n_u = self._u_min.shape[0]
+        faults = FaultSchedule.parse(
+            options.get("faults"), self._u_min, self._u_max, options.get("faults_known", True)
+        )
+        self._k = 0
         self._reset_task(options)
-        self._t = 0.0
-        u0 = np.clip(np.zeros(len(self._u_min)), self._u_min, self._u_max)
-        info = self._step_info(u0, u0)
-        if self.render_mode == "human":
-            self.render()
+        self._faults = faults
+        self._lim_lo, self._lim_hi, self._gain = (
+            self._u_min.copy(),
+            self._u_max.copy(),
+            np.ones(n_u),
+        )
+        if self.allocator is not None:
+            # a fault of the last episode (or a user's update) must not outlive it
+            self.allocator.update(B=self.effectiveness_matrix(), u_min=self._u_min,
+                                  u_max=self._u_max)  # fmt: skip
+            self.allocator.reset()
+        self._apply_faults()
+        u0 = np.clip(self._u_rest, self._lim_lo, self._lim_hi)
+        nu0 = self._true_B(self.effectiveness_matrix()) @ u0
+        self._last = (nu0, u0, u0, nu0, 0.0, 0.0)
+        info = self._info(nu0, u0, u0, nu0, 0.0, 0.0, at_limit_mask(u0, self._lim_lo, self._lim_hi),
+                          "reset", 0, {})  # fmt: skip
+        self._start_render()
         return self._observation(), info
 
     def step(
         self, action: NDArray[np.float32] | FloatArray
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        u_cmd = np.asarray(action, dtype=np.float64)
-        if u_cmd.shape != self._u_min.shape:
-            raise ValueError(
-                f"action has shape {u_cmd.shape}, expected {self._u_min.shape}: "
-                "one entry per actuator"
-            )
-        u, at_limit, finite = saturate(u_cmd, self._u_min, self._u_max)
-        if not finite:
-            raise ValueError(f"action must be finite, got {u_cmd}")
-        # B as the command saw it (it may change with the state over the step)
-        B = None if self._external_allocation else self.effectiveness_matrix()
-        self._advance(u)
-        self._t += self.dt
+        B = self.effectiveness_matrix()  # as the command sees it (it may change over the step)
+        if self._faults.pending(self.time):
+            self._apply_faults()
+        if self.allocator is None:
+            u_cmd = finite_command(_action(action, self._u_min.shape[0]))
+            nu_d = B @ u_cmd
+            status, iterations = "raw", 0
+        else:
+            lo, hi = self._demand_lo, self._demand_hi
+            assert lo is not None and hi is not None
+            nu_d = clip_demand(_action(action, lo.shape[0]), lo, hi)
+            if self.time_varying_effectiveness:
+                self.allocator.update(B=self._allocator_B(B))
+            res = self.allocator.solve(nu_d)
+            u_cmd, status, iterations = res.u, res.status, res.iterations
+            if self.time_varying_effectiveness:
+                B = self.effectiveness_matrix()
+        u, at_limit, nu, vce, de = actuate(u_cmd, self._lim_lo, self._lim_hi, self._gain, B, nu_d)
+        self._advance(u * self._gain if self._faults.scaled else u)
+        self._k += 1
         obs = self._observation()
-        reward, terms = self._reward(u)
+        reward, terms = self._reward()
         finite = all_finite32(obs)
-        terminated = (not finite) or (self.terminate_on_divergence and self._diverged())
-        terminated = terminated or self._task_done()
-        info = self._task_info()
-        info["u"] = u
-        info["saturated"] = at_limit
-        info["reward_terms"] = terms
-        info["time"] = self._t
-        if B is not None:
-            info.update(self._raw_allocation_info(B, u_cmd, u))
+        lost = self.terminate_on_divergence and self._diverged()
+        terminated = (not finite) or lost or self._task_done()
+        truncated = (not terminated) and self._k >= self._n_steps
+        self._last = (nu_d, u_cmd, u, nu, vce, de)
+        info = self._info(nu_d, u_cmd, u, nu, vce, de, at_limit, status, iterations, terms)
         if not finite:
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
             reward = 0.0
-        if self.render_mode == "human":
-            self.render()
-        return obs, float(reward), bool(terminated), False, info
+            info["termination"] = "non-finite state"
+        elif lost:
+            info["termination"] = "diverged"
+        if self.render_mode is not None:
+            self._maybe_capture()
+        return obs, float(reward), bool(terminated), bool(truncated), info
 
-    def render(self) -> NDArray[np.uint8] | None:
+    def _info(
+        self,
+        nu_d: FloatArray,
+        u_cmd: FloatArray,
+        u: FloatArray,
+        nu: FloatArray,
+        vce: float,
+        de: float,
+        saturated: NDArray[np.bool_],
+        status: str,
+        iterations: int,
+        terms: dict[str, float],
+    ) -> dict[str, Any]:
+        """The one writer of ``info`` (module docstring)."""
+        info = self._task_info()
+        info["nu_d"] = nu_d
+        info["u_cmd"] = u_cmd
+        info["u"] = u
+        info["nu"] = nu
+        info["vce"] = vce
+        info["de"] = de
+        info["saturated"] = saturated
+        info["alloc_status"] = status
+        info["alloc_iterations"] = iterations
+        info["reward_terms"] = terms
+        info["time"] = self.time
+        if self._faults:
+            info["faults"] = self._faults.active(self.time)
+        return info
+
+    # ---------------------------------------------------------------- faults
+    def _true_B(self, B: FloatArray) -> FloatArray:
+        return B * self._gain if self._faults.scaled else B
+
+    def _allocator_B(self, B: FloatArray) -> FloatArray:
+        """``B`` as the allocator is told it: with the known effectiveness losses."""
+        return B * self._faults.known_gain if self._faults.known_scaled else B
+
+    def _apply_faults(self) -> None:
+        """Bring the plant (and, if known, the allocator) to the faults active now."""
+        f = self._faults
+        lo, hi, gain = f.apply(self.time, self._u_min, self._u_max)
+        self._lim_lo, self._lim_hi, self._gain = lo, hi, gain
+        if self.allocator is not None and f.known:
+            self.allocator.update(B=self._allocator_B(self.effectiveness_matrix()),
+                                  u_min=lo, u_max=hi)  # fmt: skip
+
+    # ------------------------------------------------------------- rendering
+    def render(self) -> Any:
         if self.render_mode is None:
             return None
+        if self.render_mode == "rgb_array_list":
+            frames, self._frames = self._frames, []
+            return frames
+        if self.render_mode == "rgb_array":
+            return self._renderer_now().draw(self._render_state(), wait=0.0)
+        return None  # human: frames are shown as the simulation reaches them
+
+    def _renderer_now(self) -> Any:
         if self._renderer is None:
             from ._render import Renderer
 
-            self._renderer = Renderer(self.render_mode, self._render_setup())
-        return self._renderer.draw(self._render_frame())
+            lo, hi = attainable_box(self.effectiveness_matrix(), self._u_min, self._u_max)
+            self._renderer = Renderer(
+                self.render_mode or "rgb_array",
+                self._render_scene(),
+                actuators=(self._u_min, self._u_max),
+                virtual=(lo, hi),
+                fps=float(self.metadata["render_fps"]),
+            )
+        return self._renderer
+
+    def _start_render(self) -> None:
+        self._frames = []
+        self._next_frame = 0.0
+        if self._renderer is not None:  # the scene (path, limits) belongs to the old task
+            self._renderer.close()
+            self._renderer = None
+        self._trail = []
+        if self.render_mode is not None:
+            self._maybe_capture()
+
+    def _maybe_capture(self) -> None:
+        """At each frame instant (every ``1/render_fps`` s of simulation) extend the trail,
+        and draw a frame in the modes that collect or show them."""
+        t = self.time
+        if t + 1e-9 < self._next_frame:
+            return
+        period = 1.0 / float(self.metadata["render_fps"])
+        self._next_frame += period * (1 + math.floor((t - self._next_frame) / period + 1e-9))
+        self._trail.append(np.asarray(self._render_frame()["position"], dtype=np.float64))
+        if self.render_mode == "rgb_array":
+            return  # drawn on demand, by render()
+        frame = self._renderer_now().draw(self._render_state(), wait=period)
+        if frame is not None:
+            self._frames.append(frame)
+
+    def _render_state(self) -> dict[str, Any]:
+        nu_d, _, u, nu, _, _ = self._last
+        frame = self._render_frame()
+        frame.update(u=u, nu_d=nu_d, nu=nu, trail=np.array(getattr(self, "_trail", [])))
+        return frame
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-    # ------------------------------------------------------------- helpers
-    @property
-    def time(self) -> float:
-        """Simulated time since the reset, s."""
-        return self._t
-
-    def _raw_allocation_info(
-        self, B: FloatArray, u_cmd: FloatArray, u: FloatArray
-    ) -> dict[str, Any]:
-        """Allocation keys for the raw plant: the demand is ``B`` times the command."""
-        nu_d = B @ u_cmd
-        nu = B @ u
-        vce, de = vce_and_de(nu_d, nu)
-        return {"nu_d": nu_d, "nu": nu, "vce": vce, "de": de, "alloc_status": "raw",
-                "alloc_iterations": 0}  # fmt: skip
-
-    def _step_info(self, u_cmd: FloatArray, u: FloatArray) -> dict[str, Any]:
-        info = self._task_info()
-        u, at_limit, _ = saturate(u, self._u_min, self._u_max)
-        info["u"] = u
-        info["saturated"] = at_limit
-        info["time"] = self._t
-        info.update(self._raw_allocation_info(self.effectiveness_matrix(), u_cmd, u))
-        return info
 
     # ------------------------------------------------------- for subclasses
     def _reset_task(self, options: dict[str, Any]) -> None:
@@ -208,7 +548,7 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
     def _observation(self) -> NDArray[np.float32]:
         raise NotImplementedError
 
-    def _reward(self, u: FloatArray) -> tuple[float, dict[str, float]]:
+    def _reward(self) -> tuple[float, dict[str, float]]:
         raise NotImplementedError
 
     def _diverged(self) -> bool:
@@ -220,8 +560,19 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
     def _task_info(self) -> dict[str, Any]:
         raise NotImplementedError
 
-    def _render_setup(self) -> dict[str, Any]:
+    def _render_scene(self) -> dict[str, Any]:
         raise NotImplementedError
 
     def _render_frame(self) -> dict[str, Any]:
         raise NotImplementedError
+
+
+def _action(action: Any, n: int) -> FloatArray:
+    """The action as a float64 vector of ``n`` real numbers, or an error naming it."""
+    if isinstance(action, np.ndarray) and action.dtype.kind in "iuf":
+        arr = action.astype(np.float64)
+    else:
+        arr = real_array("action", action)
+    if arr.shape != (n,):
+        raise ValueError(f"action has shape {arr.shape}, expected ({n},)")
+    return arr

@@ -6,29 +6,96 @@ import math
 
 import numpy as np
 
+from ..allocation.metrics import vce_de_kernel
 from ..core.jit import njit_cached
+
+#: what an unbounded action space's +-inf becomes before allocation (see RobotEnv)
+DEMAND_CLIP = 1e300
 
 
 @njit_cached
-def saturate(u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-    """``(clip(u, lo, hi), mask of entries at a limit, all entries finite)``.
+def at_limit_mask(u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Entries of ``u`` at a limit, within 1e-6 of the actuator's range.
 
-    An entry counts as at its limit within 1e-6 of the actuator's range, so
-    that an interior-point answer a hair inside a bound reads as saturated.
+    An interior-point answer a hair inside a bound reads as saturated.
     """
     m = u.shape[0]
-    out = np.empty(m)
     at = np.zeros(m, dtype=np.bool_)
-    finite = True
     for j in range(m):
-        v = u[j]
-        if not math.isfinite(v):
-            finite = False
-        w = min(max(v, lo[j]), hi[j])
-        out[j] = w
-        tol = 1e-6 * (hi[j] - lo[j]) if math.isfinite(hi[j] - lo[j]) else 0.0
-        at[j] = w <= lo[j] + tol or w >= hi[j] - tol
-    return out, at, finite
+        span = hi[j] - lo[j]
+        tol = 1e-6 * span if math.isfinite(span) else 0.0
+        at[j] = u[j] <= lo[j] + tol or u[j] >= hi[j] - tol
+    return at
+
+
+@njit_cached
+def _clip(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, bool]:
+    n = x.shape[0]
+    out = np.empty(n)
+    nan = False
+    for i in range(n):
+        v = x[i]
+        if v != v:
+            nan = True
+        w = min(max(v, lo[i]), hi[i])
+        out[i] = min(max(w, -DEMAND_CLIP), DEMAND_CLIP)
+    return out, nan
+
+
+def clip_demand(nu_d: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``nu_d`` clipped to ``[lo, hi]`` and to ``+-DEMAND_CLIP``; NaN is a ValueError.
+
+    ``+-inf`` is clipped like any other out-of-range value (an unbounded action
+    space admits it; it becomes the largest demand floating point can hold).
+    """
+    out, nan = _clip(nu_d, lo, hi)
+    if nan:
+        raise ValueError(f"action (nu_d) must not contain NaN, got {nu_d}")
+    return out
+
+
+@njit_cached
+def _finite(x: np.ndarray) -> bool:
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+def finite_command(u_cmd: np.ndarray) -> np.ndarray:
+    """The raw plant's command, which must be finite (its action space is the actuator box)."""
+    if not _finite(u_cmd):
+        raise ValueError(f"action (u) must be finite, got {u_cmd}")
+    return u_cmd
+
+
+@njit_cached
+def actuate(
+    u_cmd: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    gain: np.ndarray,
+    B: np.ndarray,
+    nu_d: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+    """The plant's side of a step: ``u = sat(u_cmd)``, ``nu = B (gain * u)``, VCE and DE.
+
+    Returns ``(u, at_limit, nu, vce, de)``; ``gain`` is the actuators'
+    effectiveness (1 unless a fault scaled it).
+    """
+    n, m = B.shape
+    u = np.empty(m)
+    for j in range(m):
+        u[j] = min(max(u_cmd[j], lo[j]), hi[j])
+    at = at_limit_mask(u, lo, hi)
+    nu = np.zeros(n)
+    for i in range(n):
+        s = 0.0
+        for j in range(m):
+            s += B[i, j] * gain[j] * u[j]
+        nu[i] = s
+    vce, de = vce_de_kernel(nu_d, nu)
+    return u, at, nu, vce, de
 
 
 @njit_cached

@@ -1,4 +1,4 @@
-"""Differential-drive robot (iRobot Roomba 621) following waypoints (SPEC §3)."""
+"""Differential-drive robot (iRobot Roomba 621) driving through waypoints (§3.1, §4.2)."""
 
 from __future__ import annotations
 
@@ -9,17 +9,29 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from ..core.checks import positive
 from ..plants import diffdrive as plant
-from ._base import FloatArray, RobotEnv
+from ._base import FloatArray, Preset, RobotEnv
 
-__all__ = ["DiffDriveEnv", "waypoints"]
+__all__ = ["OBS_INDEX", "DiffDriveEnv", "waypoints"]
 
-#: (first x, last x, step) of the dissertation's three waypoint lists (SPEC §3.5)
+#: (first x, last x, step) of the dissertation's three waypoint lists (eq. 4.3, U-30)
 TRAJECTORIES = {1: (-3.0, 5.0, 0.5), 2: (-2.75, 5.5, 0.75), 3: (-2.5, 5.5, 1.0)}
+
+#: slices of the observation vector by name
+OBS_INDEX: dict[str, slice] = {
+    "position": slice(0, 2),
+    "heading": slice(2, 3),
+    "target": slice(3, 5),
+    "distance": slice(5, 6),
+    "alpha": slice(6, 7),
+    "theta": slice(7, 8),
+    "progress": slice(8, 9),
+}
 
 
 def waypoints(trajectory: int) -> FloatArray:
-    """The waypoint list of eq. (4.3), ``(N, 2)``, with the "..." filled in (SPEC §3.5)."""
+    """The waypoint list of eq. (4.3), ``(N, 2)``, with the "..." filled in (U-30)."""
     if trajectory not in TRAJECTORIES:
         raise ValueError(f"trajectory must be 1, 2 or 3 (or 'random'), got {trajectory!r}")
     x0, x1, step = TRAJECTORIES[trajectory]
@@ -38,126 +50,143 @@ class DiffDriveEnv(RobotEnv):
     """
     ## Description
 
-    The iRobot Roomba 621 of the dissertation (§3.1, §4.2) as a kinematic
-    unicycle: it must drive through a list of waypoints (a lane change), each
-    counted as reached within ``epsilon`` = 0.1 m, after which the next one
-    becomes the target (the last one is kept).  The plant integrates the arcs
-    exactly under a zero-order hold on the wheel speeds.
+    The Roomba of the dissertation as a kinematic unicycle that must pass a list
+    of waypoints (a lane change).  A waypoint counts as reached within
+    ``epsilon`` = 0.1 m, after which the next one is the target; the last is kept
+    (U-02).  The plant integrates the arcs exactly under a zero-order hold on
+    the wheel speeds (U-04).
 
     ## Allocation
 
-    Virtual control ``nu = [v, omega]`` (forward speed m/s, yaw rate rad/s);
-    actuators ``u = [v_r, v_l]`` (wheel speeds, m/s) in ``[-0.2, 0.2]`` each;
-    ``B = 1/2 [[1, 1], [1/r_d, -1/r_d]]`` with ``r_d = 0.1175`` m (eq. 4.2),
-    square and invertible.  The raw plant's action is ``u``; with
-    ``allocator=...`` the action is ``nu_d``.
+    ``nu = [v, omega]`` (m/s, rad/s) from the wheel speeds ``u = [v_r, v_l]``
+    (m/s, each in ``[-0.2, 0.2]``): ``B = 1/2 [[1, 1], [1/r_d, -1/r_d]]``,
+    ``r_d = 0.1175`` m (eq. 4.2), square and invertible.  Recommended
+    allocator: ``"wls"`` (Table 4.3's weights; the smallest direction error of
+    the error-minimising methods in Tables 4.4-4.6).
 
     ## Action Space
 
-    Raw plant: ``Box([-0.2, -0.2], [0.2, 0.2])``, wheel speeds in m/s,
-    saturated by the plant.  With an allocator: ``[v_d, omega_d]`` (see
-    :class:`~allocenvs.envs.wrappers.AllocationWrapper`).
+    With an allocator: ``[v_d, omega_d]``, bounded by the preset (see
+    :class:`~allocenvs.envs.wrappers.AllocationWrapper`).  Raw plant
+    (``allocator=None``): ``Box(-0.2, 0.2, (2,))``, wheel speeds in m/s.
 
     ## Observation Space
 
-    ``Box(-inf, inf, (9,), float32)``:
+    ``Box(-inf, inf, (9,), float32)``, slices by name in :data:`OBS_INDEX`:
 
     | Num | Observation | Unit |
     |-----|-------------|------|
-    | 0 | x | m |
-    | 1 | y | m |
+    | 0-1 | position x, y | m |
     | 2 | heading psi, wrapped to (-pi, pi] | rad |
-    | 3 | target waypoint x_g | m |
-    | 4 | target waypoint y_g | m |
+    | 3-4 | target waypoint x_g, y_g | m |
     | 5 | distance to the target r | m |
-    | 6 | alpha = wrap(theta - psi), bearing of the target seen from the robot | rad |
-    | 7 | theta = atan2(y_g - y, x_g - x), direction of the target (goal heading 0) | rad |
+    | 6 | alpha = wrap(theta - psi), the target's bearing from the robot | rad |
+    | 7 | theta = atan2(y_g - y, x_g - x) (goal heading 0, U-03) | rad |
     | 8 | waypoint index / (number of waypoints - 1) | - |
 
     ## Rewards
 
-    ``reward = -dt r^2 + (number of waypoints reached this step)``; the terms
-    are in ``info["reward_terms"]`` as ``tracking`` and ``waypoint``.
+    ``reward = dt exp(-r^2 / (1 m)^2) + (waypoints reached this step)``, terms
+    ``tracking`` and ``waypoint`` in ``info["reward_terms"]``; never negative,
+    so ending an episode early never pays (D-02).
 
     ## Starting State
 
-    ``[x, y, psi] = [-4, -1, pi/2]`` (thesis) for trajectories 1-3; for
-    ``"random"`` a random start and a random lane-change waypoint list.
+    ``[x, y, psi] = [-4, -1, pi/2]`` for trajectories 1-3 (§4.2); ``"random"``:
+    a random start and a random lane-change list of 6-12 waypoints.
 
     ## Episode End
 
     Terminated when the state is not finite, when the target is farther than
-    ``divergence_distance`` (if ``terminate_on_divergence``), or when the
-    last waypoint is reached (if ``terminate_at_goal``).  Truncated at 500
-    steps (50 s, the thesis duration) by the registry.
+    ``divergence_distance`` (if ``terminate_on_divergence``), or at the last
+    waypoint (if ``terminate_at_goal``); truncated at ``duration`` (50 s).
 
     ## Arguments
 
     | name | default | meaning |
     |---|---|---|
-    | trajectory | 1 | 1, 2, 3 (eq. 4.3) or "random"; ``options={"trajectory": k}`` overrides |
-    | dt | 0.1 | control period, s (not stated in the thesis; SPEC U-01) |
+    | trajectory | 1 | 1, 2, 3 (eq. 4.3) or "random"; the reset option overrides |
+    | preset | "default" | "default" or "thesis" (allocator options, demand bounds, termination) |
+    | control_dt | 0.1 | control period, s (not in the thesis, U-01) |
+    | physics_dt | control_dt | the arcs are exact, so only a divisor of control_dt |
+    | duration | 50.0 | s |
     | epsilon | 0.1 | waypoint switching radius, m |
     | params | DiffDriveParams() | plant parameters |
-    | terminate_on_divergence | True | end the episode when the robot is lost |
+    | terminate_on_divergence | preset | default preset True, thesis False |
     | divergence_distance | 10.0 | m |
-    | terminate_at_goal | False | end the episode at the last waypoint |
-    | render_mode | None | "human" or "rgb_array" |
+    | terminate_at_goal | False | end at the last waypoint |
+    | render_mode | None | "human", "rgb_array" or "rgb_array_list" |
 
     ## Version History
 
     * v0: first version.
     """
 
-    #: allocator options per preset and method (SPEC §2.6, Table 4.3)
-    ALLOCATOR_PRESETS: ClassVar[dict[str, dict[str, dict[str, Any]]]] = {
-        "default": {
-            "wls": {"gamma": 1e6},
-            "pdip": {"gamma": 1e6},
-            "osqp": {"gamma": 1e6},
-            "simplex": {"Wv": [1.0, 1.0]},
-        },
-        "thesis": {
-            "wls": {"gamma": 1e6, "Wv": [1.0, 1.0], "Wu": [1.0, 1.0]},
-            "pdip": {"gamma": 1e6, "tol": 1e-4},
-            "osqp": {"gamma": 1e6},
-            "simplex": {"Wv": [1.0, 1.0]},
-        },
+    RECOMMENDED_ALLOCATOR: ClassVar[str] = "wls"
+    OBS_INDEX: ClassVar[dict[str, slice]] = OBS_INDEX
+    PRESETS: ClassVar[dict[str, Preset]] = {
+        "default": Preset(
+            "well posed: the attainable demand box, termination on divergence",
+            allocator_options={
+                "wls": {"gamma": 1e6},
+                "pdip": {"gamma": 1e6},
+                "osqp": {"gamma": 1e6},
+                "simplex": {"Wv": [1.0, 1.0]},
+            },
+        ),
+        "thesis": Preset(
+            "the dissertation's settings (Table 4.3): raw demand, runs to the end",
+            allocator_options={
+                "wls": {"gamma": 1e6, "Wv": [1.0, 1.0], "Wu": [1.0, 1.0]},
+                "pdip": {"gamma": 1e6, "tol": 1e-4},
+                "osqp": {"gamma": 1e6},
+                "simplex": {"Wv": [1.0, 1.0]},
+            },
+            demand_bounds=None,
+            terminate_on_divergence=False,
+        ),
     }
 
     def __init__(
         self,
         trajectory: int | str = 1,
-        dt: float = 0.1,
+        preset: str = "default",
+        control_dt: float = 0.1,
+        physics_dt: float | None = None,
+        duration: float = 50.0,
         epsilon: float = 0.1,
         params: plant.DiffDriveParams | None = None,
-        terminate_on_divergence: bool = True,
+        terminate_on_divergence: bool | None = None,
         divergence_distance: float = 10.0,
         terminate_at_goal: bool = False,
         render_mode: str | None = None,
     ) -> None:
-        super().__init__(render_mode, terminate_on_divergence)
+        super().__init__(
+            preset=preset, control_dt=control_dt,
+            physics_dt=control_dt if physics_dt is None else physics_dt, duration=duration,
+            terminate_on_divergence=terminate_on_divergence, render_mode=render_mode,
+        )  # fmt: skip
         self.params = plant.DiffDriveParams() if params is None else params
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number, got {dt!r}")
-        if not (math.isfinite(epsilon) and epsilon > 0):
-            raise ValueError(f"epsilon must be a positive number, got {epsilon!r}")
-        self.dt = float(dt)
-        self.epsilon = float(epsilon)
-        self.divergence_distance = float(divergence_distance)
+        if not isinstance(self.params, plant.DiffDriveParams):
+            raise TypeError(f"params must be a DiffDriveParams, got {type(params).__name__}")
+        self.epsilon = positive("epsilon", epsilon)
+        self.divergence_distance = positive("divergence_distance", divergence_distance)
         self.terminate_at_goal = bool(terminate_at_goal)
         self._check_trajectory(trajectory)
         self.trajectory = trajectory
+        self.current_trajectory: int | str = trajectory
         self._u_min, self._u_max = self.params.u_min, self.params.u_max
         self._B = plant.effectiveness(self.params)
+        self._B.setflags(write=False)
         self._p = self.params.as_array()
-        self._init_action_space()
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(9,), dtype=np.float32)
-        self.state = np.zeros(3)
+        self._init_spaces()
+        self.state = np.array([-4.0, -1.0, np.pi / 2])
         self.waypoints = waypoints(1)
         self.index = 0
         self.reached = 0
-        self._trail: list[FloatArray] = []
+        self._goal_counted = False
+        self._new_reached = 0
 
     # ------------------------------------------------------------------ task
     def _reset_task(self, options: dict[str, Any]) -> None:
@@ -178,15 +207,15 @@ class DiffDriveEnv(RobotEnv):
             self.state = np.array([-4.0, -1.0, np.pi / 2])
         self.index = 0
         self.reached = 0
-        self._switch()
-        self._trail = [self.state[:2].copy()]
+        self._goal_counted = False
+        self._new_reached = self._switch()
 
     def _distance(self) -> float:
         g = self.waypoints[self.index]
         return math.hypot(g[0] - self.state[0], g[1] - self.state[1])
 
     def _switch(self) -> int:
-        """Advance the target while it is reached (SPEC §3.4); return how many were reached."""
+        """Advance the target while it is reached (U-02); return how many were reached."""
         count = 0
         last = len(self.waypoints) - 1
         while self._distance() <= self.epsilon:
@@ -194,7 +223,7 @@ class DiffDriveEnv(RobotEnv):
                 self.index += 1
                 count += 1
             else:
-                if not getattr(self, "_goal_counted", False):
+                if not self._goal_counted:
                     count += 1
                     self._goal_counted = True
                 break
@@ -202,17 +231,10 @@ class DiffDriveEnv(RobotEnv):
         return count
 
     def _advance(self, u: FloatArray) -> None:
-        self.state = plant._step_unchecked(self.state, u, self.dt, self._p)
+        h = self.physics_dt
+        for _ in range(self.n_substeps):
+            self.state = plant.step_unchecked(self.state, u, h, self._p)
         self._new_reached = self._switch()
-        if self.render_mode is not None:
-            self._trail.append(self.state[:2].copy())
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        self._goal_counted = False
-        self._new_reached = 0
-        return super().reset(seed=seed, options=options)
 
     def _observation(self) -> NDArray[np.float32]:
         x, y, psi = self.state
@@ -226,21 +248,23 @@ class DiffDriveEnv(RobotEnv):
             dtype=np.float32,
         )
 
-    def _reward(self, u: FloatArray) -> tuple[float, dict[str, float]]:
+    def _reward(self) -> tuple[float, dict[str, float]]:
         r = self._distance()
-        terms = {"tracking": -self.dt * r * r, "waypoint": float(self._new_reached)}
+        terms = {"tracking": self.dt * math.exp(-r * r), "waypoint": float(self._new_reached)}
         return terms["tracking"] + terms["waypoint"], terms
 
     def _diverged(self) -> bool:
         return self._distance() > self.divergence_distance
 
     def _task_done(self) -> bool:
-        return self.terminate_at_goal and bool(getattr(self, "_goal_counted", False))
+        return self.terminate_at_goal and self._goal_counted
 
     def _task_info(self) -> dict[str, Any]:
         return {
             "state": self.state.copy(),
             "reference": self.waypoints[self.index].copy(),
+            "reference_rate": np.zeros(2),
+            "reference_acceleration": np.zeros(2),
             "tracking_error": self._distance(),
             "waypoint_index": self.index,
             "waypoints_reached": self.reached,
@@ -248,24 +272,24 @@ class DiffDriveEnv(RobotEnv):
         }
 
     # ---------------------------------------------------------------- render
-    def _render_setup(self) -> dict[str, Any]:
+    def _render_scene(self) -> dict[str, Any]:
         w = self.waypoints
         return {
             "xlim": (min(w[:, 0].min(), -4.5) - 0.5, w[:, 0].max() + 0.5),
             "ylim": (w[:, 1].min() - 2.0, w[:, 1].max() + 2.0),
-            "title": f"DiffDrive, trajectory {self.current_trajectory}",
+            "title": f"DiffDrive ({self.preset}), trajectory {self.current_trajectory}",
             "points": w,
             "path": w,
+            "virtual_names": ["v", "omega"],
         }
 
     def _render_frame(self) -> dict[str, Any]:
         x, y, psi = self.state
         c, s = math.cos(psi), math.sin(psi)
         tri = np.array([[0.25, 0.0], [-0.15, 0.12], [-0.15, -0.12]])
-        body = tri @ np.array([[c, s], [-s, c]]) + [x, y]
         return {
-            "trail": np.array(self._trail),
-            "body": body,
+            "position": self.state[:2].copy(),
+            "body": tri @ np.array([[c, s], [-s, c]]) + [x, y],
             "reference": self.waypoints[self.index],
             "text": f"t = {self.time:.1f} s, waypoints {self.reached}/{len(self.waypoints)}",
         }

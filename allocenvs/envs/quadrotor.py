@@ -1,4 +1,4 @@
-"""Quadrotor tracking a 3-D parabola-shaped path at 1 kHz (SPEC §5)."""
+"""Quadrotor tracking a 3-D parabola-shaped path at 1 kHz (dissertation §3.3, §4.4)."""
 
 from __future__ import annotations
 
@@ -9,44 +9,36 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
-from scipy.linalg import expm
 
+from ..core.checks import positive
 from ..core.jit import njit_cached
 from ..plants import quadrotor as plant
-from ._base import FloatArray, RobotEnv
+from ._base import FloatArray, Preset, RobotEnv
+from .reference import ReferenceTable
 
-__all__ = [
-    "OBS_INDEX",
-    "OBS_NAMES",
-    "TRAJECTORIES",
-    "QuadrotorEnv",
-    "reference_4_14",
-    "reference_sequence",
-]
+__all__ = ["OBS_INDEX", "TRAJECTORIES", "QuadrotorEnv", "reference_4_14"]
 
-#: reference-model bandwidth k_f1 = k_f2 of x, y, z, psi per thesis trajectory (SPEC §5.5)
+#: reference-model bandwidth k_f1 = k_f2 of x, y, z, psi per thesis trajectory (§4.4)
 TRAJECTORIES: dict[int, float] = {1: 3.0, 2: 4.0, 3: 5.0}
-#: the phi/theta filters of the controller are ten times faster (30, 40, 50; SPEC §5.5)
+#: the phi/theta filters of the controller are ten times faster (30, 40, 50; §4.4)
 ATTITUDE_BANDWIDTH_RATIO = 10.0
 
-#: observation entries, in order (the table of :class:`QuadrotorEnv`)
-OBS_NAMES: tuple[str, ...] = (
-    *("x", "y", "z", "phi", "theta", "psi", "x_dot", "y_dot", "z_dot", "w_x", "w_y", "w_z"),
-    *("Omega_1", "Omega_2", "Omega_3", "Omega_4"),
-    *("x_d", "y_d", "z_d", "psi_d"),
-    *("x_d_dot", "y_d_dot", "z_d_dot", "psi_d_dot"),
-    *("x_d_ddot", "y_d_ddot", "z_d_ddot", "psi_d_ddot"),
-    *("e_x", "e_y", "e_z", "e_psi"),
-    "k_att",
-)
-#: name -> index into the observation
-OBS_INDEX: dict[str, int] = {name: i for i, name in enumerate(OBS_NAMES)}
-_N_OBS = len(OBS_NAMES)
-_REF = slice(16, 28)  # chi_d, chi_d_dot, chi_d_ddot for (x, y, z, psi): one table row
-_K_ATT = OBS_INDEX["k_att"]
-
-# the registry's horizon (10 s): the reference table is computed in chunks of this length
-_CHUNK_SECONDS = 10.0
+#: slices of the observation vector by name
+OBS_INDEX: dict[str, slice] = {
+    "position": slice(0, 3),
+    "euler": slice(3, 6),
+    "velocity": slice(6, 9),
+    "body_rates": slice(9, 12),
+    "rotor_speeds": slice(12, 16),
+    "reference": slice(16, 20),
+    "reference_rate": slice(20, 24),
+    "reference_acceleration": slice(24, 28),
+    "error": slice(28, 32),
+    "k_att": slice(32, 33),
+}
+_N_OBS = 33
+_K_ATT = 32
+_U_MAX = 230.0**2
 
 
 def reference_4_14(t: NDArray[np.float64]) -> FloatArray:
@@ -61,63 +53,6 @@ def reference_4_14(t: NDArray[np.float64]) -> FloatArray:
     r[:, 1] = np.sin(np.pi * t / 3.0)
     r[:, 2] = 1.0
     return r
-
-
-def _zoh(k: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
-    """Exact ZOH transition ``(Phi, Gam)`` of the reference model (SPEC §1.4), per DoF.
-
-    The same discretisation as :class:`~allocenvs.envs.reference.ReferenceModel`
-    with ``k_f1 = k_f2 = k``.
-    """
-    phi = np.empty((k.size, 2, 2))
-    gam = np.empty((k.size, 2))
-    for i, ki in enumerate(k):
-        s, p = 2.0 * ki, ki * ki
-        E = expm(np.array([[-s, 1.0, 0.0], [-p, 0.0, p], [0.0, 0.0, 0.0]]) * dt)
-        phi[i], gam[i] = E[:2, :2], E[:2, 2]
-    return phi, gam
-
-
-@njit_cached
-def _filter(
-    phi: np.ndarray, gam: np.ndarray, k: np.ndarray, r: np.ndarray, x: np.ndarray, out: np.ndarray
-) -> None:
-    """Run the reference models over ``r`` (N, d) from state ``x`` (d, 2), updated in place.
-
-    Row ``j`` of ``out`` (N, 3 d) gets ``chi_d, chi_d_dot, chi_d_ddot`` read at the start of
-    step ``j`` with ``r[j]`` (SPEC §1.4), then the state advances with ``r[j]`` held.
-    """
-    n, d = r.shape
-    for j in range(n):
-        for i in range(d):
-            s, p = 2.0 * k[i], k[i] * k[i]
-            x1, x2, rj = x[i, 0], x[i, 1], r[j, i]
-            d1 = -s * x1 + x2
-            out[j, i] = x1
-            out[j, d + i] = d1
-            out[j, 2 * d + i] = -s * d1 + p * (rj - x1)
-            x[i, 0] = phi[i, 0, 0] * x1 + phi[i, 0, 1] * x2 + gam[i, 0] * rj
-            x[i, 1] = phi[i, 1, 0] * x1 + phi[i, 1, 1] * x2 + gam[i, 1] * rj
-
-
-def reference_sequence(
-    r: NDArray[np.float64], k: float | NDArray[np.float64], dt: float, chi0: Any = 0.0
-) -> FloatArray:
-    """Reference-model outputs for a sampled reference ``r`` (N, d), shape (N, 3 d).
-
-    Row ``j`` is ``[chi_d (d), chi_d_dot (d), chi_d_ddot (d)]`` at ``t = j dt``, exactly what
-    :class:`~allocenvs.envs.reference.ReferenceModel` (``k_f1 = k_f2 = k``) gives when
-    stepped with ``outputs(r[j])`` then ``advance(r[j])``, started at rest at ``chi0``.
-    """
-    r = np.ascontiguousarray(r, dtype=np.float64)
-    d = r.shape[1]
-    kk = np.broadcast_to(np.asarray(k, dtype=np.float64), (d,)).copy()
-    phi, gam = _zoh(kk, dt)
-    c = np.broadcast_to(np.asarray(chi0, dtype=np.float64), (d,))
-    x = np.stack([c, 2.0 * kk * c], axis=1)
-    out = np.empty((r.shape[0], 3 * d))
-    _filter(phi, gam, kk, r, x, out)
-    return out
 
 
 @njit_cached
@@ -139,198 +74,144 @@ class QuadrotorEnv(RobotEnv):
     """
     ## Description
 
-    The "+" quadrotor of the dissertation (§3.3, §4.4; SPEC §5) must track the
-    3-D parabola-shaped path of eq. (4.14), ``x_r = cos(2 pi t/3)``,
-    ``y_r = sin(pi t/3)``, ``z_r = 1``, ``psi_r = 0``, filtered per degree of
-    freedom by the second-order reference model (3.41)-(3.43) with poles
-    ``k_f1 = k_f2`` = 3, 4 or 5 (trajectories 1, 2, 3).  The plant is
-    :mod:`allocenvs.plants.quadrotor`: z up, ZYX Euler angles, gyroscopic
-    rotor terms with physical signs (I-30) and first-order rotor dynamics
-    (3.55), integrated by compiled RK4 under a zero-order hold on ``u``.  The
-    control period and the physics step are both 1 ms (the dissertation's);
-    ``physics_dt`` may sub-step a longer ``control_dt``.
-
-    The reference table of the whole episode (the reference model is linear
-    and its input known in advance) is computed at reset with the exact ZOH
-    discretisation, so a step only copies one row; it is extended in 10 s
-    chunks if an episode runs longer.
+    The "+" quadrotor of the dissertation tracks the 3-D parabola-shaped path of
+    eq. (4.14), ``x_r = cos(2 pi t/3)``, ``y_r = sin(pi t/3)``, ``z_r = 1``,
+    ``psi_r = 0``, filtered per degree of freedom by the reference model
+    (eq. 3.41-3.43) with ``k_f1 = k_f2`` = 3, 4, 5 (trajectories 1-3).  Plant:
+    :mod:`allocenvs.plants.quadrotor` (z up, I-29; ZYX Euler angles; rotor lag
+    eq. 3.55), RK4 under a zero-order hold on ``u``, control and physics at
+    1 ms (§4.4).
 
     ## Allocation
 
-    Virtual control ``nu = [T, tau_phi, tau_theta, tau_psi]`` (N, N m, N m, N m);
-    actuators ``u = [Omega_1^2, ..., Omega_4^2]`` in ``[0, 52 900]`` rad^2/s^2
-    (``Omega_max`` = 230 rad/s).  ``B_phys = 1e-4 B_4.10`` (I-24: the printed
-    (4.10) dropped MATLAB's "1.0e-04 x"), with ``k_t = 8.704e-5`` N s^2 (I-25),
-    ``k_d = 1.399e-5`` N m s^2 (I-26) and ``l = 0.152`` m::
-
-        B = [[k_t, k_t, k_t, k_t], [0, -l k_t, 0, l k_t],
-             [l k_t, 0, -l k_t, 0], [-k_d, k_d, -k_d, k_d]]
-
-    square and invertible (cond 9.3 after the 1e4 scaling).  Hover is
-    ``u = M g / (4 k_t)`` = 25 077 per rotor (158.4 rad/s; T/W = 2.11).  Since
-    ``u_min = 0`` lies on the boundary of the box, direct allocation returns
-    ``u = 0`` whenever ``B^-1 nu_d`` has a negative entry (DE = 1, SPEC §2.1).
-    VCE uses the commanded ``u``, not the lagged rotor speeds (SPEC §1.3).
-
-    Allocator presets (``gym.make(..., allocator=..., allocator_preset=...)``):
-    ``"default"`` normalises the actuators, ``Wu = 1/u_max`` per rotor for
-    ``wls``, ``pdip`` and ``osqp`` (SPEC I-33), so the control term
-    ``||Wu u||^2`` is O(1) and the demand term dominates; ``"thesis"`` keeps the
-    raw settings of SPEC §2.6 (``wls`` ``gamma = 1e6``, ``Wu = Wv = I``; ``pdip``
-    ``gamma = 1e4``, QCAT's ``tol = 1e-4``), where ``||u||^2`` ~ 2.5e9 at hover
-    swamps ``gamma ||B u - nu_d||^2`` and the vehicle falls: the dissertation's
-    "WLSAS and PDIP were not able to handle saturation".  ``simplex`` uses
-    ``Wv = 1_4`` in both.  The thesis experiments feed the controller's raw
-    demand, so replicate them with ``demand_bounds=None``.
+    ``nu = [T, tau_phi, tau_theta, tau_psi]`` (N, N m x3) from the rotor commands
+    ``u = [Omega_1^2..Omega_4^2]`` (rad^2/s^2, each in ``[0, 52 900]``) through
+    ``B = 1e-4 B_4.10`` (I-24, I-25, I-26), square and invertible.  ``u_min = 0``
+    lies on the box's boundary, so direct allocation answers ``u = 0`` whenever
+    ``B^-1 nu_d`` has a negative entry (U-05).  Recommended allocator: ``"wls"``
+    with actuator weights ``Wu = 1/u_max`` (the default preset; in raw
+    ``Omega^2`` units ``||u||^2`` swamps the error term and the QP methods let
+    the vehicle fall, as the thesis found, I-33).
 
     ## Action Space
 
-    Raw plant: ``Box(0, 52900, (4,), float32)``, the rotor commands
-    ``Omega_i^2`` in rad^2/s^2, saturated by the plant.  With an allocator:
-    ``[T, tau_phi, tau_theta, tau_psi]`` (see
-    :class:`~allocenvs.envs.wrappers.AllocationWrapper`).
+    With an allocator: ``[T, tau_phi, tau_theta, tau_psi]``, bounded by the
+    preset.  Raw plant: ``Box(0, 52900, (4,))``, rotor commands ``Omega_i^2``.
 
     ## Observation Space
 
-    ``Box(-inf, inf, (33,), float32)``; ``chi = (x, y, z, psi)``, ``chi_d`` the
-    reference-model outputs of the current step (names in :data:`OBS_NAMES`):
+    ``Box(-inf, inf, (33,), float32)``, slices by name in :data:`OBS_INDEX`
+    (``chi = (x, y, z, psi)``):
 
     | Num | Observation | Unit |
     |-----|-------------|------|
     | 0-2 | position x, y, z (inertial, z up) | m |
     | 3-5 | Euler angles phi, theta, psi (ZYX, not wrapped) | rad |
-    | 6-8 | velocity x_dot, y_dot, z_dot (inertial) | m/s |
+    | 6-8 | velocity (inertial) | m/s |
     | 9-11 | body rates w_x, w_y, w_z | rad/s |
-    | 12-15 | rotor speeds Omega_1..Omega_4 (for w_R = O1 - O2 + O3 - O4) | rad/s |
-    | 16-19 | reference chi_d: x_d, y_d, z_d, psi_d | m, rad |
+    | 12-15 | rotor speeds Omega_1..Omega_4 | rad/s |
+    | 16-19 | reference chi_d | m, rad |
     | 20-23 | reference rate chi_d_dot | m/s, rad/s |
     | 24-27 | reference acceleration chi_d_ddot | m/s^2, rad/s^2 |
-    | 28-31 | tracking error chi_d - chi: e_x, e_y, e_z, e_psi | m, rad |
-    | 32 | k_att, bandwidth of the controller's phi/theta reference filters | 1/s |
+    | 28-31 | error chi_d - chi | m, rad |
+    | 32 | k_att, the bandwidth of the controller's phi/theta filters | 1/s |
 
-    Entries 0-15 are the plant state.  Without rotor dynamics the rotor
-    speeds are those in effect over the last step, ``sqrt(u_{k-1})``.
-    ``k_att`` is 30, 40, 50 for trajectories 1, 2, 3 (ten times the position
-    bandwidth; SPEC §5.5): the phi/theta filters act on the controller's own
-    outer-loop output, so they belong to the controller, which reads their
-    bandwidth here (it is also ``info["attitude_filter_bandwidth"]``).
+    ``k_att`` is ten times the position bandwidth (30, 40, 50; §4.4): those
+    filters act on the controller's own outer-loop output, so they belong to
+    the controller, which reads their bandwidth here.
 
     ## Rewards
 
-    ``reward = dt (1 - ||p_d - p||^2 - 0.1 (psi_d - psi)^2)``, i.e. the terms
-    ``alive = dt``, ``tracking = -dt ||p_d - p||^2`` and
-    ``heading = -0.1 dt (psi_d - psi)^2`` in ``info["reward_terms"]`` (``p`` the
-    position).  Scaled by ``dt`` so that the return does not depend on the
-    rate; the alive term makes ending the episode early never pay while the
-    position error is below 1 m.  The dissertation uses no reward.
+    ``reward = dt exp(-||p_d - p||^2 / (1 m)^2 - 0.1 (psi_d - psi)^2 / (1 rad)^2)``
+    (term ``tracking``): in ``[0, dt]``, so ending early never pays (D-02).
 
     ## Starting State
 
-    Trajectories 1-3: everything at rest at zero (``chi(0) = 0``, rotors
-    stopped, ``Omega(0) = 0``; SPEC §5.7, U-16), reference filters at rest at
-    ``chi(0)``.  ``"random"``: position uniform in ``[-0.5, 0.5]^2 x [0, 1]`` m,
-    yaw in ``[-0.5, 0.5]`` rad, rotors at hover speed, and a random smooth
-    reference (per axis a constant plus two sinusoids of up to 0.4 Hz; the
-    bandwidth ``k`` uniform in [2, 5] with ``k_att = 10 k``).
+    Trajectories 1-3: at rest at zero with the rotors stopped (U-16).
+    ``"random"``: position in ``[-0.5, 0.5]^2 x [0, 1]`` m, yaw in
+    ``[-0.5, 0.5]`` rad, rotors at hover speed, a random smooth reference (per
+    axis a constant plus two sinusoids of up to 0.4 Hz) with ``k ~ U(2, 5)``.
     ``reset(options={"initial_state": x0})`` starts from any 16-entry state.
 
     ## Episode End
 
-    Terminated when the state is not finite or, if ``terminate_on_divergence``,
-    when the 3-D position error exceeds ``divergence_distance`` (5 m, more than
-    twice the size of the path) or ``|phi|`` or ``|theta|`` exceeds
-    ``divergence_angle`` (pi/2: the thrust no longer holds the altitude and the
-    ZYX Euler rates become singular at ``theta = pi/2``).  Truncated at 10 000
-    steps (10 s at 1 kHz, the thesis run) by the registry.  Regenerate the
-    thesis tables with ``terminate_on_divergence=False``: they include
-    diverged runs that ran to the end.
+    Terminated when the state is not finite or (if ``terminate_on_divergence``)
+    when the position error exceeds ``divergence_distance`` or ``|phi|`` or
+    ``|theta|`` exceeds ``divergence_angle``; truncated at ``duration`` (10 s).
 
     ## Arguments
 
     | name | default | meaning |
     |---|---|---|
-    | trajectory | 1 | 1, 2, 3 (eq. 4.14, k = 3, 4, 5) or "random"; reset option overrides |
-    | control_dt | 0.001 | control period (one env step), s |
-    | physics_dt | 0.001 | RK4 step, s; must divide ``control_dt`` |
-    | params | QuadrotorParams() | plant parameters (Table 4.13 with SPEC §5.2) |
-    | rotor_dynamics | None | override ``params.rotor_dynamics``: lag (3.55) or instant |
-    | inertia | None | override ``params.inertia``: "thesis" or "physical" (I-31) |
-    | gyro_signs | None | override ``params.gyro_signs``: "physical" or "thesis" (I-30) |
-    | ground | None | override ``params.ground`` (clamp z >= 0) |
-    | terminate_on_divergence | True | end the episode when the vehicle is lost |
-    | divergence_distance | 5.0 | m, 3-D position error |
-    | divergence_angle | pi/2 | rad, roll or pitch |
-    | render_mode | None | "human" or "rgb_array" (top view) |
-
-    ## Replication notes
-
-    Qualitative, as SPEC §5.8 and §10 expect.  With
-    ``agents.classical.quadrotor_backstepping.QuadrotorController``, the raw
-    demand (``demand_bounds=None``) and 10 s runs, reproduced are: the LP
-    ("simplex") is robust and its VCE max grows with the trajectory (1.41,
-    6.66, 17.27; rms error 0.05, 0.13, 0.21 m); DCA has DE max = 1 from its
-    ``u = 0`` answers (the thesis' "null vector"); "none" (clipped
-    ``B^-1 nu_d``) diverges on trajectories 2 and 3; WLS and PDIP with the
-    ``"thesis"`` preset let the vehicle fall on every trajectory (VCE max
-    5.3e3 and 1.4e3), and with the ``"default"`` preset track like the LP
-    (VCE max 1.30 on trajectory 1).
-
-    Not reproduced, and why:
-
-    * "none" on trajectory 1 and DCA on trajectory 3 stay stable (rms 0.09
-      and 0.26 m); the thesis reports divergence.  Saturation here is brief
-      (the start, where ``x_d_ddot(0) = k^2`` asks for a large tilt), and the
-      tilt-compensated altitude law (I-35) holds the height through it.
-      Whether the thesis' runs diverged depends on items it does not give
-      (its altitude law is dimensionally wrong and has no gains, I-35; the
-      rotor start and Q_i, U-16; attitude-command clipping, U-17): neither
-      the literal altitude law (``altitude_law="thesis_literal"``, which
-      tracks z poorly but stays stable) nor the thesis' gyroscopic signs
-      make these runs diverge.
-    * The thesis' average VCEs (3.19 LP, 4.7-6.9 DCA) are 100-1000 times
-      ours (0.005-0.25): here the demand is attainable except in short
-      bursts, so the VCE is zero most of the time.  The thesis' maxima (7.5,
-      15, 26 LP) are 1.5-5 times larger.  Which part of its loop kept
-      the demand outside the attainable set is not recoverable from the text.
+    | trajectory | 1 | 1, 2, 3 or "random"; the reset option overrides |
+    | preset | "default" | "default" (physical inertia, gyroscopic signs) or "thesis" (I-30, I-31) |
+    | control_dt, physics_dt | 0.001, 0.001 | s; physics_dt must divide control_dt |
+    | duration | 10.0 | s |
+    | params | None | :class:`~allocenvs.plants.quadrotor.QuadrotorParams` instead of the preset's |
+    | rotor_dynamics, inertia, gyro_signs, ground | None | override single plant parameters |
+    | terminate_on_divergence | preset | default True, thesis False |
+    | divergence_distance, divergence_angle | 5.0, pi/2 | m, rad |
+    | render_mode | None | "human", "rgb_array" or "rgb_array_list" (top view) |
 
     ## Version History
 
     * v0: first version.
     """
 
-    #: allocator options per preset and method (SPEC §2.6, U-12, U-13, I-33)
-    RESET_OPTIONS: ClassVar[tuple[str, ...]] = ("trajectory", "initial_state")
-    ALLOCATOR_PRESETS: ClassVar[dict[str, dict[str, dict[str, Any]]]] = {
-        "default": {
-            "wls": {"gamma": 1e6, "Wv": [1.0] * 4, "Wu": [1.0 / 52900.0] * 4},
-            "pdip": {"gamma": 1e4, "Wu": [1.0 / 52900.0] * 4},
-            "osqp": {"gamma": 1e6, "Wu": [1.0 / 52900.0] * 4},
-            "simplex": {"Wv": [1.0] * 4},
-        },
-        "thesis": {
-            "wls": {"gamma": 1e6, "Wv": [1.0] * 4, "Wu": [1.0] * 4},
-            "pdip": {"gamma": 1e4, "tol": 1e-4},
-            "osqp": {"gamma": 1e6, "Wu": [1.0] * 4},
-            "simplex": {"Wv": [1.0] * 4},
-        },
+    RECOMMENDED_ALLOCATOR: ClassVar[str] = "wls"
+    OBS_INDEX: ClassVar[dict[str, slice]] = OBS_INDEX
+    RESET_OPTIONS: ClassVar[tuple[str, ...]] = (
+        "trajectory", "initial_state", "faults", "faults_known",
+    )  # fmt: skip
+    #: plant parameters per preset (I-30, I-31)
+    PLANT_PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "default": {"inertia": "physical", "gyro_signs": "physical"},
+        "thesis": {"inertia": "thesis", "gyro_signs": "thesis"},
+    }
+    PRESETS: ClassVar[dict[str, Preset]] = {
+        "default": Preset(
+            "physical inertia and gyroscopic signs, actuators weighted by 1/u_max (I-33)",
+            allocator_options={
+                "wls": {"gamma": 1e6, "Wv": [1.0] * 4, "Wu": [1.0 / _U_MAX] * 4},
+                "pdip": {"gamma": 1e4, "Wu": [1.0 / _U_MAX] * 4},
+                "osqp": {"gamma": 1e6, "Wu": [1.0 / _U_MAX] * 4},
+                "simplex": {"Wv": [1.0] * 4},
+            },
+        ),
+        "thesis": Preset(
+            "Table 4.13's inertia, the printed gyroscopic signs, raw Omega^2 allocation",
+            allocator_options={
+                "wls": {"gamma": 1e6, "Wv": [1.0] * 4, "Wu": [1.0] * 4},
+                "pdip": {"gamma": 1e4, "tol": 1e-4},
+                "osqp": {"gamma": 1e6, "Wu": [1.0] * 4},
+                "simplex": {"Wv": [1.0] * 4},
+            },
+            demand_bounds=None,
+            terminate_on_divergence=False,
+        ),
     }
 
     def __init__(
         self,
         trajectory: int | str = 1,
+        preset: str = "default",
         control_dt: float = 1e-3,
         physics_dt: float = 1e-3,
+        duration: float = 10.0,
         params: plant.QuadrotorParams | None = None,
         rotor_dynamics: bool | None = None,
         inertia: Literal["thesis", "physical"] | tuple[float, float, float] | None = None,
         gyro_signs: Literal["physical", "thesis"] | None = None,
         ground: bool | None = None,
-        terminate_on_divergence: bool = True,
+        terminate_on_divergence: bool | None = None,
         divergence_distance: float = 5.0,
         divergence_angle: float = math.pi / 2,
         render_mode: str | None = None,
     ) -> None:
-        super().__init__(render_mode, terminate_on_divergence)
+        super().__init__(
+            preset=preset, control_dt=control_dt, physics_dt=physics_dt, duration=duration,
+            terminate_on_divergence=terminate_on_divergence, render_mode=render_mode,
+        )  # fmt: skip
         overrides: dict[str, Any] = {
             name: value
             for name, value in (
@@ -341,41 +222,27 @@ class QuadrotorEnv(RobotEnv):
             )
             if value is not None
         }
-        base = plant.QuadrotorParams() if params is None else params
+        if params is None:
+            base = plant.QuadrotorParams(**self.PLANT_PRESETS[preset])
+        elif isinstance(params, plant.QuadrotorParams):
+            base = params
+        else:
+            raise TypeError(f"params must be a QuadrotorParams, got {type(params).__name__}")
         self.params = dataclasses.replace(base, **overrides) if overrides else base
-        for name, value in (("control_dt", control_dt), ("physics_dt", physics_dt)):
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value!r}")
-        n_sub = round(control_dt / physics_dt)
-        if n_sub < 1 or abs(n_sub * physics_dt - control_dt) > 1e-9 * control_dt:
-            raise ValueError(
-                f"physics_dt must divide control_dt, got control_dt={control_dt!r} and "
-                f"physics_dt={physics_dt!r} (ratio {control_dt / physics_dt:.6g})"
-            )
-        for name, value in (
-            ("divergence_distance", divergence_distance),
-            ("divergence_angle", divergence_angle),
-        ):
-            if not (value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value!r}")
-        self.dt = float(control_dt)
-        self.physics_dt = self.dt / n_sub
-        self._n_sub = int(n_sub)
-        self.divergence_distance = float(divergence_distance)
-        self.divergence_angle = float(divergence_angle)
+        self.divergence_distance = positive("divergence_distance", divergence_distance)
+        self.divergence_angle = positive("divergence_angle", divergence_angle)
         self._check_trajectory(trajectory)
         self.trajectory = trajectory
         self._u_min, self._u_max = self.params.u_min, self.params.u_max
         self._B = plant.effectiveness(self.params)
+        self._B.setflags(write=False)
         self._p = self.params.as_array()
-        self._init_action_space()
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(_N_OBS,), dtype=np.float32)
+        self._init_spaces()
         self.state = np.zeros(plant.N_STATE)
         self._buf = np.zeros(_N_OBS)
-        self._table = np.zeros((1, 12))
-        self._k = 0
+        self._table: ReferenceTable | None = None
         self._err2 = 0.0
-        self._trail: list[FloatArray] = []
         self.current_trajectory: int | str = trajectory
         self._ref_params: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None
         #: position/yaw reference-model bandwidth k_f1 = k_f2 of the current episode, 1/s
@@ -398,26 +265,19 @@ class QuadrotorEnv(RobotEnv):
         else:
             self.bandwidth = TRAJECTORIES[int(traj)]
         if "initial_state" in options:
-            x0 = np.array(options["initial_state"], dtype=np.float64)
-            if x0.shape != (plant.N_STATE,) or not np.all(np.isfinite(x0)):
-                raise ValueError(
-                    f"initial_state must be {plant.N_STATE} finite numbers, got shape {x0.shape}"
-                )
-            state = x0
+            from ..core.checks import array
+
+            state = array("initial_state", options["initial_state"], (plant.N_STATE,))
         self._ref_params = self._random_reference(state) if traj == "random" else None
         self.attitude_bandwidth = ATTITUDE_BANDWIDTH_RATIO * self.bandwidth
         self.state = state
-        # reference filters at rest at chi(0) (SPEC §1.4 [D]); chi(0) = 0 for the thesis runs
-        chi0 = state[[0, 1, 2, 5]]
-        self._chunk = round(_CHUNK_SECONDS / self.dt) + 1
-        self._phi, self._gam = _zoh(np.full(4, self.bandwidth), self.dt)
-        self._kvec = np.full(4, self.bandwidth)
-        self._x_ref = np.stack([chi0, 2.0 * self.bandwidth * chi0], axis=1)
-        self._table = self._compute_table(0, self._chunk)
-        self._k = 0
+        # reference filters at rest at chi(0) (U-08); chi(0) = 0 for the thesis runs
+        k = np.full(4, self.bandwidth)
+        chunk = max(1, min(self._n_steps + 1, 20_000))
+        self._table = ReferenceTable(self._raw_reference, k, k, self.dt,
+                                     chi0=state[[0, 1, 2, 5]], chunk=chunk)  # fmt: skip
         self._buf[_K_ATT] = self.attitude_bandwidth
-        self._err2 = _observe(self.state, self._table[0], self._buf)
-        self._trail = [self.state[:3].copy()]
+        self._err2 = _observe(self.state, self._table.row(0), self._buf)
 
     def _raw_reference(self, t: FloatArray) -> FloatArray:
         if self._ref_params is None:
@@ -438,62 +298,44 @@ class QuadrotorEnv(RobotEnv):
         const[[0, 1, 3]] = state[[0, 1, 5]] - (amp * np.sin(phase)).sum(axis=1)[[0, 1, 3]]
         return const, amp, freq, phase
 
-    def _compute_table(self, start: int, n: int) -> FloatArray:
-        """Reference rows ``start .. start + n - 1``, continuing the filter state."""
-        t = (start + np.arange(n, dtype=np.float64)) * self.dt
-        r = np.ascontiguousarray(self._raw_reference(t))
-        out = np.empty((n, 12))
-        _filter(self._phi, self._gam, self._kvec, r, self._x_ref, out)
-        out.flags.writeable = False  # info["reference"] is a view into it
-        return out
-
     def _advance(self, u: FloatArray) -> None:
-        self.state = plant._step_unchecked(self.state, u, self.dt, self._p, self._n_sub)
-        self._k += 1
-        if self._k >= self._table.shape[0]:
-            more = self._compute_table(self._table.shape[0], self._chunk)
-            self._table = np.concatenate([self._table, more])
-            self._table.flags.writeable = False
-        self._err2 = _observe(self.state, self._table[self._k], self._buf)
-        if self.render_mode is not None:
-            self._trail.append(self.state[:3].copy())
+        self.state = plant.step_unchecked(self.state, u, self.dt, self._p, self.n_substeps)
+        assert self._table is not None
+        self._err2 = _observe(self.state, self._table.row(self._k + 1), self._buf)
 
     def _observation(self) -> NDArray[np.float32]:
         return self._buf.astype(np.float32)
 
-    def _reward(self, u: FloatArray) -> tuple[float, dict[str, float]]:
+    def _reward(self) -> tuple[float, dict[str, float]]:
         e_psi = self._buf[31]
-        terms = {
-            "alive": self.dt,
-            "tracking": -self.dt * self._err2,
-            "heading": -0.1 * self.dt * e_psi * e_psi,
-        }
-        return terms["alive"] + terms["tracking"] + terms["heading"], terms
+        r = self.dt * math.exp(-self._err2 - 0.1 * e_psi * e_psi)
+        return r, {"tracking": r}
 
     def _diverged(self) -> bool:
         s, lim = self.state, self.divergence_angle
         return self._err2 > self.divergence_distance**2 or abs(s[3]) > lim or abs(s[4]) > lim
 
     def _task_info(self) -> dict[str, Any]:
-        row = self._table[self._k]
+        b = self._buf
         return {
             "state": self.state.copy(),
-            "reference": row[0:4],
-            "reference_rate": row[4:8],
-            "reference_acceleration": row[8:12],
+            "reference": b[16:20].copy(),
+            "reference_rate": b[20:24].copy(),
+            "reference_acceleration": b[24:28].copy(),
             "tracking_error": math.sqrt(self._err2),
             "attitude_filter_bandwidth": self.attitude_bandwidth,
         }
 
     # ---------------------------------------------------------------- render
-    def _render_setup(self) -> dict[str, Any]:
-        path = self._table[:, 0:2]
+    def _render_scene(self) -> dict[str, Any]:
+        assert self._table is not None
+        path = self._table.rows(self._n_steps + 1)[:, 0:2]
         return {
             "xlim": (min(path[:, 0].min(), -1.0) - 0.5, max(path[:, 0].max(), 1.0) + 0.5),
             "ylim": (min(path[:, 1].min(), -1.0) - 0.5, max(path[:, 1].max(), 1.0) + 0.5),
-            "title": f"Quadrotor, trajectory {self.current_trajectory} (top view)",
-            "points": None,
+            "title": f"Quadrotor ({self.preset}), trajectory {self.current_trajectory} (top view)",
             "path": path,
+            "virtual_names": ["T", "tau_phi", "tau_theta", "tau_psi"],
         }
 
     def _render_frame(self) -> dict[str, Any]:
@@ -501,11 +343,10 @@ class QuadrotorEnv(RobotEnv):
         R = plant.rotation_matrix(s[3], s[4], s[5])
         arm = 3.0 * self.params.arm_length  # drawn 3x larger than life, to be visible
         rotors = np.array([[-arm, 0, 0], [0, -arm, 0], [arm, 0, 0], [0, arm, 0]]) @ R.T
-        body = rotors[:, :2] + s[:2]
         return {
-            "trail": np.array(self._trail)[:, :2],
-            "body": body,
-            "reference": self._table[self._k, 0:2],
+            "position": s[:2].copy(),
+            "body": rotors[:, :2] + s[:2],
+            "reference": self._buf[16:18].copy(),
             "text": (
                 f"t = {self.time:.2f} s, z = {s[2]:.2f} m, error = {math.sqrt(self._err2):.3f} m"
             ),

@@ -1,4 +1,4 @@
-"""The second-order reference model of the dissertation (eq. 3.41-3.43; SPEC §1.4).
+"""The second-order reference model of the dissertation (eq. 3.41-3.43), the one implementation.
 
 Each degree of freedom filters its reference ``r = chi_r(t)`` through
 
@@ -9,73 +9,191 @@ in the observable canonical realisation ``x = [x1, x2]``:
     x1' = -(k1 + k2) x1 + x2,        x2' = -k1 k2 x1 + k1 k2 r,
     chi_d = x1,   chi_d' = x1',   chi_d'' = -(k1 + k2) chi_d' + k1 k2 (r - x1).
 
-Discretisation (SPEC §1.4 [D]): the outputs are read at the start of a step
-with the current ``r``; the state then advances by the exact zero-order-hold
-transition over ``dt`` (matrix exponential, computed once).  The state starts
-at ``x1 = chi(0)``, ``x2 = (k1 + k2) chi(0)``, so ``chi_d(0) = chi(0)`` and
-``chi_d'(0) = 0``.
+Discretisation (docs/departures.md, U-08): the outputs are read at the start
+of a step with the current ``r``; the state then advances by the exact
+zero-order-hold transition over ``dt`` (matrix exponential, computed once).
+The state starts at rest at ``chi(0)``: ``x1 = chi(0)``,
+``x2 = (k1 + k2) chi(0)``, so ``chi_d(0) = chi(0)`` and ``chi_d'(0) = 0``.
+
+Two ways to use it, one arithmetic: :class:`ReferenceModel` steps the filters
+with an input known only as it comes (a controller's own attitude commands),
+:class:`ReferenceTable` computes the outputs for a reference known in advance
+(an env's task), a chunk of steps at a time, so that an env step reads one row.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
 
+from ..core.checks import positive
+from ..core.jit import njit_cached
+
 FloatArray = NDArray[np.float64]
 
-__all__ = ["ReferenceModel"]
+__all__ = ["ReferenceModel", "ReferenceTable", "zoh_transition"]
+
+
+def zoh_transition(k1: FloatArray, k2: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+    """Exact ZOH transition ``(Phi, Gam)``, shapes ``(d, 2, 2)`` and ``(d, 2)``, per DoF."""
+    d = k1.shape[0]
+    phi = np.empty((d, 2, 2))
+    gam = np.empty((d, 2))
+    for i in range(d):
+        s, p = k1[i] + k2[i], k1[i] * k2[i]
+        E = expm(np.array([[-s, 1.0, 0.0], [-p, 0.0, p], [0.0, 0.0, 0.0]]) * dt)
+        phi[i], gam[i] = E[:2, :2], E[:2, 2]
+    return phi, gam
+
+
+@njit_cached
+def filter_outputs(
+    x: np.ndarray, r: np.ndarray, ksum: np.ndarray, kprod: np.ndarray, out: np.ndarray
+) -> None:
+    """``out[:3d] = [chi_d, chi_d', chi_d'']`` for state ``x`` (d, 2) and input ``r`` (d,)."""
+    d = x.shape[0]
+    for i in range(d):
+        x1 = x[i, 0]
+        d1 = -ksum[i] * x1 + x[i, 1]
+        out[i] = x1
+        out[d + i] = d1
+        out[2 * d + i] = -ksum[i] * d1 + kprod[i] * (r[i] - x1)
+
+
+@njit_cached
+def filter_advance(x: np.ndarray, phi: np.ndarray, gam: np.ndarray, r: np.ndarray) -> None:
+    """``x <- Phi x + Gam r`` per DoF, in place (``r`` held over the step)."""
+    for i in range(x.shape[0]):
+        a, b = x[i, 0], x[i, 1]
+        x[i, 0] = phi[i, 0, 0] * a + phi[i, 0, 1] * b + gam[i, 0] * r[i]
+        x[i, 1] = phi[i, 1, 0] * a + phi[i, 1, 1] * b + gam[i, 1] * r[i]
+
+
+@njit_cached
+def filter_sequence(
+    phi: np.ndarray,
+    gam: np.ndarray,
+    ksum: np.ndarray,
+    kprod: np.ndarray,
+    r: np.ndarray,
+    x: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Rows ``out[j] = outputs(r[j])`` then ``advance(r[j])``, for ``j`` over ``r`` (N, d)."""
+    for j in range(r.shape[0]):
+        filter_outputs(x, r[j], ksum, kprod, out[j])
+        filter_advance(x, phi, gam, r[j])
+
+
+def _poles(k1: ArrayLike, k2: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    k1a = np.atleast_1d(np.asarray(k1, dtype=np.float64))
+    k2a = np.atleast_1d(np.asarray(k2, dtype=np.float64))
+    k1a, k2a = np.broadcast_arrays(k1a, k2a)
+    if np.any(k1a <= 0) or np.any(k2a <= 0) or not np.all(np.isfinite(k1a + k2a)):
+        raise ValueError(f"k1 and k2 must be positive and finite, got {k1a} and {k2a}")
+    return np.ascontiguousarray(k1a, dtype=np.float64), np.ascontiguousarray(k2a, np.float64)
 
 
 class ReferenceModel:
-    """Independent second-order filters for ``k`` degrees of freedom.
+    """Independent second-order filters for ``d`` degrees of freedom, stepped one input at a time.
 
     Parameters
     ----------
-    k1, k2 : array_like, shape (k,) or scalar
+    k1, k2 : array_like, shape (d,) or scalar
         Pole magnitudes per degree of freedom (positive).
     dt : float
         Step of :meth:`advance`, s.
     """
 
     def __init__(self, k1: ArrayLike, k2: ArrayLike, dt: float) -> None:
-        k1a = np.atleast_1d(np.asarray(k1, dtype=np.float64))
-        k2a = np.atleast_1d(np.asarray(k2, dtype=np.float64))
-        k1a, k2a = np.broadcast_arrays(k1a, k2a)
-        if np.any(k1a <= 0) or np.any(k2a <= 0) or not np.all(np.isfinite(k1a + k2a)):
-            raise ValueError(f"k1 and k2 must be positive and finite, got {k1a} and {k2a}")
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive number, got {dt!r}")
-        self.k1, self.k2, self.dt = k1a.copy(), k2a.copy(), float(dt)
-        self.size = k1a.shape[0]
-        self._sum = k1a + k2a
-        self._prod = k1a * k2a
-        # exact ZOH discretisation per DoF: [x; r] augmented system
-        self._Phi = np.empty((self.size, 2, 2))
-        self._Gam = np.empty((self.size, 2))
-        for i in range(self.size):
-            A = np.array(
-                [[-self._sum[i], 1.0, 0.0], [-self._prod[i], 0.0, self._prod[i]], [0, 0, 0]]
-            )
-            E = expm(A * self.dt)
-            self._Phi[i] = E[:2, :2]
-            self._Gam[i] = E[:2, 2]
+        self.k1, self.k2 = _poles(k1, k2)
+        self.dt = positive("dt", dt)
+        self.size = self.k1.shape[0]
+        self._ksum = self.k1 + self.k2
+        self._kprod = self.k1 * self.k2
+        self._phi, self._gam = zoh_transition(self.k1, self.k2, self.dt)
         self.x = np.zeros((self.size, 2))
+        self._out = np.empty(3 * self.size)
 
     def reset(self, chi0: ArrayLike = 0.0) -> None:
         """Start at rest at ``chi0`` (scalar or one value per DoF)."""
         c = np.broadcast_to(np.asarray(chi0, dtype=np.float64), (self.size,))
-        self.x = np.stack([c, self._sum * c], axis=1)
+        self.x = np.ascontiguousarray(np.stack([c, self._ksum * c], axis=1))
 
     def outputs(self, r: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(chi_d, chi_d', chi_d'')`` now, for the current reference ``r``."""
-        r = np.broadcast_to(np.asarray(r, dtype=np.float64), (self.size,))
-        x1, x2 = self.x[:, 0], self.x[:, 1]
-        d1 = -self._sum * x1 + x2
-        d2 = -self._sum * d1 + self._prod * (r - x1)
-        return x1.copy(), d1, d2
+        rr = np.ascontiguousarray(np.broadcast_to(np.asarray(r, np.float64), (self.size,)))
+        filter_outputs(self.x, rr, self._ksum, self._kprod, self._out)
+        d = self.size
+        return self._out[:d].copy(), self._out[d : 2 * d].copy(), self._out[2 * d :].copy()
 
     def advance(self, r: ArrayLike) -> None:
         """Advance one step ``dt`` with ``r`` held."""
-        r = np.broadcast_to(np.asarray(r, dtype=np.float64), (self.size,))
-        self.x = np.einsum("kij,kj->ki", self._Phi, self.x) + self._Gam * r[:, None]
+        rr = np.ascontiguousarray(np.broadcast_to(np.asarray(r, np.float64), (self.size,)))
+        filter_advance(self.x, self._phi, self._gam, rr)
+
+
+class ReferenceTable:
+    """The filtered reference of a task known in advance, one row per control step.
+
+    Row ``k`` is ``[chi_d (d), chi_d' (d), chi_d'' (d)]`` at ``t = k dt``, exactly
+    what :class:`ReferenceModel` gives when stepped with ``outputs(r(t_k))``
+    then ``advance(r(t_k))`` from rest at ``chi0``.  The rows are computed in
+    chunks of ``chunk`` steps as the episode reaches them (read-only views).
+
+    Parameters
+    ----------
+    raw : callable
+        ``raw(t)`` for an array of times (N,) returns the references (N, d).
+    k1, k2 : array_like
+        Poles per DoF.
+    dt : float
+        Control period, s.
+    chi0 : array_like
+        Initial filter output (at rest).
+    chunk : int
+        Rows computed at a time.
+    """
+
+    def __init__(
+        self,
+        raw: Callable[[FloatArray], FloatArray],
+        k1: ArrayLike,
+        k2: ArrayLike,
+        dt: float,
+        chi0: ArrayLike = 0.0,
+        chunk: int = 10_000,
+    ) -> None:
+        model = ReferenceModel(k1, k2, dt)
+        model.reset(chi0)
+        self._model = model
+        self._raw = raw
+        self._chunk = max(1, int(chunk))
+        self.size = model.size
+        self._table = np.empty((0, 3 * self.size))
+        self._extend()
+
+    def _extend(self) -> None:
+        m = self._model
+        start = self._table.shape[0]
+        t = (start + np.arange(self._chunk, dtype=np.float64)) * m.dt
+        r = np.ascontiguousarray(self._raw(t), dtype=np.float64)
+        out = np.empty((self._chunk, 3 * self.size))
+        filter_sequence(m._phi, m._gam, m._ksum, m._kprod, r, m.x, out)
+        table = np.concatenate([self._table, out]) if start else out
+        table.flags.writeable = False
+        self._table = table
+
+    def row(self, k: int) -> FloatArray:
+        """Row ``k`` (a read-only view)."""
+        while k >= self._table.shape[0]:
+            self._extend()
+        return self._table[k]
+
+    def rows(self, n: int) -> FloatArray:
+        """The first ``n`` rows (for plotting the path)."""
+        self.row(n - 1)
+        return self._table[:n]

@@ -44,6 +44,7 @@ __all__ = [
     "effectiveness",
     "odometry",
     "step",
+    "step_unchecked",
     "wheel_speeds",
 ]
 
@@ -100,7 +101,7 @@ class DiffDriveParams:
         return np.full(N_INPUT, self.wheel_speed_max)
 
     def as_array(self) -> FloatArray:
-        """Packed float64 parameters ``p`` for the compiled kernel ``_step_unchecked``.
+        """Packed float64 parameters ``p`` for the compiled kernel :func:`step_unchecked`.
 
         A fresh copy of the vector built at construction (layout in ``_pack``).
         """
@@ -183,7 +184,7 @@ def step(
 ) -> FloatArray:
     """Advance the pose by ``dt`` with ``u`` held constant, integrating the arc exactly.
 
-    Validates its arguments, then calls the compiled kernel ``_step_unchecked(x,
+    Validates its arguments, then calls the compiled kernel :func:`step_unchecked` ``(x,
     u, dt, params.as_array())``, which an environment may call directly with
     float64 arrays it has already checked.
 
@@ -206,7 +207,7 @@ def step(
     p = DiffDriveParams() if params is None else params
     x = _vector("x", x, N_STATE)
     u = _vector("u", u, N_INPUT)
-    return _step_unchecked(x, u, _positive("dt", dt), p._packed)
+    return step_unchecked(x, u, _positive("dt", dt), p._packed)
 
 
 def odometry(
@@ -249,8 +250,12 @@ def odometry(
 
 
 @njit_cached
-def _step_unchecked(x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray) -> np.ndarray:
-    """Exact-arc step; ``p = DiffDriveParams.as_array()``.  No argument checks."""
+def step_unchecked(x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray) -> np.ndarray:
+    """Exact-arc step; ``p = DiffDriveParams.as_array()``.
+
+    The compiled kernel behind :func:`step`, for callers that have checked their
+    float64 arrays themselves (an environment's hot path): no checks.
+    """
     r_d = p[0]
     v_r = min(max(u[0], p[1]), p[2])
     v_l = min(max(u[1], p[1]), p[2])

@@ -448,7 +448,8 @@ def coupled_step(
     tw_new = np.empty(6)
     tw_new[:3] = twist_c[:3] + dt * (force / mass)
     tw_new[2] -= dt * obj[1]
-    tw_new[3:] = w + dt * np.linalg.solve(I_w, moment - np.cross(w, I_w @ w))
+    # Cholesky (I_w is SPD): a non-finite state propagates instead of raising LinAlgError
+    tw_new[3:] = w + dt * cholesky_solve(I_w, moment - np.cross(w, I_w @ w))
     p_new = p_c + dt * tw_new[:3]
     R_new = spatial.exp_so3(dt * tw_new[3:]) @ R_c
     return q_new, qd_new, p_new, R_new, tw_new, h_f

@@ -59,6 +59,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..core.checks import count as _count
 from ..core.checks import positive as _positive
 from ..core.checks import vector as _vector
+from ..core.integrate import rk4_stepper
 from ..core.jit import njit_cached
 
 __all__ = [
@@ -71,6 +72,7 @@ __all__ = [
     "hover_command",
     "rotation_matrix",
     "step",
+    "step_unchecked",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -196,7 +198,7 @@ class QuadrotorParams:
         return np.full(N_INPUT, self.omega_max**2)
 
     def as_array(self) -> FloatArray:
-        """Packed float64 parameters ``p`` for the compiled kernel ``_step_unchecked``.
+        """Packed float64 parameters ``p`` for the compiled kernel :func:`step_unchecked`.
 
         A fresh copy of the vector built at construction (layout in ``_pack``).
         """
@@ -371,7 +373,7 @@ def step(
     """Advance the state by ``dt`` with ``u`` held: RK4 with ``n_sub`` sub-steps.
 
     Validates its arguments (a few microseconds), then calls the compiled
-    kernel ``_step_unchecked(x, u, dt, params.as_array(), n_sub)``.  The 1 kHz
+    kernel :func:`step_unchecked` ``(x, u, dt, params.as_array(), n_sub)``.  The 1 kHz
     environment loop should call the kernel directly with float64 arrays it
     has checked and the packed parameters built once (about a microsecond).
 
@@ -396,7 +398,7 @@ def step(
     p = QuadrotorParams() if params is None else params
     x = _vector("x", x, N_STATE)
     u = _vector("u", u, N_INPUT)
-    return _step_unchecked(x, u, _positive("dt", dt), p._packed, _count("n_sub", n_sub))
+    return step_unchecked(x, u, _positive("dt", dt), p._packed, _count("n_sub", n_sub))
 
 
 @njit_cached
@@ -446,33 +448,39 @@ def _derivative(s: np.ndarray, cmd: np.ndarray, p: np.ndarray, out: np.ndarray) 
     out[15] = d4
 
 
+_rk4 = rk4_stepper(__name__)  # RK4 under ZOH with this module's _derivative
+
+
 @njit_cached
-def _step_unchecked(
-    x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray, n_sub: int
-) -> np.ndarray:
-    """RK4 with ``n_sub`` sub-steps under ZOH; ``p = QuadrotorParams.as_array()``.  No checks."""
-    work = np.empty((6, 16))  # one scratch allocation: k1..k4, the stage point, the command
-    k1, k2, k3, k4, tmp, cmd = work[0], work[1], work[2], work[3], work[4], work[5, :4]
+def _command(u: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Commanded rotor speeds ``K_m sqrt(sat(u))``."""
+    cmd = np.empty(4)
     for j in range(4):
         cmd[j] = p[_P_KM] * math.sqrt(min(max(u[j], p[_P_UMIN]), p[_P_UMAX]))
-    s = x.copy()
+    return cmd
+
+
+@njit_cached
+def step_unchecked(
+    x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray, n_sub: int
+) -> np.ndarray:
+    """RK4 with ``n_sub`` sub-steps under ZOH; ``p = QuadrotorParams.as_array()``.
+
+    The compiled kernel behind :func:`step` (RK4 by
+    :func:`~allocenvs.core.integrate.rk4_stepper`), for callers that have checked
+    their float64 arrays themselves (the 1 kHz environment loop): no checks.
+    """
+    cmd = _command(u, p)
     h = dt / n_sub
-    for _ in range(n_sub):
-        _derivative(s, cmd, p, k1)
-        for i in range(16):
-            tmp[i] = s[i] + 0.5 * h * k1[i]
-        _derivative(tmp, cmd, p, k2)
-        for i in range(16):
-            tmp[i] = s[i] + 0.5 * h * k2[i]
-        _derivative(tmp, cmd, p, k3)
-        for i in range(16):
-            tmp[i] = s[i] + h * k3[i]
-        _derivative(tmp, cmd, p, k4)
-        for i in range(16):
-            s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if p[_P_GROUND] != 0.0 and s[2] < 0.0:
-            s[2] = 0.0
-            s[8] = max(s[8], 0.0)
+    if p[_P_GROUND] != 0.0:
+        s = x
+        for _ in range(n_sub):
+            s = _rk4(s, cmd, p, h, 1)
+            if s[2] < 0.0:
+                s[2] = 0.0
+                s[8] = max(s[8], 0.0)
+    else:
+        s = _rk4(x, cmd, p, h, n_sub)
     if p[_P_ROTOR] == 0.0:
         for j in range(4):
             s[12 + j] = cmd[j]

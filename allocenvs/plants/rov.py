@@ -50,6 +50,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..core.checks import count as _count
 from ..core.checks import positive as _positive
 from ..core.checks import vector as _vector
+from ..core.integrate import rk4_stepper
 from ..core.jit import njit_cached
 
 __all__ = [
@@ -62,6 +63,7 @@ __all__ = [
     "pose_rate",
     "rotation_matrix",
     "step",
+    "step_unchecked",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -204,7 +206,7 @@ class ROVParams:
         return np.full(N_INPUT, self.thrust_max)
 
     def as_array(self) -> FloatArray:
-        """Packed float64 parameters ``p`` for the compiled kernel ``_step_unchecked``.
+        """Packed float64 parameters ``p`` for the compiled kernel :func:`step_unchecked`.
 
         A fresh copy of the vector built at construction (layout in ``_pack``).
         """
@@ -349,7 +351,7 @@ def step(
     """Advance the state by ``dt`` with ``u`` held: RK4 with ``n_sub`` sub-steps.
 
     Validates its arguments, then calls the compiled kernel
-    ``_step_unchecked(x, u, dt, params.as_array(), n_sub)``; an environment may
+    :func:`step_unchecked` ``(x, u, dt, params.as_array(), n_sub)``; an environment may
     call the kernel directly with float64 arrays it has checked, keeping the
     packed parameters from one ``as_array()`` call.
 
@@ -374,7 +376,7 @@ def step(
     p = ROVParams() if params is None else params
     x = _vector("x", x, N_STATE)
     u = _vector("u", u, N_INPUT)
-    return _step_unchecked(x, u, _positive("dt", dt), p._packed, _count("n_sub", n_sub))
+    return step_unchecked(x, u, _positive("dt", dt), p._packed, _count("n_sub", n_sub))
 
 
 @njit_cached
@@ -400,31 +402,28 @@ def _derivative(s: np.ndarray, tau: np.ndarray, p: np.ndarray, out: np.ndarray) 
     out[5] = (tau[2] - (m22 - m11) * u_s * v_s) / m33
 
 
+_rk4 = rk4_stepper(__name__)  # RK4 under ZOH with this module's _derivative
+
+
 @njit_cached
-def _step_unchecked(
-    x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray, n_sub: int
-) -> np.ndarray:
-    """RK4 with ``n_sub`` sub-steps under ZOH; ``p = ROVParams.as_array()``.  No checks."""
+def _wrench(u: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``tau = B sat(u)`` from the packed parameters."""
     tau = np.zeros(3)
     for j in range(4):
         f = min(max(u[j], p[3]), p[4])
         for i in range(3):
             tau[i] += p[6 + 4 * i + j] * f
-    work = np.empty((5, 6))
-    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    s = x.copy()
-    h = dt / n_sub
-    for _ in range(n_sub):
-        _derivative(s, tau, p, k1)
-        for i in range(6):
-            tmp[i] = s[i] + 0.5 * h * k1[i]
-        _derivative(tmp, tau, p, k2)
-        for i in range(6):
-            tmp[i] = s[i] + 0.5 * h * k2[i]
-        _derivative(tmp, tau, p, k3)
-        for i in range(6):
-            tmp[i] = s[i] + h * k3[i]
-        _derivative(tmp, tau, p, k4)
-        for i in range(6):
-            s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    return s
+    return tau
+
+
+@njit_cached
+def step_unchecked(
+    x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray, n_sub: int
+) -> np.ndarray:
+    """RK4 with ``n_sub`` sub-steps under ZOH; ``p = ROVParams.as_array()``.
+
+    The compiled kernel behind :func:`step` (RK4 by
+    :func:`~allocenvs.core.integrate.rk4_stepper`), for callers that have checked
+    their float64 arrays themselves (an environment's hot path): no checks.
+    """
+    return _rk4(x, _wrench(u, p), p, dt / n_sub, n_sub)
