@@ -1,10 +1,10 @@
-"""Two UR5 arms carrying a box (SPEC §6): the classical stack, load sharing, allocators, API.
+"""Two UR5 arms carrying a box (§3.4, §4.5): the classical stack, load sharing, allocators, API.
 
-The classical stack is the object-level inverse dynamics of SPEC §6.7
+The classical stack is the object-level inverse dynamics of eq. (3.113) (I-48)
 (:class:`ObjectInverseDynamicsController`) feeding the env's allocator, whose
 per-arm wrench commands drive the impedance / CLIK / computed-torque stack
 inside the env.  Bounds are justified next to each assertion; the figures they
-guard are in the env's docstring and in SPEC §6.13.
+guard are in the env's docstring.
 """
 
 from __future__ import annotations
@@ -93,10 +93,10 @@ def test_classical_stack_carries_the_box(thesis_runs: dict[int, Any], traj: int)
     rms = np.sqrt(np.mean(run["tracking_error"] ** 2))
     assert rms < lift + 0.01
     # Tilt: the unequal lifts (2.7 cm over the 0.2 m grip) tilt the box about y
-    # (SPEC §6.13: 0.074 rad); about x and z it stays level.
+    # (about 0.074 rad); about x and z it stays level.
     assert np.abs(err[settled, 4]).max() < 0.1
     assert np.abs(err[settled][:, [3, 5]]).max() < 0.02
-    # Contact wrenches finite and of the size of SPEC §6.13 (EE 1 ~ 100 N up).
+    # Contact wrenches finite and of the impedance-shear size (EE 1 ~ 100 N up).
     h_f = run["contact_wrenches"]
     assert np.all(np.isfinite(h_f)) and np.abs(h_f).max() < 150.0
     # The grasp never separates: spring stretch ~ |h_f| / k_pe ~ 1 cm, well
@@ -108,7 +108,7 @@ def test_classical_stack_carries_the_box(thesis_runs: dict[int, Any], traj: int)
 
 
 def test_internal_wrench_figures(thesis_runs: dict[int, Any]) -> None:
-    """SPEC §6.13: internal x force within +-6 N, internal theta torque ~ 7.7 N m, phi ~ 0."""
+    """Fig. 4.33: internal x force within +-6 N, internal theta torque ~ 7.7 N m, phi ~ 0."""
     for run in thesis_runs.values():
         h_i = run["internal_wrench"][run["time"] > 2.0]
         assert np.abs(h_i[:, 0]).max() < 6.0
@@ -138,14 +138,14 @@ def test_upward_deviation_larger_for_larger_share(thesis_runs: dict[int, Any], t
 
 
 # ---------------------------------------------------------------------------
-# (3) the load split of SPEC §6.8
+# (3) the load split of eq. (3.119)
 # ---------------------------------------------------------------------------
 
 
 def test_steady_hold_splits_the_weight_by_the_shares() -> None:
     run = _run(steps=300, trajectory="hold")
     h = run["u"][-1].reshape(2, 6)
-    # Commanded: exactly the SLA example of SPEC §6.8 (the box is held still, so
+    # Commanded: exactly the SLA split of eq. (3.119) (I-49) (the box is held still, so
     # h_c is its weight; G(R_c) with the settled tilt changes it by < 0.05 N).
     expected = load_sharing_closed_form(
         [0, 0, WEIGHT, 0, 0, 0], [[-0.1, 0, 0], [0.1, 0, 0]], SHARES
@@ -159,7 +159,7 @@ def test_steady_hold_splits_the_weight_by_the_shares() -> None:
     np.testing.assert_allclose(h_f[:, 2].sum(), WEIGHT, rtol=1e-3)
     # ... but are not split 60/40: the scheme is a position-based impedance, so
     # UR5_1's reference is lifted 2.7 cm more than UR5_2's and the stiff grasp
-    # turns that into a vertical shear through the box (SPEC §6.13 prototype:
+    # turns that into a vertical shear through the box (prototype:
     # EE 1 f_z ~ +99...106 N, EE 2 ~ -31...-35 N).
     assert 95.0 < h_f[0, 2] < 110.0 and -40.0 < h_f[1, 2] < -28.0
 
@@ -259,7 +259,7 @@ def test_random_task_is_carried(seed: int) -> None:
 
 
 def test_controller_is_the_object_inverse_dynamics() -> None:
-    """h_c = M_o [pddot_d; wdot_d] + G_o (SPEC §6.7, the I-48 sign), from the observation only."""
+    """h_c = M_o [pddot_d; wdot_d] + G_o (eq. 3.113, the I-48 sign), from the observation alone."""
     env = CoopManipulatorsEnv(trajectory=2)
     obs, _ = env.reset(seed=0)
     for _ in range(37):

@@ -14,7 +14,7 @@ from allocenvs.plants.diffdrive import DiffDriveParams
 
 
 def test_waypoint_lists_of_spec() -> None:
-    """T-08: the reconstructed lists of eq. (4.3), SPEC §3.5 table (4 decimals)."""
+    """U-30: the reconstructed lists of eq. (4.3) (4 decimals)."""
     w1 = waypoints(1)
     assert len(w1) == 17 and w1[0, 0] == -3 and w1[-1, 0] == 5
     np.testing.assert_allclose(
@@ -34,7 +34,7 @@ def test_waypoint_lists_of_spec() -> None:
 
 
 def test_aicardi_closed_loop_is_eq_3_17() -> None:
-    """T-07: the law (3.15) in the polar kinematics (3.8) gives the closed loop (3.17)."""
+    """The law (3.15) in the polar kinematics (3.8) gives the closed loop (3.17)."""
     ctrl = AicardiController()
     rng = np.random.default_rng(0)
     for _ in range(200):
@@ -94,7 +94,7 @@ def test_unbounded_wheels_visit_every_waypoint(trajectory: int) -> None:
     assert vce.max() < 1e-9  # nothing saturates
 
 
-# Tables 4.4-4.6 (VCE max, VCE avg) and SPEC T-14's acceptance band
+# Tables 4.4-4.6 (VCE max, VCE avg) and the acceptance band of U-01's prototype runs
 THESIS = {
     ("simplex", 1): (0.71, 0.19), ("wls", 1): (0.64, 0.18), ("pdip", 1): (0.65, 0.19),
     ("simplex", 2): (0.97, 0.33), ("wls", 2): (0.97, 0.32), ("pdip", 2): (0.98, 0.31),
@@ -104,7 +104,7 @@ THESIS = {
 
 @pytest.mark.parametrize(("allocator", "trajectory"), sorted(THESIS))
 def test_thesis_tables_are_reproduced(allocator: str, trajectory: int) -> None:
-    """T-14: VCE max within 0.15 and VCE avg within 0.05 of the thesis tables."""
+    """Tables 4.4-4.6: VCE max within 0.15 and VCE avg within 0.05 of the thesis tables."""
     vce, _, info = _run(allocator, trajectory, preset="thesis")
     vmax, vavg = THESIS[(allocator, trajectory)]
     assert abs(vce.max() - vmax) <= 0.15

@@ -331,3 +331,42 @@ def test_render_follows_the_task_after_reset() -> None:
     second = env.render()
     assert first.shape == second.shape and not np.array_equal(first, second)
     env.close()
+
+
+# -------------------------------------------------------------------- rewards
+def _episode_return(env: gym.Env, policy) -> tuple[float, bool]:
+    obs, _ = env.reset(seed=0)
+    total, terminated, truncated = 0.0, False, False
+    while not (terminated or truncated):
+        obs, reward, terminated, truncated, _ = env.step(policy(obs))
+        total += reward
+    return total, terminated
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_crashing_earns_less_than_flying_on_badly(env_id: str) -> None:
+    """D-02: rewards are >= 0 while alive, so ending the episode early never pays.
+
+    The same open-loop actions, which take the robot away from its task, run twice:
+    with termination on divergence the episode ends early; without it the robot goes
+    on, badly.  Going on must earn more (with the old quadrotor reward
+    ``dt (1 - ||e||^2)`` it earned less: crashing paid).
+    """
+    short = {"DiffDrive-Alloc-v0": 10.0, "ROV-Alloc-v0": 10.0}.get(env_id)
+    kw = {"duration": short} if short else {}
+    if env_id == "Quadrotor-Alloc-v0":
+        action = np.zeros(4)  # no thrust: it falls
+    elif env_id == "CoopManipulators-Alloc-v0":
+        action = np.zeros(6)
+        action[2] = make(env_id).action_space.low[2]  # push the box down, hard
+    else:
+        action = np.zeros(2 if env_id == "DiffDrive-Alloc-v0" else 3)
+        action[0] = make(env_id).action_space.high[0]  # straight away, full demand
+    far = 0.1 if env_id == "CoopManipulators-Alloc-v0" else 1.0
+    ended, stopped = _episode_return(
+        make(env_id, terminate_on_divergence=True, divergence_distance=far, **kw), lambda o: action
+    )
+    went_on, kept = _episode_return(make(env_id, terminate_on_divergence=False, **kw),
+                                    lambda o: action)  # fmt: skip
+    assert stopped and not kept
+    assert ended < went_on

@@ -1,4 +1,4 @@
-"""UR5 arm and grasped-object physics (SPEC §6.1-§6.5, T-11, T-12).
+"""UR5 arm and grasped-object physics (§3.4; I-41, U-20..U-23).
 
 Every check compares against an answer obtained another way: Universal Robots'
 published zero pose, finite differences of the kinematics, energy, a second
@@ -20,7 +20,7 @@ from allocenvs.plants import ur5
 G0 = 9.81
 RNG_SEEDS = [0, 1, 2]
 
-# SPEC §6.12: the initial grasp configuration (IK, elbow-up).
+# U-22: the initial grasp configuration (IK, elbow-up).
 Q1_0 = np.array([-2.937187, -1.901989, 1.686201, 0.215788, 1.775202, -1.570796])
 Q2_0 = np.array([-1.042769, -1.901989, 1.686201, 0.215788, 0.528027, 1.570796])
 P_C0 = np.array([0.0, 0.1566, 0.4804])
@@ -66,12 +66,12 @@ def _kinetic_from_com(q: np.ndarray, qd: np.ndarray, params: ur5.UR5Params) -> f
 
 
 # ---------------------------------------------------------------------------
-# Kinematics (SPEC §6.1)
+# Kinematics (Table 4.18, I-41)
 # ---------------------------------------------------------------------------
 
 
 def test_zero_pose_is_universal_robots_published_pose() -> None:
-    """T-11: standard DH at q = 0 gives UR's (-0.81725, -0.19145, -0.005491) m (SPEC I-41)."""
+    """Standard DH at q = 0 gives UR's published (-0.81725, -0.19145, -0.005491) m (I-41)."""
     p, R = ur5.forward_kinematics(np.zeros(6), DEFAULT)
     np.testing.assert_allclose(p, [-0.81725, -0.19145, -0.005491], atol=1e-5)
     # Flange orientation at zero: x_6 = -x_0, y_6 = z_0, z_6 = y_0... by hand from the table:
@@ -107,7 +107,7 @@ def test_jacobian_is_derivative_of_forward_kinematics(params: ur5.UR5Params, see
 @PARAMS
 @pytest.mark.parametrize("seed", RNG_SEEDS)
 def test_jacobian_dot_qdot_is_flange_acceleration(params: ur5.UR5Params, seed: int) -> None:
-    """Along q(t) = q + t qd (qdd = 0): d/dt [v; w] = Jdot qd; and SPEC's finite difference."""
+    """Along q(t) = q + t qd (qdd = 0): d/dt [v; w] = Jdot qd; and the finite difference of U-26."""
     q, qd, _ = _state(seed)
     jdqd = ur5.jacobian_dot_qdot(q, qd, params)
     eps = 1e-4
@@ -123,7 +123,7 @@ def test_jacobian_dot_qdot_is_flange_acceleration(params: ur5.UR5Params, seed: i
 
 
 # ---------------------------------------------------------------------------
-# Dynamics (SPEC §6.2, T-12)
+# Dynamics (U-20)
 # ---------------------------------------------------------------------------
 
 
@@ -132,7 +132,7 @@ def test_jacobian_dot_qdot_is_flange_acceleration(params: ur5.UR5Params, seed: i
 def test_mass_matrix_symmetric_positive_definite(params: ur5.UR5Params, seed: int) -> None:
     M = ur5.mass_matrix(_state(seed)[0], params)
     np.testing.assert_array_equal(M, M.T)
-    assert np.linalg.eigvalsh(M)[0] > 5e-5  # SPEC §6.2: min eigenvalue ~ 1e-4 (wrist 3)
+    assert np.linalg.eigvalsh(M)[0] > 5e-5  # min eigenvalue ~ 1e-4 (wrist 3)
 
 
 @PARAMS
@@ -290,7 +290,7 @@ def test_skew_is_cross_product() -> None:
 
 
 # ---------------------------------------------------------------------------
-# Object, contact, grasp matrix (SPEC §6.3-§6.5)
+# Object, contact, grasp matrix (Table 4.19, U-23, eq. 4.15)
 # ---------------------------------------------------------------------------
 
 OBJ = go.ObjectParams()
@@ -406,7 +406,7 @@ ARMS = np.stack([ur5.pack(ARM1), ur5.pack(ARM2)])
 
 
 def test_initial_configuration_grasps_the_object() -> None:
-    """SPEC §6.12: the initial joint angles put both flanges on their grasp frames."""
+    """U-22: the initial joint angles put both flanges on their grasp frames."""
     g, R_g = go.grasp_frames(P_C0, np.eye(3), OBJ)
     for i, (q, arm) in enumerate([(Q1_0, ARM1), (Q2_0, ARM2)]):
         p, R = ur5.forward_kinematics(q, arm)
@@ -446,7 +446,7 @@ def test_coupled_step_explicit_agrees_with_pure_functions(unilateral: bool) -> N
 
 
 def _hold(implicit: bool, seconds: float, dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray, bool]:
-    """Both arms hold their initial joints (CT-PD of SPEC §6.11 with contact compensation)."""
+    """Both arms hold their initial joints (CT-PD of eq. 3.109 with contact compensation, U-25)."""
     K_P = np.diag([233, 233, 150, 25, 17, 0.4])
     K_D = np.diag([0.77, 1.55, 1, 0.33, 0.17, 0.06])
     q_ref = np.stack([Q1_0, Q2_0])
@@ -467,7 +467,7 @@ def _hold(implicit: bool, seconds: float, dt: float = 1e-3) -> tuple[np.ndarray,
 
 
 def test_held_object_sags_onto_the_grasp_springs() -> None:
-    """SPEC §6.12: the springs start unstretched; the object settles M g / (2 k_pe) lower."""
+    """U-23: the springs start unstretched; the object settles M g / (2 k_pe) lower."""
     p, h_f, ok = _hold(implicit=True, seconds=3.0)
     assert ok
     sag = OBJ.mass * G0 / (2 * CONTACT.k_pe)  # 3.43 mm; a slow arm mode is still ringing

@@ -1,4 +1,4 @@
-"""Vehicle plants: Roomba, ROV LUMA, quadrotor (SPEC §3-§5; tests T-01..T-03, T-09, T-10).
+"""Vehicle plants: Roomba, ROV LUMA, quadrotor (§3.1-§3.3, §4.2-§4.4).
 
 Every expected value comes from the thesis' printed numbers or from an analytic
 solution (arcs, constant acceleration, exponential lag, conservation laws),
@@ -38,7 +38,7 @@ def run(step: Callable[[FloatArray], FloatArray], x: FloatArray, n: int) -> Floa
 
 
 # ---------------------------------------------------------------------------------------------
-# Roomba (SPEC §3)
+# Roomba (eq. 3.6, 4.2)
 # ---------------------------------------------------------------------------------------------
 
 
@@ -121,7 +121,7 @@ def test_roomba_odometry_moves_along_the_chord_of_the_arc() -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# ROV LUMA (SPEC §4)
+# ROV LUMA (eq. 3.39-3.40, Table 4.7)
 # ---------------------------------------------------------------------------------------------
 
 
@@ -141,7 +141,7 @@ def test_t02_rov_geometric_effectiveness_from_table_4_7() -> None:
     ]
     np.testing.assert_allclose(B, spec_b_geo, atol=1e-4)
     assert np.linalg.matrix_rank(B) == 3
-    # With the printed R_p2,y = 0.22917 (I-16) entry (3,2) becomes 0.3302 (SPEC §4.3).
+    # With the printed R_p2,y = 0.22917 (I-16) entry (3,2) becomes 0.3302 (I-15).
     printed = list(rov.ROVParams().thruster_positions)
     printed[1] = (0.2378, 0.22917)
     B_printed = rov.effectiveness(rov.ROVParams(thruster_positions=tuple(printed)))
@@ -262,7 +262,7 @@ def test_rov_compiled_step_matches_rk4_of_dynamics(params: rov.ROVParams) -> Non
 
 
 # ---------------------------------------------------------------------------------------------
-# Quadrotor (SPEC §5)
+# Quadrotor (eq. 3.51-3.56, 4.10)
 # ---------------------------------------------------------------------------------------------
 
 EQ_4_10 = np.array(
@@ -291,7 +291,7 @@ def test_t03_quadrotor_effectiveness_is_1e_minus_4_eq_4_10() -> None:
 def test_quadrotor_hover_command_holds_position() -> None:
     params = quadrotor.QuadrotorParams()
     u = quadrotor.hover_command(params)
-    assert u == pytest.approx([25077.0] * 4, abs=0.5)  # SPEC §5.3: 25 077, Omega = 158.4
+    assert u == pytest.approx([25077.0] * 4, abs=0.5)  # M g / (4 k_t) = 25 077, Omega = 158.4
     x0 = np.zeros(16)
     x0[:3] = [0.3, -0.2, 1.0]
     x0[12:] = np.sqrt(u)

@@ -1,4 +1,4 @@
-"""PD position loop and integral backstepping attitude control for the quadrotor (SPEC §5.6).
+"""PD position loop and integral backstepping attitude control for the quadrotor (§3.3).
 
 Reads only the observation of :class:`~allocenvs.envs.quadrotor.QuadrotorEnv`
 (state, the reference ``chi_d, chi_d_dot, chi_d_ddot`` of x, y, z, psi and the
@@ -13,8 +13,8 @@ Outer loop, eq. (3.61) with ``k_p = 0.25``, ``k_d = 0.4`` (Table 4.14)::
 rotated to roll and pitch commands with the corrected (3.62) (I-34),
 ``phi_raw = s_psi phibar - c_psi thetabar``, ``theta_raw = c_psi phibar + s_psi thetabar``,
 which are filtered by the second-order reference model with ``k_f1 = k_f2 = k_att``
-(30, 40, 50; SPEC §5.5) into ``(phi_d, phi_d_dot, phi_d_ddot)`` and
-``(theta_d, ...)``; the filters read their input of the same step (SPEC §1.4).
+(30, 40, 50; §4.4) into ``(phi_d, phi_d_dot, phi_d_ddot)`` and
+``(theta_d, ...)``; the filters read their input of the same step (U-08).
 
 Altitude (I-35; (3.60) adds a force to an acceleration and gives no gains)::
 

@@ -168,7 +168,6 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def __init__(
         self,
-        *,
         preset: str,
         control_dt: float,
         physics_dt: float,

@@ -298,9 +298,8 @@ class CoopManipulatorsEnv(RobotEnv):
         render_mode: str | None = None,
     ) -> None:
         super().__init__(
-            preset=preset, control_dt=control_dt, physics_dt=physics_dt, duration=duration,
-            terminate_on_divergence=terminate_on_divergence, render_mode=render_mode,
-        )  # fmt: skip
+            preset, control_dt, physics_dt, duration, terminate_on_divergence, render_mode
+        )
         self._check_trajectory(trajectory)
         self.trajectory = trajectory
         beta = np.asarray(shares, dtype=np.float64)

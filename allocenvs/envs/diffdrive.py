@@ -161,11 +161,8 @@ class DiffDriveEnv(RobotEnv):
         terminate_at_goal: bool = False,
         render_mode: str | None = None,
     ) -> None:
-        super().__init__(
-            preset=preset, control_dt=control_dt,
-            physics_dt=control_dt if physics_dt is None else physics_dt, duration=duration,
-            terminate_on_divergence=terminate_on_divergence, render_mode=render_mode,
-        )  # fmt: skip
+        pdt = control_dt if physics_dt is None else physics_dt
+        super().__init__(preset, control_dt, pdt, duration, terminate_on_divergence, render_mode)
         self.params = plant.DiffDriveParams() if params is None else params
         if not isinstance(self.params, plant.DiffDriveParams):
             raise TypeError(f"params must be a DiffDriveParams, got {type(params).__name__}")

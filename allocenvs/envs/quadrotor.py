@@ -209,9 +209,8 @@ class QuadrotorEnv(RobotEnv):
         render_mode: str | None = None,
     ) -> None:
         super().__init__(
-            preset=preset, control_dt=control_dt, physics_dt=physics_dt, duration=duration,
-            terminate_on_divergence=terminate_on_divergence, render_mode=render_mode,
-        )  # fmt: skip
+            preset, control_dt, physics_dt, duration, terminate_on_divergence, render_mode
+        )
         overrides: dict[str, Any] = {
             name: value
             for name, value in (

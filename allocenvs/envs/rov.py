@@ -218,9 +218,8 @@ class ROVEnv(RobotEnv):
         render_mode: str | None = None,
     ) -> None:
         super().__init__(
-            preset=preset, control_dt=control_dt, physics_dt=physics_dt, duration=duration,
-            terminate_on_divergence=terminate_on_divergence, render_mode=render_mode,
-        )  # fmt: skip
+            preset, control_dt, physics_dt, duration, terminate_on_divergence, render_mode
+        )
         if params is None:
             changes = {} if B_variant is None else {"B_variant": B_variant}
             params = plant.ROVParams.preset(_PLANT_OF_PRESET[preset], **changes)

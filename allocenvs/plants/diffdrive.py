@@ -1,4 +1,4 @@
-"""Differential-drive robot (iRobot Roomba 621): unicycle kinematics (SPEC §3.1-3.3).
+"""Differential-drive robot (iRobot Roomba 621): unicycle kinematics (§3.1, §4.2).
 
 State ``x = [x, y, psi]`` (inertial position in m, heading in rad), actuators
 ``u = [v_r, v_l]`` (right and left wheel speeds, m/s), virtual control
@@ -18,7 +18,7 @@ step, the path is a circular arc and :func:`step` integrates it exactly:
     psi_k+1 = psi_k + omega dt
     [x, y]_k+1 = [x, y]_k + v dt sinc(omega dt / 2) [cos, sin](psi_k + omega dt / 2)
 
-which is SPEC §3.3's ``v/omega (sin(psi + omega dt) - sin psi)`` form rewritten
+which is the arc ``v/omega (sin(psi + omega dt) - sin psi)`` (U-04) rewritten
 without the cancellation at small ``omega`` (and without the branch).
 
 :func:`odometry` is the encoder dead reckoning of (3.11)-(3.12), with the pose
@@ -56,7 +56,7 @@ N_INPUT = 2
 
 @dataclass(frozen=True)
 class DiffDriveParams:
-    """Roomba parameters (Tables 4.2-4.3; SPEC §3.1).
+    """Roomba parameters (Tables 4.2-4.3).
 
     Attributes
     ----------

@@ -1,4 +1,4 @@
-"""The object carried by cooperating arms, its grasp contacts and grasp matrix (SPEC §6.3-§6.5).
+"""The object carried by cooperating arms, its grasp contacts and grasp matrix (§3.4, Table 4.19).
 
 Object (Table 4.19): a 7 kg cube, edge 0.2 m, body frame at the centre of mass,
 state ``(p_c, R_c, [v_c; w_c])`` in the world frame (z up).  With ``h_i = [f_i;
@@ -13,10 +13,10 @@ i.e. ``[sum f; sum n + r x f] = G h`` with the grasp matrix (eq. 4.15, rotated)
     G = [[I, 0, I, 0], [(R_c r_1)^, I, (R_c r_2)^, I]]   (6 x 12).
 
 The dissertation neglects the gyroscopic term; with its isotropic inertia
-``0.03 I`` (kept although a uniform cube would have 0.0467, SPEC I-45) the term
+``0.03 I`` (kept although a uniform cube would have 0.0467, I-45) the term
 is zero, so keeping it changes nothing by default and is right otherwise.
 
-Contact (SPEC §6.4, U-23): a bilateral 6-D spring-damper between the end
+Contact (U-23): a bilateral 6-D spring-damper between the end
 effector frame ``(p_e, R_e)`` and the grasp frame ``(g_i, R_c R_ci)``,
 
     f_i = k_pe (p_e - g_i) + k_de (pdot_e - gdot_i),    gdot_i = v_c + w_c x (R_c r_i),
@@ -91,7 +91,7 @@ def _rot_y(angle: float) -> tuple[tuple[float, float, float], ...]:
 
 @dataclass(frozen=True)
 class ObjectParams:
-    """The carried object and where it is held (defaults: Table 4.19, SPEC §6.3-§6.4).
+    """The carried object and where it is held (defaults: Table 4.19, U-21, U-23).
 
     Attributes
     ----------
@@ -99,7 +99,7 @@ class ObjectParams:
         ``M_o`` (kg); default 7.
     inertia : 3 x 3 nested tuple
         Inertia about the centre of mass in the object frame (kg m^2); default
-        ``0.03 I`` (dissertation value, SPEC I-45).
+        ``0.03 I`` (dissertation value, I-45).
     edge : float
         Cube edge ``l`` (m), 0.2; descriptive (contacts are given by ``r``).
     r : N x 3 nested tuple
@@ -161,7 +161,7 @@ class ObjectParams:
 
 @dataclass(frozen=True)
 class ContactParams:
-    """Grasp spring-damper of SPEC §6.4 (U-23).
+    """Grasp spring-damper (U-23).
 
     Attributes
     ----------
@@ -300,7 +300,7 @@ def object_step(
     """One semi-implicit Euler step of the object: ``(p_c, R_c, twist_c)`` after ``dt``.
 
     Velocities first, ``twist <- twist + dt a``; then ``p_c <- p_c + dt v_c`` and
-    ``R_c <- exp([w_c dt]^) R_c`` (SPEC §6.3) with the new velocities.
+    ``R_c <- exp([w_c dt]^) R_c`` with the new velocities.
     """
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt must be finite and > 0, got {dt!r}")

@@ -1,4 +1,4 @@
-"""Quadrotor in "+" configuration, z up, ZYX Euler angles (SPEC §5.1-5.4).
+"""Quadrotor in "+" configuration, z up (I-29), ZYX Euler angles (§3.3, §4.4).
 
 State (16)::
 
@@ -15,7 +15,7 @@ control ``nu = [T, tau_phi, tau_theta, tau_psi] = B u`` with (3.51), (4.10)::
 i.e. ``B_phys = 1e-4 B_4.10`` (the printed (4.10) dropped MATLAB's "1.0e-04 x",
 I-24) with ``k_t = 8.704e-5`` (I-25) and ``k_d = 1.399e-5`` (I-26).  Rotor 1
 sits at (-l, 0), 2 at (0, -l), 3 at (l, 0), 4 at (0, l); rotors 1 and 3 spin
-about +z_b, 2 and 4 about -z_b (SPEC §5.3), so ``w_R = O_1 - O_2 + O_3 - O_4``.
+about +z_b, 2 and 4 about -z_b (I-27), so ``w_R = O_1 - O_2 + O_3 - O_4``.
 
 Dynamics, with ``T`` and ``tau`` from the actual rotor speeds (``nu = B Omega^2``)::
 
@@ -42,7 +42,7 @@ speeds in effect over the step.  The speed jumps at the sample instants are
 not fed into the yaw equation (no impulsive ``I_r w_R_dot``).
 
 The compiled :func:`step` integrates with RK4 under a zero-order hold on ``u``
-(default one 1 ms step, SPEC §5.4).  ``ground=True`` adds a crude floor: after
+(default one 1 ms step, U-28).  ``ground=True`` adds a crude floor: after
 each sub-step ``z`` is clamped to ``>= 0`` and a downward ``z_dot`` to 0 (no
 friction, no tipping); :func:`dynamics` is always the free-flight field.
 """
@@ -98,7 +98,7 @@ _P_SROLL, _P_SPITCH, _P_SYAW, _P_GROUND = 14, 15, 16, 17
 
 @dataclass(frozen=True)
 class QuadrotorParams:
-    """Quadrotor parameters (Table 4.13 with the corrections of SPEC §5.2).
+    """Quadrotor parameters (Table 4.13 with the corrections I-25, I-26, I-31).
 
     Attributes
     ----------
@@ -151,7 +151,7 @@ class QuadrotorParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-        # Zero is allowed: kappa_t = kappa_d = 0 gives a torque-free body (tests, T-09).
+        # Zero is allowed: kappa_t = kappa_d = 0 gives a torque-free body (the momentum test).
         for name in ("rotor_inertia", "kappa_t", "kappa_d", "omega_min", "g"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
@@ -269,7 +269,7 @@ def hover_command(params: QuadrotorParams | None = None) -> FloatArray:
 
 
 def attitude_command(phibar: float, thetabar: float, psi: float) -> tuple[float, float]:
-    """Roll and pitch commands from the outer-loop outputs (SPEC §5.6, I-34).
+    """Roll and pitch commands from the outer-loop outputs (I-34).
 
     .. math::
 
@@ -466,9 +466,7 @@ def step_unchecked(
 ) -> np.ndarray:
     """RK4 with ``n_sub`` sub-steps under ZOH; ``p = QuadrotorParams.as_array()``.
 
-    The compiled kernel behind :func:`step` (RK4 by
-    :func:`~allocenvs.core.integrate.rk4_stepper`), for callers that have checked
-    their float64 arrays themselves (the 1 kHz environment loop): no checks.
+    :func:`step` without its checks, for the 1 kHz env loop (float64 arrays it checked).
     """
     cmd = _command(u, p)
     h = dt / n_sub

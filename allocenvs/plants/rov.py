@@ -1,10 +1,10 @@
-"""ROV LUMA, planar 3-DOF (x, y, psi) with four horizontal thrusters (SPEC §4.1-4.4).
+"""ROV LUMA, planar 3-DOF (x, y, psi) with four horizontal thrusters (§3.2, §4.3).
 
 Actuators ``u = [f_1, f_2, f_3, f_4]`` (thruster forces, N, each in
 ``[-10, 16]``), virtual control ``nu = [f_x, f_y, tau_psi] = B sat(u)``.  Roll,
 pitch and depth are not simulated and the vertical thruster is ignored.
 
-Effectiveness (SPEC §4.3).  Thruster ``i`` sits at ``R_i = (x_i, y_i)`` in the
+Effectiveness (I-15, I-16).  Thruster ``i`` sits at ``R_i = (x_i, y_i)`` in the
 body frame and pushes along ``P_i = (cos a_i, sin a_i)``; by (3.39)-(3.40) its
 column of ``B`` is ``[P_i,x, P_i,y, (R_i x P_i)_z]``.  The default
 ``B_variant="geometry"`` builds ``B`` from Table 4.7 (with R_p2,y = 0.2917,
@@ -25,15 +25,15 @@ Dynamics, ``M = diag(m11, m22, m33) = diag(46, 61, 30.5)`` (M_RB + M_A):
   ``1/2 nu_b^T M nu_b`` is conserved.
 
 * ``frame="inertial_literal"`` (the literal (3.25) with C = 0, used by
-  ``preset="thesis"``, SPEC §4.8).  State ``x = [x, y, psi, x_dot, y_dot,
+  the env's ``preset="thesis"``, D-07).  State ``x = [x, y, psi, x_dot, y_dot,
   psi_dot]``: inertial pose and its time derivative; the thruster wrench acts
   along the inertial axes whatever the heading:
 
       M chi_ddot = B sat(u)
 
-Damping, restoring forces and the umbilical are neglected (SPEC §4.4).  The
+Damping, restoring forces and the umbilical are neglected (U-09).  The
 compiled :func:`step` integrates with RK4, ``n_sub`` sub-steps per call, under a
-zero-order hold on ``u`` (default 5 sub-steps of a 0.05 s sample, SPEC §1.5).
+zero-order hold on ``u`` (U-28).
 """
 
 from __future__ import annotations
@@ -90,7 +90,7 @@ _B_VARIANTS = ("geometry", "thesis_eq_4_4")
 
 @dataclass(frozen=True)
 class ROVParams:
-    """ROV LUMA parameters (Tables 4.7-4.9, eq. 4.7; SPEC §4.2).
+    """ROV LUMA parameters (Tables 4.7-4.9, eq. 4.7).
 
     Attributes
     ----------
@@ -109,7 +109,7 @@ class ROVParams:
 
     See Also
     --------
-    ROVParams.preset : the "physical" and "thesis" configurations of SPEC §4.8.
+    ROVParams.preset : the "physical" and "thesis" configurations (U-09, D-07).
     """
 
     m11: float = 46.0
@@ -135,7 +135,7 @@ class ROVParams:
     _packed: FloatArray = field(init=False, repr=False, compare=False)
 
     PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
-        # SPEC §4.8: the physical env default, and the configuration behind Tables 4.10-4.12.
+        # the physical plant (default preset) and the literal one behind Tables 4.10-4.12 (U-09)
         "physical": {"frame": "body", "B_variant": "geometry"},
         "thesis": {"frame": "inertial_literal", "B_variant": "geometry"},
     }
@@ -173,7 +173,7 @@ class ROVParams:
         ----------
         name : {"physical", "thesis"}
             ``"physical"``: body-frame model, geometric ``B``.  ``"thesis"``:
-            ``frame="inertial_literal"``, geometric ``B`` (SPEC §4.8).  The
+            ``frame="inertial_literal"``, geometric ``B`` (U-09).  The
             matching control laws (``nu_d = M nu_bar`` for "thesis") belong to
             the controller, not to the plant.
         **changes
@@ -279,7 +279,7 @@ def coriolis_matrix(nu_b: ArrayLike, params: ROVParams | None = None) -> FloatAr
     -------
     ndarray, shape (3, 3)
         ``[[0, 0, -m22 v_s], [0, 0, m11 u_s], [m22 v_s, -m11 u_s, 0]]``, so that
-        ``C nu_b = [-m22 v_s r, m11 u_s r, (m22 - m11) u_s v_s]`` (SPEC §4.4).
+        ``C nu_b = [-m22 v_s r, m11 u_s r, (m22 - m11) u_s v_s]`` (I-17).
     """
     p = ROVParams() if params is None else params
     u_s, v_s, _ = _vector("nu_b", nu_b, N_VIRTUAL)
@@ -422,8 +422,6 @@ def step_unchecked(
 ) -> np.ndarray:
     """RK4 with ``n_sub`` sub-steps under ZOH; ``p = ROVParams.as_array()``.
 
-    The compiled kernel behind :func:`step` (RK4 by
-    :func:`~allocenvs.core.integrate.rk4_stepper`), for callers that have checked
-    their float64 arrays themselves (an environment's hot path): no checks.
+    :func:`step` without its checks, for an env's hot path (float64 arrays it checked).
     """
     return _rk4(x, _wrench(u, p), p, dt / n_sub, n_sub)

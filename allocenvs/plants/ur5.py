@@ -1,4 +1,4 @@
-"""Universal Robots UR5 (CB3) arm: standard-DH kinematics and rigid-body dynamics (SPEC §6.1-§6.2).
+"""Universal Robots UR5 (CB3) arm: standard-DH kinematics and rigid-body dynamics (§3.4).
 
 The arm obeys (eq. 3.85)
 
@@ -9,12 +9,12 @@ where ``h_f = [f; n]`` is the wrench the flange exerts on the carried object
 Jacobian of the flange in the world frame, ``[v; w] = J qd`` (eq. 3.73-3.77).
 Friction and motor inertia are neglected, as in the dissertation.
 
-Kinematics use the *standard* DH link transform (SPEC I-41; the dissertation
+Kinematics use the *standard* DH link transform (I-41; the dissertation
 prints Craig's modified form 3.72, which with Table 4.18 gives a wrong robot)
 
     T_{i-1,i} = Rot_z(theta_i + offset_i) Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i).
 
-Link masses, centres of mass and inertias (SPEC §6.2, Universal Robots' ROS 2
+Link masses, centres of mass and inertias (U-20, Universal Robots' ROS 2
 description ``config/ur5/physical_parameters.yaml``) are expressed in the
 standard DH link frames.  Gravity is ``g = 9.81`` along ``-z`` of the world,
 implemented in Newton-Euler as a base acceleration ``+g z``.
@@ -82,7 +82,7 @@ def _identity3() -> tuple[tuple[float, float, float], ...]:
 
 @dataclass(frozen=True)
 class UR5Params:
-    """Parameters of one UR5 (defaults: SPEC §6.1-§6.2, Table 4.18).
+    """Parameters of one UR5 (defaults: Table 4.18, U-20).
 
     Attributes
     ----------
@@ -94,7 +94,7 @@ class UR5Params:
         Centre of mass of link ``i`` in DH frame ``i`` (m).
     inertia : tuple of 6 (ixx, iyy, izz, ixy, ixz, iyz)
         Inertia about the centre of mass, in DH frame ``i`` (kg m^2).  The
-        forearm tensor is the yaml's, generated with 2.275 kg (SPEC §6.2).
+        forearm tensor is the yaml's, generated with 2.275 kg (U-20).
     gravity : float
         Magnitude of gravity (m/s^2), acting along ``-z`` of the world.
     base_position : (x, y, z)
@@ -290,7 +290,7 @@ def jacobian_dot_qdot(
 
     ``method="analytic"`` (default) returns the flange acceleration ``[a; wdot]``
     at ``qdd = 0`` from the Newton-Euler forward recursion, which is exactly
-    ``J qdd + Jdot qd`` at ``qdd = 0``.  ``method="finite_difference"`` is SPEC
+    ``J qdd + Jdot qd`` at ``qdd = 0``.  ``method="finite_difference"`` is U-26's
     §6.1's ``(J(q + delta qd) - J(q)) qd / delta`` with ``delta = 1e-6``.
     """
     params = _check_params(params)
