@@ -306,3 +306,29 @@ def test_sla_shares_reach_the_env_diagnostic() -> None:
     delta = R_c @ (0.7 * np.array([-0.1, 0, 0]) + 0.3 * np.array([0.1, 0, 0]))
     f_d = (env.unwrapped.effectiveness_matrix() @ info["u"])[:3]
     np.testing.assert_allclose(info["internal_moment"], np.cross(delta, f_d), atol=1e-12)
+
+
+def test_a_blown_up_plant_terminates_and_stays_finite() -> None:
+    """Reliability: opposite extreme wrenches tear the grasp apart (step ~474); the env ends the
+    episode with a reason instead of raising, and a step after that is finite."""
+    env = gym.make("allocenvs:CoopManipulators-Alloc-v0")
+    env.reset(seed=4)
+    a = env.action_space.high.copy()
+    a[1::2] = env.action_space.low[1::2]
+    for _ in range(1000):
+        obs, reward, terminated, _, info = env.step(a)
+        if terminated:
+            break
+    assert terminated and info["termination"] in ("non-finite state", "diverged")
+    for _ in range(3):
+        obs, reward, terminated, _, _ = env.unwrapped.step(a)
+        assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+
+
+@pytest.mark.parametrize("seed", range(0, 200, 7))
+def test_random_resets_never_fail(seed: int) -> None:
+    """D-11: a random task whose start the arms cannot reach is drawn again."""
+    env = CoopManipulatorsEnv(trajectory="random")
+    for s in range(seed, seed + 7):
+        _, info = env.reset(seed=s)
+        assert info["grasp_stretch"].max() < 1e-9

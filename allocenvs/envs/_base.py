@@ -211,6 +211,7 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         self._demand_hi: FloatArray | None = None
         self._faults = FaultSchedule.empty()
         self._k = 0
+        self._broken: tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]] | None = None
         self._frames: list[NDArray[np.uint8]] = []
         self._next_frame = 0.0
         self._trail: list[FloatArray] = []
@@ -367,6 +368,7 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
             options.get("faults"), self._u_min, self._u_max, options.get("faults_known", True)
         )
         self._k = 0
+        self._broken = None
         self._reset_task(options)
         self._faults = faults
         self._lim_lo, self._lim_hi, self._gain = (
@@ -391,6 +393,8 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
     def step(
         self, action: NDArray[np.float32] | FloatArray
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        if self._broken is not None:  # the state blew up: repeat the terminal transition
+            return self._broken
         B = self.effectiveness_matrix()  # as the command sees it (it may change over the step)
         if self._faults.pending(self.time):
             self._apply_faults()
@@ -423,9 +427,10 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
             reward = 0.0
             info["termination"] = "non-finite state"
+            self._broken = (obs, 0.0, True, False, info)
         elif lost:
             info["termination"] = "diverged"
-        if self.render_mode is not None:
+        if self.render_mode is not None and finite:
             self._maybe_capture()
         return obs, float(reward), bool(terminated), bool(truncated), info
 
