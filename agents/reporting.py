@@ -60,4 +60,4 @@ def progress(items: Iterable[T], total: int | None = None, desc: str = "") -> It
     """``items`` with a tqdm progress bar on standard error (none when not a terminal)."""
     from tqdm import tqdm
 
-    yield from tqdm(items, total=total, desc=desc, leave=False, dynamic_ncols=True)
+    yield from tqdm(items, total=total, desc=desc, leave=False, dynamic_ncols=True, disable=None)

@@ -66,8 +66,13 @@ def check_demand_space(env: Any) -> RobotEnv:
     return base
 
 
-def controller_for(env: Any) -> ClassicalPolicy:
-    """The dissertation's controller for ``env``, with the law of the plant the env simulates."""
+def controller_for(env: Any, **gains: Any) -> ClassicalPolicy:
+    """The dissertation's controller for ``env``, with the law of the plant the env simulates.
+
+    ``gains`` override the controller's gains (its constructor's names, e.g.
+    ``K_P``/``K_D`` for the ROV, ``k_p``/``k_d`` for the quadrotor's outer loop,
+    ``k_r``/``k_alpha``/``k_theta`` for the Roomba, ``kp``/``kd`` for the arms).
+    """
     base = check_demand_space(env)
     from allocenvs.envs.coop_manipulators import CoopManipulatorsEnv
     from allocenvs.envs.diffdrive import DiffDriveEnv
@@ -75,15 +80,15 @@ def controller_for(env: Any) -> ClassicalPolicy:
     from allocenvs.envs.rov import ROVEnv
 
     if isinstance(base, DiffDriveEnv):
-        return AicardiController()
+        return AicardiController(**gains)
     if isinstance(base, ROVEnv):
-        return ROVPDController(params=base.params)
+        return ROVPDController(params=base.params, **gains)
     if isinstance(base, QuadrotorEnv):
         # the attitude-filter bandwidth comes from the observation, per episode
-        return QuadrotorController(params=base.params, dt=base.control_dt)
+        return QuadrotorController(params=base.params, dt=base.control_dt, **gains)
     if isinstance(base, CoopManipulatorsEnv):
         op = base.object_params
         return ObjectInverseDynamicsController(
-            mass=op.mass, inertia=np.array(op.inertia), gravity=op.gravity
+            mass=op.mass, inertia=np.array(op.inertia), gravity=op.gravity, **gains
         )
     raise ValueError(f"no classical controller for {type(base).__name__}")

@@ -20,10 +20,22 @@ class ClassicalPolicy:
 
     def __init__(self) -> None:
         self._states: list[Any] = []
+        self._single: list[Any] = []
 
     def reset(self) -> None:
         """Forget every internal state (call at the start of an episode)."""
         self._states = []
+        self._single = []
+
+    def act_single(self, observation: NDArray[Any]) -> NDArray[np.float64]:
+        """The demand for one env's observation, float64 (the lean path of long runs).
+
+        Keeps its own internal state, apart from :meth:`predict`'s; :meth:`reset`
+        clears it.
+        """
+        if not self._single:
+            self._single.append(self.initial_state())
+        return self.act(np.asarray(observation, dtype=np.float64), self._single[0])
 
     def initial_state(self) -> Any:
         """A fresh internal state for one environment (``None`` if stateless)."""

@@ -55,7 +55,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, NamedTuple
 
 import numpy as np
 from gymnasium import Env, spaces
@@ -66,7 +66,7 @@ from ..core.checks import positive, real_array
 from ._fast import actuate, all_finite32, at_limit_mask, clip_demand, finite_command
 from .faults import FaultSchedule
 
-__all__ = ["DemandBounds", "FloatArray", "Preset", "RobotEnv", "attainable_box"]
+__all__ = ["DemandBounds", "FloatArray", "Preset", "RobotEnv", "StepRecord", "attainable_box"]
 
 FloatArray = NDArray[np.float64]
 DemandBounds = Literal["attainable"] | tuple[ArrayLike, ArrayLike] | None
@@ -114,6 +114,24 @@ def attainable_box(
     return np.minimum(a, b).sum(axis=1), np.maximum(a, b).sum(axis=1)
 
 
+class StepRecord(NamedTuple):
+    """What the last step (or the reset) did: the allocation keys of ``info``, unboxed."""
+
+    nu_d: FloatArray
+    u_cmd: FloatArray
+    u: FloatArray
+    nu: FloatArray
+    vce: float
+    de: float
+    saturated: NDArray[np.bool_]
+    status: str
+    iterations: int
+    reward_terms: dict[str, float]
+    termination: str | None
+    tracking_error: float
+    B: FloatArray  # the plant's B of the step (faults included): nu = B u
+
+
 class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
     """Base of the robot environments; see the module docstring.
 
@@ -155,6 +173,8 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
     OBS_INDEX: ClassVar[dict[str, slice]] = {}
     #: metrics (VCE/DE maxima and means) count from this time, s
     METRIC_START: ClassVar[float] = 0.0
+    #: time between the metrics' samples, s; None: every control step
+    METRIC_INTERVAL: ClassVar[float | None] = None
     #: True when ``B`` changes with the state (the allocator is then updated each step)
     time_varying_effectiveness: ClassVar[bool] = False
     #: the tasks ``reset(options={"trajectory": ...})`` accepts
@@ -211,7 +231,7 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         self._demand_hi: FloatArray | None = None
         self._faults = FaultSchedule.empty()
         self._k = 0
-        self._broken: tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]] | None = None
+        self._broken: tuple[NDArray[np.float32], float, bool, bool] | None = None
         self._frames: list[NDArray[np.uint8]] = []
         self._next_frame = 0.0
         self._trail: list[FloatArray] = []
@@ -233,7 +253,9 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
             dtype=np.float32,
         )  # fmt: skip
         self._u_rest = np.clip(np.zeros(self._u_min.shape[0]), self._u_min, self._u_max)
-        self._last = (self._u_rest, self._u_rest, self._u_rest, self._u_rest, 0.0, 0.0)
+        none = np.zeros(0)  # nothing has happened before the first reset
+        self.last_step = StepRecord(none, none, none, none, 0.0, 0.0, np.zeros(0, bool), "reset",
+                                    0, {}, None, math.nan, np.zeros((0, 0)))  # fmt: skip
 
     # ------------------------------------------------------------- allocation
     def attach_allocator(
@@ -339,6 +361,20 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         """Simulated time since the reset, s."""
         return self._k * self.control_dt
 
+    def diverged(self) -> bool:
+        """The robot is lost now (the env's divergence criterion), whether or not that ends
+        the episode (``terminate_on_divergence``)."""
+        return bool(self._broken is not None or self._diverged())
+
+    @property
+    def plant_limits(self) -> tuple[FloatArray, FloatArray]:
+        """``(u_min, u_max)`` the plant saturates to now: the nominal ones narrowed by faults."""
+        return self._lim_lo.copy(), self._lim_hi.copy()
+
+    def plant_effectiveness(self) -> FloatArray:
+        """``B`` of the plant now, with any fault's loss of effectiveness (``nu = this @ u``)."""
+        return self._true_B(self.effectiveness_matrix())
+
     @property
     def faults(self) -> FaultSchedule:
         """The actuator faults of this episode (see :mod:`allocenvs.envs.faults`)."""
@@ -383,16 +419,29 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
             self.allocator.reset()
         self._apply_faults()
         u0 = np.clip(self._u_rest, self._lim_lo, self._lim_hi)
-        nu0 = self._true_B(self.effectiveness_matrix()) @ u0
-        self._last = (nu0, u0, u0, nu0, 0.0, 0.0)
-        info = self._info(nu0, u0, u0, nu0, 0.0, 0.0, at_limit_mask(u0, self._lim_lo, self._lim_hi),
-                          "reset", 0, {})  # fmt: skip
+        B0 = self._true_B(self.effectiveness_matrix())
+        nu0 = B0 @ u0
+        self.last_step = StepRecord(nu0, u0, u0, nu0, 0.0, 0.0,
+                                    at_limit_mask(u0, self._lim_lo, self._lim_hi), "reset", 0, {},
+                                    None, self._tracking_error(), B0)  # fmt: skip
         self._start_render()
-        return self._observation(), info
+        return self._observation(), self.current_info()
 
     def step(
         self, action: NDArray[np.float32] | FloatArray
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated = self.step_without_info(action)
+        return obs, reward, terminated, truncated, self.current_info()
+
+    def step_without_info(
+        self, action: NDArray[np.float32] | FloatArray
+    ) -> tuple[NDArray[np.float32], float, bool, bool]:
+        """:meth:`step` without building ``info`` (the same transition, a few us cheaper).
+
+        For long runs that read ``info`` only now and then: :meth:`current_info`
+        gives it for the current step, and :attr:`last_step` the allocation's
+        numbers, at any time.
+        """
         if self._broken is not None:  # the state blew up: repeat the terminal transition
             return self._broken
         B = self.effectiveness_matrix()  # as the command sees it (it may change over the step)
@@ -410,8 +459,6 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
                 self.allocator.update(B=self._allocator_B(B))
             res = self.allocator.solve(nu_d)
             u_cmd, status, iterations = res.u, res.status, res.iterations
-            if self.time_varying_effectiveness:
-                B = self.effectiveness_matrix()
         u, at_limit, nu, vce, de = actuate(u_cmd, self._lim_lo, self._lim_hi, self._gain, B, nu_d)
         self._advance(u * self._gain if self._faults.scaled else u)
         self._k += 1
@@ -421,45 +468,35 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         lost = self.terminate_on_divergence and self._diverged()
         terminated = (not finite) or lost or self._task_done()
         truncated = (not terminated) and self._k >= self._n_steps
-        self._last = (nu_d, u_cmd, u, nu, vce, de)
-        info = self._info(nu_d, u_cmd, u, nu, vce, de, at_limit, status, iterations, terms)
+        ending = "non-finite state" if not finite else ("diverged" if lost else None)
+        self.last_step = StepRecord(nu_d, u_cmd, u, nu, vce, de, at_limit, status, iterations,
+                                    terms, ending, self._tracking_error(),
+                                    self._true_B(B))  # fmt: skip
         if not finite:
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
-            reward = 0.0
-            info["termination"] = "non-finite state"
-            self._broken = (obs, 0.0, True, False, info)
-        elif lost:
-            info["termination"] = "diverged"
-        if self.render_mode is not None and finite:
+            self._broken = (obs, 0.0, True, False)
+            return self._broken
+        if self.render_mode is not None:
             self._maybe_capture()
-        return obs, float(reward), bool(terminated), bool(truncated), info
+        return obs, float(reward), bool(terminated), bool(truncated)
 
-    def _info(
-        self,
-        nu_d: FloatArray,
-        u_cmd: FloatArray,
-        u: FloatArray,
-        nu: FloatArray,
-        vce: float,
-        de: float,
-        saturated: NDArray[np.bool_],
-        status: str,
-        iterations: int,
-        terms: dict[str, float],
-    ) -> dict[str, Any]:
-        """The one writer of ``info`` (module docstring)."""
+    def current_info(self) -> dict[str, Any]:
+        """``info`` of the current step (or of the reset), the one writer (module docstring)."""
+        r = self.last_step
         info = self._task_info()
-        info["nu_d"] = nu_d
-        info["u_cmd"] = u_cmd
-        info["u"] = u
-        info["nu"] = nu
-        info["vce"] = vce
-        info["de"] = de
-        info["saturated"] = saturated
-        info["alloc_status"] = status
-        info["alloc_iterations"] = iterations
-        info["reward_terms"] = terms
+        info["nu_d"] = r.nu_d
+        info["u_cmd"] = r.u_cmd
+        info["u"] = r.u
+        info["nu"] = r.nu
+        info["vce"] = r.vce
+        info["de"] = r.de
+        info["saturated"] = r.saturated
+        info["alloc_status"] = r.status
+        info["alloc_iterations"] = r.iterations
+        info["reward_terms"] = r.reward_terms
         info["time"] = self.time
+        if r.termination is not None:
+            info["termination"] = r.termination
         if self._faults:
             info["faults"] = self._faults.active(self.time)
         return info
@@ -532,9 +569,9 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
             self._frames.append(frame)
 
     def _render_state(self) -> dict[str, Any]:
-        nu_d, _, u, nu, _, _ = self._last
+        r = self.last_step
         frame = self._render_frame()
-        frame.update(u=u, nu_d=nu_d, nu=nu, trail=np.array(getattr(self, "_trail", [])))
+        frame.update(u=r.u, nu_d=r.nu_d, nu=r.nu, trail=np.array(self._trail))
         return frame
 
     def close(self) -> None:
@@ -556,6 +593,9 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         raise NotImplementedError
 
     def _diverged(self) -> bool:
+        raise NotImplementedError
+
+    def _tracking_error(self) -> float:
         raise NotImplementedError
 
     def _task_done(self) -> bool:

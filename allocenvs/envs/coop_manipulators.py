@@ -488,6 +488,9 @@ class CoopManipulatorsEnv(RobotEnv):
             float(self._stretch.max()) <= self.grasp_loss_distance
         )
 
+    def _tracking_error(self) -> float:
+        return float(np.linalg.norm(self._err[:3]))
+
     def _diagnostic_shares(self) -> FloatArray:
         shares = getattr(self.allocator, "shares", None)
         return self.shares if shares is None else np.asarray(shares, dtype=np.float64)
@@ -514,7 +517,7 @@ class CoopManipulatorsEnv(RobotEnv):
             "reference": np.concatenate([p_d, zero]),
             "reference_rate": np.concatenate([v_d, zero]),
             "reference_acceleration": np.concatenate([a_d, zero]),
-            "tracking_error": float(np.linalg.norm(self._err[:3])),
+            "tracking_error": self.last_step.tracking_error,
             "ee_positions": self._p_e.copy(),
             "ee_references": s.p_r.copy(),
             "ee_desired": p_d + self._r,

@@ -251,7 +251,10 @@ class DiffDriveEnv(RobotEnv):
         return terms["tracking"] + terms["waypoint"], terms
 
     def _diverged(self) -> bool:
-        return self._distance() > self.divergence_distance
+        return not self._distance() <= self.divergence_distance
+
+    def _tracking_error(self) -> float:
+        return self._distance()
 
     def _task_done(self) -> bool:
         return self.terminate_at_goal and self._goal_counted
@@ -262,7 +265,7 @@ class DiffDriveEnv(RobotEnv):
             "reference": self.waypoints[self.index].copy(),
             "reference_rate": np.zeros(2),
             "reference_acceleration": np.zeros(2),
-            "tracking_error": self._distance(),
+            "tracking_error": self.last_step.tracking_error,
             "waypoint_index": self.index,
             "waypoints_reached": self.reached,
             "n_waypoints": len(self.waypoints),

@@ -312,7 +312,12 @@ class QuadrotorEnv(RobotEnv):
 
     def _diverged(self) -> bool:
         s, lim = self.state, self.divergence_angle
-        return self._err2 > self.divergence_distance**2 or abs(s[3]) > lim or abs(s[4]) > lim
+        return not (
+            self._err2 <= self.divergence_distance**2 and abs(s[3]) <= lim and abs(s[4]) <= lim
+        )
+
+    def _tracking_error(self) -> float:
+        return math.sqrt(self._err2)
 
     def _task_info(self) -> dict[str, Any]:
         b = self._buf
@@ -321,7 +326,7 @@ class QuadrotorEnv(RobotEnv):
             "reference": b[16:20].copy(),
             "reference_rate": b[20:24].copy(),
             "reference_acceleration": b[24:28].copy(),
-            "tracking_error": math.sqrt(self._err2),
+            "tracking_error": self.last_step.tracking_error,
             "attitude_filter_bandwidth": self.attitude_bandwidth,
         }
 

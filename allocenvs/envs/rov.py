@@ -166,6 +166,8 @@ class ROVEnv(RobotEnv):
     OBS_INDEX: ClassVar[dict[str, slice]] = OBS_INDEX
     #: metrics start here, s (the thesis drops its first 9 samples of 0.05 s, U-07)
     METRIC_START: ClassVar[float] = 0.45
+    #: the thesis logged (and scored) every 0.05 s (D-01)
+    METRIC_INTERVAL: ClassVar[float | None] = 0.05
     PRESETS: ClassVar[dict[str, Preset]] = {
         # Forces (N) and the moment (N m) are of one order and u is in N, so the thesis
         # scaling is already well posed; the default keeps eq. (4.9)'s yaw priority for
@@ -302,7 +304,10 @@ class ROVEnv(RobotEnv):
         return self.dt * math.exp(-cost), {"tracking": self.dt * math.exp(-cost)}
 
     def _diverged(self) -> bool:
-        return self._position_error() > self.divergence_distance
+        return not self._position_error() <= self.divergence_distance
+
+    def _tracking_error(self) -> float:
+        return self._position_error()
 
     def _task_info(self) -> dict[str, Any]:
         o = self._obs
@@ -315,7 +320,7 @@ class ROVEnv(RobotEnv):
             "reference_rate": o[12:15].copy(),
             "reference_acceleration": o[15:18].copy(),
             "reference_input": self._raw_now(),
-            "tracking_error": self._position_error(),
+            "tracking_error": self.last_step.tracking_error,
             "psi_error": float(o[20]),
         }
 

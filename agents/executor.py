@@ -1,0 +1,138 @@
+"""One way to run many independent tasks: local processes, or Ray tasks on a cluster.
+
+Every long job of the project (the reproduction grid, training sweeps) is a
+list of picklable task descriptions and one top-level function that runs a
+task and returns a picklable result.  :func:`make_executor` picks where they
+run; :meth:`Executor.map` yields ``(task, result)`` pairs as they finish, with a
+progress bar, so the caller never depends on the order.
+
+* ``LocalExecutor(workers=1)`` runs in this process (no start-up cost, easy to
+  debug); ``workers > 1`` uses a process pool (``spawn``, so every worker
+  imports the package itself and compiled kernels come from the on-disk cache).
+* ``RayExecutor(address)`` submits each task as a Ray remote function to an
+  existing cluster (``address="auto"`` or ``"ray://host:10001"``), or to a local
+  Ray instance it starts (``address="local"``).  Ray is an optional extra:
+  ``pip install "allocenvs[ray]"``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from typing import Any, Protocol, TypeVar
+
+from .reporting import progress
+
+__all__ = ["Executor", "LocalExecutor", "RayExecutor", "default_workers", "make_executor"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def default_workers() -> int:
+    """The machine's cores (those this process may use)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class Executor(Protocol):
+    """Runs ``fn`` on every task; yields ``(task, result)`` as each finishes."""
+
+    def map(
+        self, fn: Callable[[T], R], tasks: Sequence[T], desc: str = ""
+    ) -> Iterator[tuple[T, R]]: ...
+
+    def close(self) -> None: ...
+
+
+def _init_worker() -> None:
+    # one BLAS thread per process: the tasks are small and the processes are the parallelism
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+class LocalExecutor:
+    """Tasks in this process (``workers=1``) or in a pool of ``workers`` processes."""
+
+    def __init__(self, workers: int | None = None) -> None:
+        n = default_workers() if workers is None else int(workers)
+        if n < 1:
+            raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        self.workers = n
+        self._pool: ProcessPoolExecutor | None = None
+
+    def map(
+        self, fn: Callable[[T], R], tasks: Sequence[T], desc: str = ""
+    ) -> Iterator[tuple[T, R]]:
+        if self.workers == 1 or len(tasks) <= 1:
+            for task in progress(tasks, total=len(tasks), desc=desc):
+                yield task, fn(task)
+            return
+        if self._pool is None:
+            ctx = multiprocessing.get_context("spawn")
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_init_worker)
+        futures: dict[Future[R], T] = {self._pool.submit(fn, t): t for t in tasks}
+        bar = iter(progress(range(len(futures)), total=len(futures), desc=desc))
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                next(bar, None)
+                yield futures[f], f.result()
+        next(bar, None)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+
+class RayExecutor:
+    """Tasks as Ray remote functions on a cluster (``address``) or a local Ray (``"local"``)."""
+
+    def __init__(self, address: str, num_cpus: int | None = None) -> None:
+        try:
+            import ray
+        except ImportError as exc:  # pragma: no cover - depends on the optional extra
+            raise ImportError(
+                'Ray is an optional extra: pip install "allocenvs[ray]" (or pip install ray)'
+            ) from exc
+        self._ray = ray
+        if not ray.is_initialized():
+            env = {"env_vars": {"OMP_NUM_THREADS": "1"}}
+            if address == "local":
+                ray.init(num_cpus=num_cpus or default_workers(), runtime_env=env,
+                         include_dashboard=False, log_to_driver=False)  # fmt: skip
+            else:
+                ray.init(address=address, runtime_env=env, log_to_driver=False)
+        self._started = address == "local"
+
+    def map(
+        self, fn: Callable[[T], R], tasks: Sequence[T], desc: str = ""
+    ) -> Iterator[tuple[T, R]]:
+        ray = self._ray
+        remote = ray.remote(fn)
+        refs = {remote.remote(t): t for t in tasks}
+        bar = iter(progress(range(len(refs)), total=len(refs), desc=desc))
+        pending = list(refs)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                next(bar, None)
+                yield refs[ref], ray.get(ref)
+        next(bar, None)
+
+    def close(self) -> None:
+        if self._started and self._ray.is_initialized():
+            self._ray.shutdown()
+
+
+def make_executor(workers: int | None = None, ray: str | None = None) -> Any:
+    """``RayExecutor(ray)`` when ``ray`` is given, else ``LocalExecutor(workers)``."""
+    if ray:
+        return RayExecutor(ray, num_cpus=workers)
+    return LocalExecutor(workers)

@@ -1,0 +1,216 @@
+"""The dissertation's chapters 4 and 5 regenerated: the grid, the open questions, the outputs.
+
+:func:`reproduce` runs every robot x allocator x trajectory x preset with the
+classical controllers (:func:`grid`), the runs that answer chapter 5's open
+questions (:func:`open_questions`), through an :mod:`agents.executor`, and
+writes into ``out``:
+
+* ``results.csv``, one row per run (:mod:`agents.runs`);
+* ``logs/<run>.npz``, each run's decimated log;
+* ``report.md``, the dissertation's tables beside ours, its claims checked,
+  the open questions answered (:mod:`agents.report`);
+* ``figures/*.png`` (:mod:`agents.figures`).
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .executor import Executor, LocalExecutor
+from .runs import RunResult, RunSpec, run
+
+__all__ = [
+    "GRID_ALLOCATORS",
+    "ROBOTS",
+    "grid",
+    "open_questions",
+    "reproduce",
+    "write_results_csv",
+]
+
+ROBOTS = ("DiffDrive-Alloc-v0", "ROV-Alloc-v0", "Quadrotor-Alloc-v0", "CoopManipulators-Alloc-v0")
+#: the dissertation's four, then the ones beyond it ("none" is the registry's alias of "pinv")
+VEHICLE_ALLOCATORS = ("none", "dca", "simplex", "wls", "pdip", "osqp", "linf", "cgi", "sequential")
+GRID_ALLOCATORS: dict[str, tuple[str, ...]] = {
+    "DiffDrive-Alloc-v0": VEHICLE_ALLOCATORS,
+    "ROV-Alloc-v0": VEHICLE_ALLOCATORS,
+    "Quadrotor-Alloc-v0": VEHICLE_ALLOCATORS,
+    "CoopManipulators-Alloc-v0": ("sla", "wls", "osqp", "pdip"),
+}
+PRESETS = ("thesis", "default")
+#: --quick: short horizons (simulated seconds) that still run every code path
+QUICK_DURATION = {
+    "DiffDrive-Alloc-v0": 5.0,
+    "ROV-Alloc-v0": 1.0,
+    "Quadrotor-Alloc-v0": 1.0,
+    "CoopManipulators-Alloc-v0": 0.3,
+}
+#: the open questions' fault times, s (full run, quick run)
+ROV_FAULT = (20.0, 0.6)
+ROTOR_LOSS = (2.0, 0.3)
+GAIN_SCALES = (0.5, 2.0)
+#: the gains the sweep scales, per robot (the controllers' defaults, Tables 4.3, 4.9, 4.14)
+BASE_GAINS: dict[str, dict[str, Any]] = {
+    "DiffDrive-Alloc-v0": {"k_r": 1.0, "k_alpha": 1.0, "k_theta": 0.5},
+    "ROV-Alloc-v0": {"K_P": [30.0, 30.0, 30.0], "K_D": [60.0, 60.0, 95.0]},
+    "Quadrotor-Alloc-v0": {"k_p": 0.25, "k_d": 0.4},
+}
+
+
+def _duration(env_id: str, quick: bool) -> float | None:
+    return QUICK_DURATION[env_id] if quick else None
+
+
+def grid(
+    robots: Sequence[str] = ROBOTS,
+    allocators: Sequence[str] | None = None,
+    trajectories: Sequence[int] = (1, 2, 3),
+    presets: Sequence[str] = PRESETS,
+    quick: bool = False,
+) -> list[RunSpec]:
+    """Every robot x allocator x trajectory x preset (``allocators`` filters each robot's list)."""
+    specs = []
+    for env_id in robots:
+        names = [a for a in GRID_ALLOCATORS[env_id] if allocators is None or a in allocators]
+        for preset in presets:
+            for name in names:
+                for traj in trajectories:
+                    specs.append(RunSpec(env_id, preset, name, traj,
+                                         duration=_duration(env_id, quick)))  # fmt: skip
+    return specs
+
+
+def _scaled(gains: dict[str, Any], s: float) -> dict[str, Any]:
+    return {k: ([s * x for x in v] if isinstance(v, list) else s * v) for k, v in gains.items()}
+
+
+def open_questions(robots: Sequence[str] = ROBOTS, quick: bool = False) -> list[RunSpec]:
+    """The runs behind chapter 5's open questions (the report's last section).
+
+    * l-infinity allocation on the four robots: ``linf`` is in every vehicle's grid;
+      here the two arms get it too (thesis preset);
+    * faults: an ROV thruster dies mid-circle (thruster 1 from 20 s, chi_d1, thesis
+      preset) and a quadrotor rotor loses half its effectiveness (rotor 1 from 2 s,
+      trajectory 1, default preset, so that the QP methods fly), per allocator, with
+      the allocator told or not (D-09);
+    * the high-level controller's gains x0.5 and x2 with the dissertation's four
+      allocators on trajectory 1 (thesis preset).
+    """
+    specs: list[RunSpec] = []
+    q = 1 if quick else 0
+    if "CoopManipulators-Alloc-v0" in robots:
+        for traj in (1, 2, 3):
+            arms = "CoopManipulators-Alloc-v0"
+            specs.append(RunSpec(arms, "thesis", "linf", traj, scenario="linf",
+                                 duration=_duration(arms, quick)))  # fmt: skip
+    if "ROV-Alloc-v0" in robots:
+        t_f = ROV_FAULT[q]
+        dead = [{"actuator": 0, "time": t_f, "u_min": 0.0, "u_max": 0.0}]
+        for name in ("none", "dca", "simplex", "wls", "pdip", "linf"):
+            for known in (True, False):
+                specs.append(RunSpec("ROV-Alloc-v0", "thesis", name, 1,
+                                     scenario="fault_known" if known else "fault_unknown",
+                                     duration=_duration("ROV-Alloc-v0", quick), faults=dead,
+                                     faults_known=known, metric_start=t_f))  # fmt: skip
+    if "Quadrotor-Alloc-v0" in robots:
+        t_f = ROTOR_LOSS[q]
+        loss = [{"actuator": 0, "time": t_f, "effectiveness": 0.5}]
+        for name in VEHICLE_ALLOCATORS:
+            for known in (True, False):
+                specs.append(RunSpec("Quadrotor-Alloc-v0", "default", name, 1,
+                                     scenario="fault_known" if known else "fault_unknown",
+                                     duration=_duration("Quadrotor-Alloc-v0", quick), faults=loss,
+                                     faults_known=known, metric_start=t_f))  # fmt: skip
+    for env_id, gains in BASE_GAINS.items():
+        if env_id not in robots:
+            continue
+        for s in GAIN_SCALES:
+            for name in ("dca", "simplex", "wls", "pdip"):
+                specs.append(RunSpec(env_id, "thesis", name, 1, scenario=f"gains_x{s:g}",
+                                     duration=_duration(env_id, quick),
+                                     gains=_scaled(gains, s)))  # fmt: skip
+    return specs
+
+
+def write_results_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
+    """``rows`` as CSV (the columns of the first row, in its order)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _order(spec: RunSpec) -> tuple[Any, ...]:
+    return (ROBOTS.index(spec.env_id), spec.scenario != "grid", spec.scenario, spec.preset,
+            str(spec.allocator), str(spec.trajectory))  # fmt: skip
+
+
+def reproduce(
+    out: Path,
+    robots: Sequence[str] = ROBOTS,
+    allocators: Sequence[str] | None = None,
+    trajectories: Sequence[int] = (1, 2, 3),
+    presets: Sequence[str] = PRESETS,
+    quick: bool = False,
+    executor: Executor | None = None,
+    questions: bool = True,
+    figures: bool = True,
+) -> dict[str, Any]:
+    """Run the grid (and the open questions), write every output; return the timings."""
+    out = Path(out)
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    ex = executor if executor is not None else LocalExecutor()
+    specs = grid(robots, allocators, trajectories, presets, quick)
+    extra = open_questions(robots, quick) if questions else []
+    # the longest runs first, so that the workers finish together
+    work = sorted(specs + extra, key=lambda s: -_cost(s))
+    t0 = time.perf_counter()
+    results: dict[RunSpec, RunResult] = {}
+    grid_done = 0.0
+    n_grid = len(specs)
+    for spec, res in ex.map(run, work, desc="runs"):
+        results[spec] = res
+        np.savez_compressed(out / "logs" / f"{spec.label}.npz", **res.log)  # type: ignore[arg-type]
+        res.log = {}
+        if spec.scenario == "grid":
+            n_grid -= 1
+            if n_grid == 0:
+                grid_done = time.perf_counter() - t0
+    t_runs = time.perf_counter() - t0
+    ordered = sorted(results, key=_order)
+    rows = [results[s].row for s in ordered]
+    write_results_csv(rows, out / "results.csv")
+    timings = {"runs": len(rows), "grid_runs": len(specs), "grid_s": grid_done or t_runs,
+               "all_runs_s": t_runs, "workers": getattr(ex, "workers", "ray")}  # fmt: skip
+    if figures:
+        from .figures import make_figures
+
+        t1 = time.perf_counter()
+        make_figures(out, rows, ex, every=not quick)
+        timings["figures_s"] = time.perf_counter() - t1
+    from .report import write_report
+
+    write_report(out, rows, timings, quick=quick)
+    return timings
+
+
+_STEP = {  # (default duration s, control_dt s, relative cost of a step)
+    "DiffDrive-Alloc-v0": (50.0, 0.1, 1.0),
+    "ROV-Alloc-v0": (60.0, 1e-3, 1.0),
+    "Quadrotor-Alloc-v0": (10.0, 1e-3, 1.0),
+    "CoopManipulators-Alloc-v0": (10.0, 1e-2, 20.0),
+}
+
+
+def _cost(spec: RunSpec) -> float:
+    """Rough cost of a run, for ordering: its steps times a per-robot and per-method step cost."""
+    duration, dt, step = _STEP[spec.env_id]
+    slow = {"osqp": 3.0, "cgi": 4.0, "linf": 2.5}.get(str(spec.allocator), 1.0)
+    return (spec.duration or duration) / dt * step * slow

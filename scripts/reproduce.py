@@ -1,0 +1,71 @@
+"""Regenerate the dissertation's chapters 4 and 5: every table beside ours, its figures, its claims,
+the open questions answered.  The project's main job.
+
+Usage::
+
+    python scripts/reproduce.py                          # everything, into results/
+    python scripts/reproduce.py --quick --out /tmp/q     # short horizons (CI)
+    python scripts/reproduce.py --robots ROV-Alloc-v0 --allocators wls dca --trajectories 1
+    python scripts/reproduce.py --workers 2              # local processes (default: all cores)
+    python scripts/reproduce.py --ray local              # or --ray auto / ray://host:10001
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from agents.executor import default_workers, make_executor
+from agents.reproduce import GRID_ALLOCATORS, PRESETS, ROBOTS, reproduce
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    parser.add_argument("--robots", nargs="+", choices=ROBOTS, default=list(ROBOTS))
+    names = sorted({a for v in GRID_ALLOCATORS.values() for a in v})
+    parser.add_argument("--allocators", nargs="+", choices=names, default=None,
+                        help="only these (default: each robot's list)")  # fmt: skip
+    parser.add_argument("--trajectories", nargs="+", type=int, choices=[1, 2, 3], default=[1, 2, 3])
+    parser.add_argument("--preset", nargs="+", choices=PRESETS, default=list(PRESETS),
+                        dest="presets")  # fmt: skip
+    parser.add_argument("--quick", action="store_true", help="short horizons (CI)")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help=f"local processes (default: the machine's cores, {default_workers()})",
+    )
+    parser.add_argument(
+        "--ray",
+        default=None,
+        metavar="ADDRESS",
+        help='run on a Ray cluster ("auto", "ray://host:port") or "local"',
+    )
+    parser.add_argument("--no-questions", action="store_true", help="the grid only")
+    parser.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    args = parser.parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        parser.error("--workers must be at least 1")
+    t0 = time.perf_counter()
+    executor = make_executor(args.workers, args.ray)
+    try:
+        timings = reproduce(args.out, args.robots, args.allocators, args.trajectories,
+                            args.presets, quick=args.quick, executor=executor,
+                            questions=not args.no_questions,
+                            figures=not args.no_figures)  # fmt: skip
+    finally:
+        executor.close()
+    timings["total_s"] = time.perf_counter() - t0
+    (args.out / "timings.json").write_text(json.dumps(timings, indent=2))
+    print(f"wrote {args.out / 'report.md'} and {args.out / 'results.csv'}: "
+          + json.dumps({k: round(v, 1) if isinstance(v, float) else v
+                        for k, v in timings.items()}), file=sys.stderr)  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,193 @@
+"""The main job, ``scripts/reproduce.py --quick``, end to end, and what must hold at any horizon.
+
+The quick run has short horizons, so its numbers are not the dissertation's;
+what is checked here holds for any horizon: the outputs' structure, DCA's
+direction error where the origin is inside the actuator box, every logged
+command within its limits, ``vce = ||nu_d - B u||`` recomputed from the logs,
+and a dead actuator held at its collapsed bound when the allocator is told.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import math
+import re
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+
+from agents.executor import LocalExecutor
+from agents.reproduce import GRID_ALLOCATORS, ROV_FAULT, grid
+from agents.runs import run
+from agents.thesis import ALGORITHMS, TABLES
+
+ROOT = Path(__file__).resolve().parents[1]
+COLUMNS = ["robot", "preset", "allocator", "trajectory", "vce_max", "vce_mean", "de_max",
+           "de_mean", "tracking_rmse", "diverged", "wall_s"]  # fmt: skip
+
+
+def _script() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("reproduce_script", ROOT / "scripts" /
+                                                  "reproduce.py")  # fmt: skip
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["reproduce_script"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("reproduce")
+    assert _script().main(["--quick", "--out", str(out), "--workers", "2"]) == 0
+    return out
+
+
+def _rows(out: Path) -> list[dict[str, str]]:
+    with open(out / "results.csv") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _log(out: Path, robot: str, preset: str, allocator: str, traj: int, scenario: str = "grid"):
+    with np.load(out / "logs" / f"{robot}_{preset}_{allocator}_t{traj}_{scenario}.npz") as d:
+        return {k: d[k] for k in d.files}
+
+
+def test_outputs_have_the_contracted_structure(quick: Path) -> None:
+    rows = _rows(quick)
+    assert set(COLUMNS) <= set(rows[0])
+    grid_rows = [r for r in rows if r["scenario"] == "grid"]
+    expected = {(robot.split("-Alloc-")[0], p, a, str(k))
+                for robot, names in GRID_ALLOCATORS.items() for a in names
+                for p in ("thesis", "default") for k in (1, 2, 3)}  # fmt: skip
+    assert {
+        (r["robot"], r["preset"], r["allocator"], r["trajectory"]) for r in grid_rows
+    } == expected
+    for r in rows:
+        assert r["diverged"] in ("True", "False")
+        assert float(r["wall_s"]) > 0
+    scenarios = {r["scenario"] for r in rows}
+    assert {"linf", "fault_known", "fault_unknown", "gains_x0.5", "gains_x2"} <= scenarios
+    report = (quick / "report.md").read_text()
+    for number in TABLES:
+        assert f"### Table {number}:" in report
+    for phrase in ("DCA keeps DE = 0", "Simplex has the largest direction error",
+                   "Unmanaged saturation", "fails on the quadrotor", "Only Simplex",
+                   "larger share", "l-infinity", "Actuator fault on the ROV",
+                   "Actuator fault on the Quadrotor", "well-posed weights", "gains"):  # fmt: skip
+        assert phrase in report, phrase
+    assert re.search(r"\| (reproduced|not reproduced) \|", report)
+    for robot in ("DiffDrive", "ROV", "Quadrotor", "CoopManipulators"):
+        assert (quick / "figures" / f"{robot}_summary.png").stat().st_size > 1000
+        assert list((quick / "figures").glob(f"{robot}_paths_t*.png"))
+        assert list((quick / "figures").glob(f"{robot}_*_virtual.png"))
+        assert list((quick / "figures").glob(f"{robot}_*_actuators.png"))
+
+
+def test_logs_obey_what_holds_at_any_horizon(quick: Path) -> None:
+    checked = 0
+    for path in sorted((quick / "logs").glob("*.npz")):
+        with np.load(path) as d:
+            log = {k: d[k] for k in d.files}
+        u, lo, hi = log["u"], log["u_min"], log["u_max"]
+        assert np.all(u >= lo) and np.all(u <= hi), path.name
+        nu = np.einsum("kij,kj->ki", log["B"], u)
+        np.testing.assert_allclose(nu, log["nu"], rtol=1e-9, atol=1e-9)
+        vce = np.linalg.norm(log["nu_d"] - nu, axis=1)
+        np.testing.assert_allclose(log["vce"], vce, rtol=1e-9, atol=1e-9 * (1 + vce.max()))
+        checked += 1
+    assert checked > 200
+
+
+@pytest.mark.parametrize("robot", ["DiffDrive", "ROV"])
+def test_dca_keeps_the_direction_where_the_origin_is_inside_the_box(
+    quick: Path, robot: str
+) -> None:
+    """0 inside the box (the Roomba's and the ROV's thrusters): DE = 0 at every sample."""
+    for preset in ("thesis", "default"):
+        for k in (1, 2, 3):
+            log = _log(quick, robot, preset, "dca", k)
+            assert np.all(log["u_min"] < 0) and np.all(log["u_max"] > 0)
+            assert log["de"].max() < 1e-9
+
+
+def test_a_dead_thruster_is_held_at_its_collapsed_bound_when_the_allocator_knows(
+    quick: Path,
+) -> None:
+    t_f = ROV_FAULT[1]  # the quick run's fault time
+    for name in ("none", "dca", "simplex", "wls", "pdip", "linf"):
+        known = _log(quick, "ROV", "thesis", name, 1, "fault_known")
+        after = known["t"] >= t_f
+        assert after.any() and np.all(known["u_max"][after, 0] == 0.0)
+        # the allocator's own command is exactly the collapsed bound (not just clipped to it)
+        np.testing.assert_array_equal(known["u"][after, 0], 0.0)
+    unknown = _log(quick, "ROV", "thesis", "wls", 1, "fault_unknown")
+    assert np.all(unknown["u"][unknown["t"] >= t_f, 0] == 0.0)  # the plant clips it anyway
+
+
+def test_the_executors_give_identical_rows() -> None:
+    """The same small grid in this process, in 2 processes and as local Ray tasks."""
+    specs = grid(["DiffDrive-Alloc-v0", "Quadrotor-Alloc-v0"], ["wls", "dca"], [1], ["thesis"],
+                 quick=True)  # fmt: skip
+
+    def rows(executor: object) -> dict[str, dict[str, object]]:
+        out = {}
+        for spec, res in executor.map(run, specs):  # type: ignore[attr-defined]
+            out[spec.label] = {k: ("nan" if isinstance(v, float) and math.isnan(v) else v)
+                               for k, v in res.row.items() if k != "wall_s"}  # fmt: skip
+        executor.close()  # type: ignore[attr-defined]
+        return out
+
+    serial = rows(LocalExecutor(1))
+    assert rows(LocalExecutor(2)) == serial
+    pytest.importorskip("ray")
+    from agents.executor import RayExecutor
+
+    assert rows(RayExecutor("local", num_cpus=2)) == serial
+
+
+def test_thesis_numbers_are_the_tables_own() -> None:
+    """agents.thesis against the verbatim quote of the tables (docs/thesis_tables.txt).
+
+    Where the dissertation's text is at hand (``ALLOCENVS_DISSERTATION`` or the path next
+    to the project), every quoted row is also found in it.
+    """
+    quoted: dict[str, dict[str, tuple[float, ...]]] = {}
+    table = None
+    lines = (ROOT / "docs" / "thesis_tables.txt").read_text().splitlines()
+    for line in lines:
+        m = re.match(r"Table (4\.\d+):", line)
+        if m:
+            table = m.group(1)
+            quoted[table] = {}
+        elif table and "\t" in line:
+            name, *values = line.split("\t")
+            quoted[table][name] = tuple(float(v) for v in values)
+    assert set(quoted) == set(TABLES)
+    for number, t in TABLES.items():
+        assert set(t.rows) == set(quoted[number])
+        for alg, values in t.rows.items():
+            assert values == pytest.approx(quoted[number][alg], rel=1e-12), (number, alg)
+            assert alg in ALGORITHMS
+    assert TABLES["4.12"].rows["DCA"][0] == 1.30e3 and TABLES["4.17"].rows["Simplex"][1] == 0.13
+    import os
+
+    text = Path(os.environ.get("ALLOCENVS_DISSERTATION", ROOT.parent / "shared" / "reference" /
+                               "dissertation.txt"))  # fmt: skip
+    if text.exists():
+        body = text.read_text()
+        for line in lines:
+            if "\t" in line or line.startswith("Table 4."):
+                assert line in body, line
+
+
+def test_quick_report_timings_are_recorded(quick: Path) -> None:
+    import json
+
+    timings = json.loads((quick / "timings.json").read_text())
+    assert timings["workers"] == 2 and timings["grid_runs"] == 186
+    assert all(math.isfinite(timings[k]) for k in ("grid_s", "all_runs_s", "total_s"))
