@@ -3,9 +3,9 @@
 :func:`run_episode` drives one episode of an allocenvs env with any policy that
 has SB3's ``predict(obs, state, episode_start, deterministic)`` (a classical
 controller or a trained model) and scores it with the dissertation's metrics:
-VCE and DE (eq. 2.56, 2.57) as maximum and mean over the samples from the
-env's ``METRIC_START`` on (U-07: the ROV drops its first 0.45 s), the RMS of
-``info["tracking_error"]`` and the fraction of steps with a saturated actuator.
+VCE and DE (eq. 2.56, 2.57) as maximum and mean over the env's samples, the RMS
+tracking error and the fraction of samples with a saturated actuator, exactly
+as the reproduction runner (:mod:`agents.metrics`).
 :func:`evaluate_grid` loops robot x allocator x trajectory with the classical
 controllers and returns one row per run.
 """
@@ -18,6 +18,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from .metrics import MetricAccumulator
 
 __all__ = ["EpisodeResult", "evaluate_grid", "run_episode"]
 
@@ -50,10 +52,6 @@ class EpisodeResult:
         return out
 
 
-def _stats(x: np.ndarray) -> tuple[float, float]:
-    return (float(x.max()), float(x.mean())) if x.size else (float("nan"), float("nan"))
-
-
 def run_episode(
     policy: Any,
     env: gym.Env[Any, Any],
@@ -65,7 +63,7 @@ def run_episode(
     max_steps: int | None = None,
     options: dict[str, Any] | None = None,
 ) -> EpisodeResult:
-    """Run one episode of ``env`` with ``policy`` and score it.
+    """Run one episode of ``env`` with ``policy`` and score it (:mod:`agents.metrics`).
 
     ``policy.reset()`` is called first when it exists (classical controllers
     keep integrators); the episode ends at termination, truncation or
@@ -75,35 +73,29 @@ def run_episode(
     if hasattr(policy, "reset"):
         policy.reset()
     obs, info = env.reset(seed=seed, options={"trajectory": trajectory, **(options or {})})
-    start = float(getattr(base, "METRIC_START", 0.0))
-    keys = ("vce", "de", "tracking_error", "time")
-    rec: dict[str, list[Any]] = {k: [] for k in keys}
+    acc = MetricAccumulator.for_env(env)
     extra: dict[str, list[Any]] = {"nu_d": [], "nu": [], "u": [], "state": [], "reference": []}
-    sat = []
+    rec: dict[str, list[float]] = {"vce": [], "de": [], "tracking_error": [], "time": []}
     total = 0.0
     terminated = truncated = False
     steps = 0
-    first = True
     while not (terminated or truncated):
-        action, _ = policy.predict(obs, episode_start=np.array([first]), deterministic=True)
-        first = False
+        action, _ = policy.predict(obs, episode_start=np.array([steps == 0]), deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
         total += float(reward)
+        if acc.is_sample(steps):
+            acc.add(
+                info["vce"], info["de"], info["tracking_error"], bool(np.any(info["saturated"]))
+            )
         steps += 1
-        for k in keys:
-            rec[k].append(float(info[k]))
-        sat.append(bool(np.any(info["saturated"])))
         if keep_traces:
+            for k in rec:
+                rec[k].append(float(info[k]))
             for k in extra:
                 extra[k].append(np.asarray(info[k], dtype=float).copy())
         if max_steps is not None and steps >= max_steps:
             break
-    t = np.array(rec["time"])
-    # a sample is the state after the step: it counts once its time reaches the window
-    keep = t > start + 1e-12 if start > 0 else np.ones(t.size, dtype=bool)
-    vce_max, vce_mean = _stats(np.array(rec["vce"])[keep])
-    de_max, de_mean = _stats(np.array(rec["de"])[keep])
-    err = np.array(rec["tracking_error"])
+    scores = acc.result()
     traces = {k: np.array(v) for k, v in {**rec, **extra}.items() if v} if keep_traces else {}
     allocator = getattr(getattr(base, "allocator", None), "name", None) or "raw"
     return EpisodeResult(
@@ -113,15 +105,15 @@ def run_episode(
         trajectory=trajectory,
         steps=steps,
         episode_return=total,
-        vce_max=vce_max,
-        vce_mean=vce_mean,
-        de_max=de_max,
-        de_mean=de_mean,
-        rmse=float(np.sqrt(np.mean(err**2))) if err.size else float("nan"),
-        final_error=float(err[-1]) if err.size else float("nan"),
+        vce_max=scores["vce_max"],
+        vce_mean=scores["vce_mean"],
+        de_max=scores["de_max"],
+        de_mean=scores["de_mean"],
+        rmse=scores["tracking_rmse"],
+        final_error=float(info["tracking_error"]),
         terminated=bool(terminated),
         truncated=bool(truncated),
-        saturated_fraction=float(np.mean(sat)) if sat else 0.0,
+        saturated_fraction=scores["saturation_rate"],
         traces=traces,
     )
 

@@ -45,14 +45,17 @@ def test_any_predict_object_is_scored() -> None:
     assert res.final_error == pytest.approx(1.0)  # never moved from the start (§3.1)
 
 
-def test_rov_metrics_skip_its_first_0_45_s() -> None:
-    """U-07: the thesis drops the ROV's first 9 samples of 0.05 s, a window of 0.45 s."""
+def test_rov_metrics_are_the_thesis_samples() -> None:
+    """D-01, D-10 (U-07): the ROV is scored on its 0.05 s samples from 0.45 s on."""
     env = gym.make("allocenvs:ROV-Alloc-v0", preset="thesis")
     ctrl = controller_for(env)
-    res = run_episode(ctrl, env, trajectory=1, keep_traces=True, max_steps=1000)
-    t, vce = res.traces["time"], res.traces["vce"]
-    assert res.vce_max == pytest.approx(vce[t > 0.45 + 1e-12].max())
-    assert vce[t <= 0.45].max() > res.vce_max  # the start is what the window drops
+    res = run_episode(ctrl, env, trajectory=1, keep_traces=True, max_steps=2000)
+    vce = res.traces["vce"]  # one per step; step k made its demand at t = k ms
+    k = np.arange(vce.size)
+    samples = (k >= 450) & (k % 50 == 0)
+    assert res.vce_max == pytest.approx(vce[samples].max())
+    assert res.vce_mean == pytest.approx(vce[samples].mean())
+    assert vce[:450].max() > res.vce_max  # the start is what the window drops
 
 
 def test_grid_and_controller_lookup() -> None:

@@ -445,22 +445,28 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         if self._broken is not None:  # the state blew up: repeat the terminal transition
             return self._broken
         B = self.effectiveness_matrix()  # as the command sees it (it may change over the step)
-        if self._faults.pending(self.time):
+        faults = self._faults
+        if faults.faults and faults.pending(self._k * self.control_dt):
             self._apply_faults()
-        if self.allocator is None:
+        alloc = self.allocator
+        if alloc is None:
             u_cmd = finite_command(_action(action, self._u_min.shape[0]))
             nu_d = B @ u_cmd
             status, iterations = "raw", 0
         else:
-            lo, hi = self._demand_lo, self._demand_hi
-            assert lo is not None and hi is not None
-            nu_d = clip_demand(_action(action, lo.shape[0]), lo, hi)
+            nu_d, nan = clip_demand(_action(action, B.shape[0]), self._demand_lo, self._demand_hi)
+            if nan:
+                raise ValueError(f"action (nu_d) must not contain NaN, got {action}")
             if self.time_varying_effectiveness:
-                self.allocator.update(B=self._allocator_B(B))
-            res = self.allocator.solve(nu_d)
+                alloc.update(B=self._allocator_B(B))
+            res = alloc.solve(nu_d)
             u_cmd, status, iterations = res.u, res.status, res.iterations
         u, at_limit, nu, vce, de = actuate(u_cmd, self._lim_lo, self._lim_hi, self._gain, B, nu_d)
-        self._advance(u * self._gain if self._faults.scaled else u)
+        if faults.scaled:
+            self._advance(u * self._gain)
+            B = B * self._gain  # the plant's B: nu = B u
+        else:
+            self._advance(u)
         self._k += 1
         obs = self._observation()
         reward, terms = self._reward()
@@ -468,10 +474,9 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         lost = self.terminate_on_divergence and self._diverged()
         terminated = (not finite) or lost or self._task_done()
         truncated = (not terminated) and self._k >= self._n_steps
-        ending = "non-finite state" if not finite else ("diverged" if lost else None)
+        ending = None if finite and not lost else ("diverged" if finite else "non-finite state")
         self.last_step = StepRecord(nu_d, u_cmd, u, nu, vce, de, at_limit, status, iterations,
-                                    terms, ending, self._tracking_error(),
-                                    self._true_B(B))  # fmt: skip
+                                    terms, ending, self._tracking_error(), B)  # fmt: skip
         if not finite:
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
             self._broken = (obs, 0.0, True, False)

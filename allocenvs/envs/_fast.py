@@ -29,7 +29,12 @@ def at_limit_mask(u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 
 
 @njit_cached
-def _clip(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, bool]:
+def clip_demand(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``(x clipped to [lo, hi] and to +-DEMAND_CLIP, whether x has a NaN)``.
+
+    ``+-inf`` is clipped like any other out-of-range value (an unbounded action
+    space admits it; it becomes the largest demand floating point can hold).
+    """
     n = x.shape[0]
     out = np.empty(n)
     nan = False
@@ -40,18 +45,6 @@ def _clip(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, bo
         w = min(max(v, lo[i]), hi[i])
         out[i] = min(max(w, -DEMAND_CLIP), DEMAND_CLIP)
     return out, nan
-
-
-def clip_demand(nu_d: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """``nu_d`` clipped to ``[lo, hi]`` and to ``+-DEMAND_CLIP``; NaN is a ValueError.
-
-    ``+-inf`` is clipped like any other out-of-range value (an unbounded action
-    space admits it; it becomes the largest demand floating point can hold).
-    """
-    out, nan = _clip(nu_d, lo, hi)
-    if nan:
-        raise ValueError(f"action (nu_d) must not contain NaN, got {nu_d}")
-    return out
 
 
 @njit_cached

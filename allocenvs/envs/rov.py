@@ -296,12 +296,13 @@ class ROVEnv(RobotEnv):
         return self._obs.astype(np.float32)
 
     def _position_error(self) -> float:
-        return math.hypot(self._obs[18], self._obs[19])
+        ex, ey = self._obs[18:20].tolist()
+        return math.hypot(ex, ey)
 
     def _reward(self) -> tuple[float, dict[str, float]]:
-        o = self._obs
-        cost = o[18] * o[18] + o[19] * o[19] + self.psi_weight * o[20] * o[20]
-        return self.dt * math.exp(-cost), {"tracking": self.dt * math.exp(-cost)}
+        ex, ey, epsi = self._obs[18:21].tolist()
+        r = self.dt * math.exp(-(ex * ex + ey * ey + self.psi_weight * epsi * epsi))
+        return r, {"tracking": r}
 
     def _diverged(self) -> bool:
         return not self._position_error() <= self.divergence_distance
