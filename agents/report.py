@@ -103,7 +103,7 @@ class Claim:
 
     text: str
     where: str
-    reproduced: bool | None
+    result: str  # "reproduced", "partly reproduced", "not reproduced"
     evidence: str
     reason: str = ""
 
@@ -112,119 +112,144 @@ def _rows(rows: Sequence[Row], **want: Any) -> list[Row]:
     return _find(rows, scenario="grid", **want)
 
 
+def _verdict(oks: Sequence[bool]) -> str:
+    if oks and all(oks):
+        return "reproduced"
+    return "partly reproduced" if any(oks) else "not reproduced"
+
+
+def _runs(rs: Sequence[Row]) -> str:
+    return ", ".join(f"{r['robot']} {r['allocator']} t{r['trajectory']}" for r in rs) or "none"
+
+
 def check_claims(rows: Sequence[Row]) -> list[Claim]:
     """Each claim of chapters 4 and 5, tested on the thesis-preset rows."""
     claims: list[Claim] = []
     trajs = sorted({int(r["trajectory"]) for r in rows if r["scenario"] == "grid"})
 
+    def get(robot: str, allocator: str, k: int) -> Row | None:
+        return _one(rows, robot=robot, preset="thesis", allocator=allocator, trajectory=k)
+
     def present(robot: str, *allocators: str) -> bool:
-        return all(_rows(rows, robot=robot, preset="thesis", allocator=a) for a in allocators)
+        return all(get(robot, a, k) for a in allocators for k in trajs)
 
     # 1. DCA: DE = 0 and the largest VCE on the Roomba
     if present("DiffDrive", "dca", "simplex", "wls", "pdip"):
-        de0, largest, ev = True, True, []
+        oks, ev = [], []
         for k in trajs:
-            d = _one(rows, robot="DiffDrive", preset="thesis", allocator="dca", trajectory=k)
-            others = [_one(rows, robot="DiffDrive", preset="thesis", allocator=a, trajectory=k)
-                      for a in ("simplex", "wls", "pdip")]  # fmt: skip
-            if d is None or any(o is None for o in others):
-                continue
-            de0 &= _num(d["de_max"]) < 1e-9
-            top = max(_num(o["vce_max"]) for o in others if o)
-            largest &= _num(d["vce_max"]) > top
-            ev.append(f"t{k}: DE max {_num(d['de_max']):.1e}, VCE max {_num(d['vce_max']):.2f} "
-                      f"vs at most {top:.2f}")  # fmt: skip
+            d = get("DiffDrive", "dca", k)
+            assert d is not None
+            top = max(_num(r["vce_max"]) for a in ("simplex", "wls", "pdip")
+                      if (r := get("DiffDrive", a, k)))  # fmt: skip
+            oks.append(_num(d["de_max"]) < 1e-9 and _num(d["vce_max"]) > top)
+            ev.append(f"t{k}: DCA DE max {_num(d['de_max']):.0e}, VCE max "
+                      f"{_num(d['vce_max']):.2f} vs at most {top:.2f}")  # fmt: skip
         claims.append(Claim(
             "DCA keeps DE = 0 but has the largest VCE on the Roomba", "§4.2, Tables 4.4-4.6",
-            de0 and largest, "; ".join(ev),
-            "" if largest else "the thesis' DCA VCE max is a hardware transient (U-04)",
+            _verdict(oks), "; ".join(ev),
+            "" if all(oks) else "the thesis' DCA maxima are a hardware transient (U-04)",
         ))  # fmt: skip
 
-    # 2. Simplex has the largest DE (Roomba and ROV)
+    # 2. Simplex has the largest DE (Roomba and ROV tables)
     for robot, where in (("DiffDrive", "Tables 4.4-4.6"), ("ROV", "Tables 4.10-4.12")):
         if not present(robot, "simplex", "wls", "pdip"):
             continue
-        ok, ev = True, []
+        oks, ev, lost = [], [], []
         for k in trajs:
-            s = _one(rows, robot=robot, preset="thesis", allocator="simplex", trajectory=k)
-            qp = [_one(rows, robot=robot, preset="thesis", allocator=a, trajectory=k)
-                  for a in ("wls", "pdip")]  # fmt: skip
-            if s is None or any(q is None for q in qp):
-                continue
-            top = max(_num(q["de_mean"]) for q in qp if q)
-            ok &= _num(s["de_mean"]) > top
-            ev.append(f"t{k}: simplex DE mean {_num(s['de_mean']):.3f} vs WLS/PDIP ≤ {top:.3f}")
-        reason = "" if ok or robot == "DiffDrive" else "ROV magnitudes differ (I-19, D-01)"
-        claims.append(Claim(f"Simplex has the largest direction error ({robot})", where, ok,
-                            "; ".join(ev), reason))  # fmt: skip
+            sx = get(robot, "simplex", k)
+            assert sx is not None
+            qp = {a: _num(r["de_mean"]) for a in ("wls", "pdip") if (r := get(robot, a, k))}
+            rival = max(qp, key=lambda a: qp[a])
+            top = qp[rival]
+            ok = _num(sx["de_mean"]) > top
+            oks.append(ok)
+            ev.append(f"t{k}: Simplex DE mean {_num(sx['de_mean']):.2f}, "
+                      f"{rival} {top:.2f}")  # fmt: skip
+            if not ok:
+                lost.append(f"t{k} ({rival})")
+        reason = ""
+        if not all(oks):
+            reason = (
+                f"larger DE for {', '.join(lost)}: with every thruster saturated PDIP "
+                "(no weights, I-22) trades the direction for magnitude; the ROV's numbers "
+                "are not the thesis' in magnitude (I-19) and its loop runs at 1 ms (D-01)"
+            )
+        claims.append(Claim(f"Simplex has the largest direction error ({robot})", where,
+                            _verdict(oks), "; ".join(ev), reason))  # fmt: skip
 
     # 3. Unmanaged saturation diverges on the quadrotor (all three trajectories)
     if present("Quadrotor", "none"):
-        res = {k: _one(rows, robot="Quadrotor", preset="thesis", allocator="none", trajectory=k)
-               for k in trajs}  # fmt: skip
-        flags = {k: failed(r) for k, r in res.items() if r}
-        ok = all(flags.values())
+        res = [get("Quadrotor", "none", k) for k in trajs]
+        oks = [failed(r) for r in res if r]
         claims.append(Claim(
             "Unmanaged saturation (no allocation) diverges on the quadrotor", "§4.4",
-            ok, ", ".join(f"t{k}: {'fails' if v else 'tracks'}" for k, v in flags.items()),
-            "" if ok else "trajectory 1 saturates only briefly and the tilt-compensated altitude "
-            "law (I-35) holds the height through it (U-15, U-17, D-05)"))  # fmt: skip
+            _verdict(oks), ", ".join(f"t{k}: {'fails' if f else 'tracks'}"
+                                     for k, f in zip(trajs, oks, strict=True)),
+            "" if all(oks) else "trajectory 1 saturates only briefly at the start, and the "
+            "tilt-compensated altitude law (I-35) holds the height through it (U-15, D-05)",
+        ))  # fmt: skip
 
-    # 4. WLS and PDIP fail on the quadrotor (raw units), and fly when well posed
+    # 4. WLS and PDIP fail on the quadrotor in raw units; they fly when well posed
     for a in ("wls", "pdip"):
         if not present("Quadrotor", a):
             continue
-        thesis = [_one(rows, robot="Quadrotor", preset="thesis", allocator=a, trajectory=k)
-                  for k in trajs]  # fmt: skip
-        ok = all(failed(r) for r in thesis if r)
-        default = [_one(rows, robot="Quadrotor", preset="default", allocator=a, trajectory=k)
-                   for k in trajs]  # fmt: skip
-        flies = [r for r in default if r and not failed(r)]
+        thesis = [r for k in trajs if (r := get("Quadrotor", a, k))]
+        oks = [failed(r) for r in thesis]
+        default = [r for k in trajs if (r := _one(rows, robot="Quadrotor", preset="default",
+                                                  allocator=a, trajectory=k))]  # fmt: skip
+        flies = sum(not failed(r) for r in default)
         claims.append(Claim(
-            f"{_NAME.get(a, a)} fails on the quadrotor", "§4.4", ok,
-            f"thesis preset: {sum(failed(r) for r in thesis if r)}/{len(thesis)} runs fail; "
-            f"default preset (Wu = 1/u_max, I-33): {len(flies)}/{len(default)} track",
-            "" if ok else "see I-33"))  # fmt: skip
+            f"{_NAME.get(a, a)} fails on the quadrotor", "§4.4", _verdict(oks),
+            f"thesis preset (raw Omega^2): {sum(oks)}/{len(oks)} runs fail; default preset "
+            f"(Wu = 1/u_max, I-33): {flies}/{len(default)} track",
+            "" if all(oks) else "I-33"))  # fmt: skip
 
-    # 5. DCA fails on the ROV's third circle and the quadrotor's third trajectory
+    # 5. DCA fails on the ROV's third circle and the quadrotor's third trajectory, not before
     for robot, where in (("ROV", "§4.3, Table 4.12"), ("Quadrotor", "§4.4, Table 4.17")):
         if 3 not in trajs or not present(robot, "dca"):
             continue
-        r3 = _one(rows, robot=robot, preset="thesis", allocator="dca", trajectory=3)
-        r1 = _one(rows, robot=robot, preset="thesis", allocator="dca", trajectory=1)
-        if r3 is None:
-            continue
-        ok = failed(r3)
-        early = r1 is not None and failed(r1)
+        dca = {k: r for k in trajs if (r := get(robot, "dca", k))}
+        outcome = {k: failed(r) for k, r in dca.items()}
+        oks = [outcome[3]] + [not outcome[k] for k in trajs if k != 3]
         reason = ""
-        if not ok:
-            reason = "the tilt-compensated altitude law holds it (I-35, D-05)"
-        elif early:
-            reason = "it also fails on trajectory 1 here (D-01: the scaled-down demand lags)"
+        if not outcome[3]:
+            reason = "it keeps flying: the tilt-compensated altitude law holds it (I-35, D-05)"
+        elif not all(oks):
+            early = [f"t{k}" for k in trajs if k != 3 and outcome[k]]
+            reason = (
+                f"it fails earlier too ({', '.join(early)}): keeping the direction, the DCA "
+                "scales the whole PD demand down while the start is out of reach, so it "
+                "lags the circle (D-01)"
+            )
         claims.append(Claim(
-            f"DCA fails on the {robot}'s third trajectory", where, ok and not early,
-            f"t3 RMS error {_num(r3['tracking_rmse']):.3g} m, diverged {r3['diverged']}; "
-            + (f"t1 RMS {_num(r1['tracking_rmse']):.3g} m" if r1 else ""), reason))  # fmt: skip
+            f"DCA fails on the {robot}'s third trajectory (and tracks the first two)", where,
+            _verdict(oks), ", ".join(f"t{k}: RMS {_num(dca[k]['tracking_rmse']):.3g} m"
+                                     f"{' (fails)' if f else ''}" for k, f in outcome.items()),
+            reason))  # fmt: skip
 
     # 6. Only simplex keeps every robot stable
     vehicles = [v for v in ("DiffDrive", "ROV", "Quadrotor") if present(v, "simplex")]
     if vehicles:
         algs = ("dca", "simplex", "wls", "pdip")
-        fails = {a: sum(failed(r) for v in vehicles for r in _rows(rows, robot=v,
-                 preset="thesis", allocator=a)) for a in algs}  # fmt: skip
-        ok = fails["simplex"] == 0 and all(fails[a] > 0 for a in algs if a != "simplex")
+        fails = {a: [r for v in vehicles for r in _rows(rows, robot=v, preset="thesis",
+                                                         allocator=a) if failed(r)]
+                 for a in algs}  # fmt: skip
+        oks = [not fails["simplex"]] + [bool(fails[a]) for a in algs if a != "simplex"]
         claims.append(Claim(
-            "Only Simplex keeps every robot stable", "§4.6",
-            ok, ", ".join(f"{a}: {n} failed runs" for a, n in fails.items()),
-            "" if ok else "with the ROV at 1 ms (D-01) the QP methods track too; where "
-            "Simplex fails, its heading is given up (I-19)"))  # fmt: skip
+            "Only Simplex keeps every robot stable", "§4.6", _verdict(oks),
+            "; ".join(f"{a} fails on {_runs(fails[a])}" for a in algs),
+            "" if all(oks) else "on the ROV at 1 ms (D-01) the l1 LP saturates every thruster "
+            "whenever the demand is out of reach and loses the faster circles, where PDIP "
+            "(interior answers) keeps tracking; a run fails when lost or when its RMS error "
+            "exceeds the task's size (FAIL_RMSE in agents/report.py)"))  # fmt: skip
 
     # 7. The arm with the larger share deviates more
     arms = _rows(rows, robot="CoopManipulators", preset="thesis", allocator="sla")
     if arms:
-        ok = all(_num(r["lift_1_mean"]) > _num(r["lift_2_mean"]) for r in arms)
+        oks = [_num(r["lift_1_mean"]) > _num(r["lift_2_mean"]) for r in arms]
         claims.append(Claim(
-            "The arm with the larger share (UR5_1, 60 %) deviates more", "§4.5, Fig. 4.31", ok,
+            "The arm with the larger share (UR5_1, 60 %) deviates more", "§4.5, Fig. 4.31",
+            _verdict(oks),
             "; ".join(f"t{r['trajectory']}: lift {_num(r['lift_1_mean']) * 100:.1f} cm vs "
                       f"{_num(r['lift_2_mean']) * 100:.1f} cm" for r in arms)))  # fmt: skip
     return claims
@@ -363,7 +388,7 @@ def write_report(out: Path, rows: Sequence[Row], timings: dict[str, Any], quick:
     lines += ["## The claims of chapters 4 and 5", ""]
     claims = check_claims(rows)
     table = [{"claim": c.text, "where": c.where,
-              "result": "reproduced" if c.reproduced else "not reproduced",
+              "result": c.result,
               "evidence": c.evidence, "why not": c.reason} for c in claims]  # fmt: skip
     lines += [markdown_table(table, list(table[0])) if table else "(no runs)", ""]
     lines += ["## Chapter 5's open questions, answered with runs", "", *_open_questions(rows)]
