@@ -371,7 +371,10 @@ def write_report(out: Path, rows: Sequence[Row], timings: dict[str, Any], quick:
         "every robot; `thesis` is the dissertation's literal setup (raw demand, diverged runs "
         "finish), `default` the well-posed one (docs/departures.md, D-07).  Ids such as I-19 "
         "are entries of docs/departures.md.  Metrics: maximum and mean over the samples "
-        "(U-07); the ROV is scored every 0.05 s from 0.45 s on (D-01, D-10).",
+        "(U-07); the ROV is scored every 0.05 s from 0.45 s on (D-01, D-10).  With the "
+        "`default` preset the demand is first clipped to twice the attainable box (D-03), so "
+        "its VCE is measured against the clipped demand and is much smaller than the thesis "
+        "preset's, which feeds the controller's raw demand.",
         "",
         "## The dissertation's tables beside ours (thesis preset)",
         "",

@@ -148,8 +148,10 @@ def write_results_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
 
 
 def _order(spec: RunSpec) -> tuple[Any, ...]:
-    return (ROBOTS.index(spec.env_id), spec.scenario != "grid", spec.scenario, spec.preset,
-            str(spec.allocator), str(spec.trajectory))  # fmt: skip
+    names = GRID_ALLOCATORS[spec.env_id]
+    rank = names.index(spec.allocator) if spec.allocator in names else len(names)
+    return (ROBOTS.index(spec.env_id), spec.scenario != "grid", spec.scenario,
+            PRESETS.index(spec.preset), rank, str(spec.trajectory))  # fmt: skip
 
 
 def reproduce(
