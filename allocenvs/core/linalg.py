@@ -19,9 +19,13 @@ from .jit import njit_cached
 def lstsq_columns(A: np.ndarray, d: np.ndarray, cols: np.ndarray, ncols: int) -> np.ndarray:
     """Least squares ``min ||A[:, cols[:ncols]] p - d||`` by Householder QR.
 
-    Returns ``p`` of length ``ncols``.  Columns whose remaining norm is below
-    ``1e-13`` times the largest column norm are treated as dependent and get 0
-    (a minimum-effort answer instead of a blow-up).
+    Returns ``p`` of length ``ncols``.  A column whose remaining norm (after
+    the reflections of the columns before it) is below ``1e-13`` times its own
+    norm is treated as dependent on those and gets 0 (a minimum-effort answer
+    instead of a blow-up).  The test is per column, so that columns of very
+    different scales (``sqrt(gamma) B`` next to a unit weight) are not mistaken
+    for dependent ones: a threshold relative to the largest column zeroed a
+    unit column next to one of norm 1e13.
     """
     r = A.shape[0]
     M = np.empty((r, ncols))
@@ -30,51 +34,57 @@ def lstsq_columns(A: np.ndarray, d: np.ndarray, cols: np.ndarray, ncols: int) ->
         for i in range(r):
             M[i, k] = A[i, c]
     y = d.copy()
-    scale = 0.0
+    own = np.empty(ncols)
     for k in range(ncols):
         s = 0.0
         for i in range(r):
             s += M[i, k] * M[i, k]
-        scale = max(scale, math.sqrt(s))
-    tiny = 1e-13 * scale
+        own[k] = math.sqrt(s)
+    # Householder QR with a row pointer: a dependent column is skipped without
+    # using up a row, so the columns after it still see every remaining row.
     diag = np.zeros(ncols)
-    for k in range(min(ncols, r)):
+    prow = np.full(ncols, -1, dtype=np.int64)
+    kr = 0
+    for k in range(ncols):
+        if kr >= r:
+            break
         s = 0.0
-        for i in range(k, r):
+        for i in range(kr, r):
             s += M[i, k] * M[i, k]
         norm = math.sqrt(s)
-        if norm <= tiny:
-            diag[k] = 0.0
+        if norm <= 1e-13 * own[k]:
             continue
-        alpha = -norm if M[k, k] >= 0 else norm
-        # v = x - alpha e1, stored in M[k:, k]
-        M[k, k] -= alpha
+        alpha = -norm if M[kr, k] >= 0 else norm
+        # v = x - alpha e1, stored in M[kr:, k]
+        M[kr, k] -= alpha
         vnorm2 = 0.0
-        for i in range(k, r):
+        for i in range(kr, r):
             vnorm2 += M[i, k] * M[i, k]
         if vnorm2 > 0.0:
             for j in range(k + 1, ncols):
                 t = 0.0
-                for i in range(k, r):
+                for i in range(kr, r):
                     t += M[i, k] * M[i, j]
                 t = 2.0 * t / vnorm2
-                for i in range(k, r):
+                for i in range(kr, r):
                     M[i, j] -= t * M[i, k]
             t = 0.0
-            for i in range(k, r):
+            for i in range(kr, r):
                 t += M[i, k] * y[i]
             t = 2.0 * t / vnorm2
-            for i in range(k, r):
+            for i in range(kr, r):
                 y[i] -= t * M[i, k]
         diag[k] = alpha
+        prow[k] = kr
+        kr += 1
     p = np.zeros(ncols)
-    for k in range(min(ncols, r) - 1, -1, -1):
-        if diag[k] == 0.0:
-            p[k] = 0.0
+    for k in range(ncols - 1, -1, -1):
+        i = prow[k]
+        if i < 0:
             continue
-        s = y[k]
+        s = y[i]
         for j in range(k + 1, ncols):
-            s -= M[k, j] * p[j]
+            s -= M[i, j] * p[j]
         p[k] = s / diag[k]
     return p
 
