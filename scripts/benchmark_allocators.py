@@ -6,9 +6,18 @@ Each runs a smooth stream of demands of which about half are unattainable
 (checked with the direct-allocation scale: ``a < 1``).  References, in the
 same run and on the same demands: a precomputed pseudo-inverse and clip,
 scipy's ``lsq_linear`` (BVLS) on the stacked WLS problem, scipy's ``linprog``
-(HiGHS dual simplex) on the l1 and DCA linear programs, and raw OSQP
-(``update`` + ``solve``) on the same lifted QP and settings that the ``osqp``
-allocator uses.
+(HiGHS dual simplex) on the l1 and DCA linear programs, and raw OSQP on both
+forms of the allocation QP (condensed, ``m`` variables, and lifted, ``m + n``;
+see :mod:`allocenvs.allocation.osqp_qp`) with the same data and settings the
+``osqp`` allocator uses, called the way OSQP's documentation shows
+(``update`` + ``solve`` of ``osqp.OSQP``): that is the target's reference.  The
+allocator itself calls OSQP's compiled solver object directly, which saves
+about 25 us a call; so the second table also gives its time over raw OSQP
+called that way ("C calls"), which is the allocator's own overhead.
+OSQP runs twice: at the allocator's defaults with the case's weights
+(``eps = 1e-8``), and at ``eps = 1e-6``, ``gamma = 1e4``.  A second table gives
+each OSQP row's largest relative cost error against BVLS, because a fast raw
+form that stops early is no reference for speed.
 
 Usage::
 
@@ -91,10 +100,7 @@ def demand_stream(case: Case, samples: int, seed: int = 0) -> tuple[np.ndarray, 
 
     def stream(gain: float) -> tuple[np.ndarray, float]:
         nus = centre + gain * span * wave
-        out = 0
-        for nu in nus:
-            dca(nu)
-            out += dca.scale < 1.0
+        out = sum(dca(nu).extras["scale"] < 1.0 for nu in nus)
         return nus, out / len(nus)
 
     lo, hi = 0.01, 4.0
@@ -117,6 +123,98 @@ def median_us(fn: Callable[[np.ndarray], Any], demands: np.ndarray, warm: int = 
     return float(np.median(times)) / 1e3
 
 
+def _qp_weights(case: Case, opts: dict[str, Any]) -> tuple[float, np.ndarray, np.ndarray]:
+    n, m = case.B.shape
+    gamma = float(opts.get("gamma", 1e6))
+    Wv = np.diag(np.broadcast_to(np.asarray(opts.get("Wv", 1.0), dtype=float), (n,)))
+    Wu = np.diag(np.broadcast_to(np.asarray(opts.get("Wu", 1.0), dtype=float), (m,)))
+    return gamma, Wv, Wu
+
+
+def raw_osqp(
+    case: Case, opts: dict[str, Any], form: str, eps: float, c_calls: bool = False
+) -> Callable[[np.ndarray], Any]:
+    """Raw OSQP on one form of the allocation QP (the allocator's data, written out again).
+
+    ``c_calls``: call the compiled solver object, as the allocator does, instead
+    of the documented ``OSQP.update`` / ``OSQP.solve``.
+    """
+    B, lo, hi = case.B, case.u_min, case.u_max
+    n, m = B.shape
+    gamma, Wv, Wu = _qp_weights(case, opts)
+    s = np.maximum(np.abs(lo), np.abs(hi))
+    WuS = Wu * s
+    H = 2.0 * WuS.T @ WuS
+    M = Wv @ B * s
+    if form == "condensed":
+        Pc = H + 2.0 * gamma * M.T @ M
+        c = float(np.max(np.diag(Pc)))
+        P = sp.triu(sp.csc_matrix(Pc / c), format="csc")
+        G = -2.0 * gamma * (M.T @ Wv) / c
+        A = sp.identity(m, format="csc")
+        l_q, u_q = lo / s, hi / s
+        q0 = np.zeros(m)
+    else:
+        rho = float(np.max(np.abs(M)))
+        c = float(np.max(np.diag(H)))
+        P = sp.triu(sp.block_diag([H / c, 2.0 * gamma * rho**2 / c * sp.identity(n)]), format="csc")
+        A = sp.csc_matrix(np.block([[M / rho, -np.eye(n)], [np.eye(m), np.zeros((m, n))]]))
+        G = Wv / rho
+        l_q = np.concatenate([np.zeros(n), lo / s])
+        u_q = np.concatenate([np.zeros(n), hi / s])
+        q0 = np.zeros(m + n)
+    solver = osqp.OSQP()
+    settings = {"eps_abs": eps, "eps_rel": eps, "max_iter": 20000, "polishing": False,
+                "warm_starting": True, "verbose": False, "eps_prim_inf": 1e-12,
+                "eps_dual_inf": 1e-12}  # fmt: skip
+    solver.setup(P, q0, A, l_q, u_q, **settings)
+    ext = solver._solver  # the compiled solver: no wrapper overhead
+
+    if c_calls and form == "condensed":
+
+        def solve(nu: np.ndarray) -> np.ndarray:
+            ext.update_data_vec(q=G @ nu, l=None, u=None)
+            ext.solve()
+            return ext.solution.x[:m] * s
+
+    elif c_calls:
+
+        def solve(nu: np.ndarray) -> np.ndarray:
+            r = G @ nu
+            l_q[:n] = r
+            u_q[:n] = r
+            ext.update_data_vec(q=None, l=l_q, u=u_q)
+            ext.solve()
+            return ext.solution.x[:m] * s
+
+    elif form == "condensed":
+
+        def solve(nu: np.ndarray) -> np.ndarray:
+            solver.update(q=G @ nu)
+            return solver.solve(raise_error=False).x[:m] * s
+
+    else:
+
+        def solve(nu: np.ndarray) -> np.ndarray:
+            r = G @ nu
+            l_q[:n] = r
+            u_q[:n] = r
+            solver.update(l=l_q, u=u_q)
+            return solver.solve(raise_error=False).x[:m] * s
+
+    return solve
+
+
+#: the second OSQP configuration (the one the speed issue was measured at)
+OSQP_FAST = {"eps_abs": 1e-6, "eps_rel": 1e-6, "gamma": 1e4}
+OSQP_FAST_NAME = "osqp (eps 1e-6, γ 1e4)"
+
+
+def osqp_configs(case: Case) -> dict[str, dict[str, Any]]:
+    base = dict(case.options.get("osqp", {}))
+    return {"osqp": base, OSQP_FAST_NAME: {**base, **OSQP_FAST}}
+
+
 def references(case: Case) -> dict[str, Callable[[np.ndarray], Any]]:
     B, lo, hi = case.B, case.u_min, case.u_max
     n, m = B.shape
@@ -125,10 +223,7 @@ def references(case: Case) -> dict[str, Callable[[np.ndarray], Any]]:
     def pinv_clip(nu: np.ndarray) -> np.ndarray:
         return np.clip(P @ nu, lo, hi)
 
-    wls = case.options.get("wls", {})
-    gamma = float(wls.get("gamma", 1e6))
-    Wv = np.diag(np.broadcast_to(np.asarray(wls.get("Wv", 1.0), dtype=float), (n,)))
-    Wu = np.diag(np.broadcast_to(np.asarray(wls.get("Wu", 1.0), dtype=float), (m,)))
+    gamma, Wv, Wu = _qp_weights(case, case.options.get("wls", {}))
     A = np.vstack([np.sqrt(gamma) * Wv @ B, Wu])
 
     def bvls(nu: np.ndarray) -> Any:
@@ -156,46 +251,39 @@ def references(case: Case) -> dict[str, Callable[[np.ndarray], Any]]:
             method="highs-ds",
         )
 
-    # raw OSQP on the lifted QP the osqp allocator builds, same settings
-    o = case.options.get("osqp", {})
-    g_o = float(o.get("gamma", 1e6))
-    Wv_o = np.diag(np.broadcast_to(np.asarray(o.get("Wv", 1.0), dtype=float), (n,)))
-    Wu_o = np.diag(np.broadcast_to(np.asarray(o.get("Wu", 1.0), dtype=float), (m,)))
-    s = np.maximum(np.abs(lo), np.abs(hi))
-    WuS = Wu_o * s
-    Pq = sp.triu(sp.block_diag([2 * WuS.T @ WuS, 2 * g_o * sp.identity(n)]), format="csc")
-    Aq = sp.csc_matrix(np.block([[Wv_o @ B * s, -np.eye(n)], [np.eye(m), np.zeros((m, n))]]))
-    solver = osqp.OSQP()
-    l_q = np.concatenate([np.zeros(n), lo / s])
-    u_q = np.concatenate([np.zeros(n), hi / s])
-    solver.setup(
-        Pq,
-        np.zeros(m + n),
-        Aq,
-        l_q,
-        u_q,
-        eps_abs=1e-8,
-        eps_rel=1e-8,
-        max_iter=20000,
-        polishing=False,
-        warm_starting=True,
-        verbose=False,
-    )
-
-    def raw_osqp(nu: np.ndarray) -> Any:
-        r = Wv_o @ nu
-        l_q[:n] = r
-        u_q[:n] = r
-        solver.update(l=l_q, u=u_q)
-        return solver.solve(raise_error=False)
-
-    return {
+    refs: dict[str, Callable[[np.ndarray], Any]] = {
         "pinv+clip": pinv_clip,
         "BVLS (lsq_linear)": bvls,
         "linprog HiGHS (l1 LP)": linprog_l1,
         "linprog HiGHS (DCA LP)": linprog_dca,
-        "raw OSQP": raw_osqp,
     }
+    for label, opts in osqp_configs(case).items():
+        eps = float(opts.get("eps_rel", 1e-8))
+        for form in ("condensed", "lifted"):
+            refs[raw_name(label, form)] = raw_osqp(case, opts, form, eps)
+            refs[raw_name(label, form, True)] = raw_osqp(case, opts, form, eps, c_calls=True)
+    return refs
+
+
+def raw_name(config: str, form: str, c_calls: bool = False) -> str:
+    """The reference row of raw OSQP on ``form`` at the settings of ``config``."""
+    suffix = config[len("osqp") :]
+    return f"raw OSQP {form}{', C calls' if c_calls else ''}{suffix}"
+
+
+def qp_cost_error(case: Case, opts: dict[str, Any], demands: np.ndarray,
+                  solve: Callable[[np.ndarray], np.ndarray]) -> float:  # fmt: skip
+    """Largest relative cost error of ``solve`` against BVLS over ``demands``."""
+    gamma, Wv, Wu = _qp_weights(case, opts)
+    A = np.vstack([np.sqrt(gamma) * Wv @ case.B, Wu])
+    worst = 0.0
+    for nu in demands:
+        b = np.concatenate([np.sqrt(gamma) * Wv @ nu, np.zeros(case.B.shape[1])])
+        ref = lsq_linear(A, b, bounds=(case.u_min, case.u_max), method="bvls", tol=1e-15).x
+        c_ref = float(np.sum((A @ ref - b) ** 2))
+        c = float(np.sum((A @ solve(nu) - b) ** 2))
+        worst = max(worst, (c - c_ref) / (c_ref + 1e-9 * float(b @ b)))
+    return worst
 
 
 # allocator -> (reference it is measured against, target ratio)
@@ -204,9 +292,22 @@ TARGETS = {
     "pdip": ("BVLS (lsq_linear)", 0.5),
     "simplex": ("linprog HiGHS (l1 LP)", 0.05),
     "dca": ("linprog HiGHS (DCA LP)", 0.05),
-    "osqp": ("raw OSQP", 1.5),
-    "none": ("pinv+clip", 3.0),
+    "osqp": ("raw OSQP (same form)", 1.5),
+    OSQP_FAST_NAME: ("raw OSQP (same form)", 1.5),
+    "pinv": ("pinv+clip", 3.0),
 }
+
+
+def _row(problem: str, solver: str, kind: str, us: float) -> dict[str, Any]:
+    return {"problem": problem, "solver": solver, "kind": kind, "median_us": us, "ratio": "",
+            "target": "", "met": "", "form": "", "cost_error": ""}  # fmt: skip
+
+
+def _u_of(alloc: Any) -> Callable[[np.ndarray], np.ndarray]:
+    def solve(nu: np.ndarray) -> np.ndarray:
+        return np.asarray(alloc(nu).u)
+
+    return solve
 
 
 def run(samples: int) -> tuple[list[dict[str, Any]], dict[str, float]]:
@@ -215,38 +316,42 @@ def run(samples: int) -> tuple[list[dict[str, Any]], dict[str, float]]:
     for case in cases():
         demands, frac = demand_stream(case, samples)
         fractions[case.name] = frac
-        ref_times = {name: median_us(fn, demands) for name, fn in references(case).items()}
+        refs = references(case)
+        ref_times = {name: median_us(fn, demands) for name, fn in refs.items()}
+        accuracy = demands[:: max(1, len(demands) // 100)]
         for name, us in ref_times.items():
-            rows.append(
-                {
-                    "problem": case.name,
-                    "solver": name,
-                    "kind": "reference",
-                    "median_us": us,
-                    "ratio": "",
-                    "target": "",
-                    "met": "",
-                }
-            )
-        for name in sorted(ALLOCATORS):
-            opts = case.options.get(name, {})
+            row = _row(case.name, name, "reference", us)
+            if name.startswith("raw OSQP") and "C calls" not in name:
+                config = "osqp" if "(" not in name else OSQP_FAST_NAME
+                opts = osqp_configs(case)[config]
+                fresh = references(case)[name]
+                row["cost_error"] = qp_cost_error(case, opts, accuracy, fresh)
+            rows.append(row)
+        allocs: dict[str, tuple[str, dict[str, Any]]] = {
+            name: (name, case.options.get(name, {})) for name in sorted(ALLOCATORS)
+        }
+        allocs[OSQP_FAST_NAME] = ("osqp", osqp_configs(case)[OSQP_FAST_NAME])
+        for label, (name, opts) in allocs.items():
             if name == "sla" and case.name != "6x12":
                 continue
             alloc = make_allocator(name, case.B, case.u_min, case.u_max, **opts)
             us = median_us(alloc, demands)
-            row: dict[str, Any] = {
-                "problem": case.name,
-                "solver": name,
-                "kind": "allocenvs",
-                "median_us": us,
-                "ratio": "",
-                "target": "",
-                "met": "",
-            }
-            if name in TARGETS:
-                ref, target = TARGETS[name]
+            row = _row(case.name, label, "allocenvs", us)
+            if label in TARGETS:
+                ref, target = TARGETS[label]
+                if name == "osqp":
+                    form = alloc.qp_form  # type: ignore[attr-defined]
+                    ref = raw_name(label, form)
+                    fresh = make_allocator(name, case.B, case.u_min, case.u_max, **opts)
+                    row["form"] = form
+                    row["cost_error"] = qp_cost_error(case, opts, accuracy, _u_of(fresh))
+                    for other in ("condensed", "lifted"):
+                        for c_calls in (False, True):
+                            raw = raw_name(label, other, c_calls)
+                            rows.append(_row(case.name, f"{label} / {raw}", "ratio",
+                                             us / ref_times[raw]))  # fmt: skip
                 ratio = us / ref_times[ref]
-                row.update(ratio=ratio, target=f"<= {target:g} x {ref}")
+                row.update(ratio=ratio, target=f"<= {target:g} x {TARGETS[label][0]}")
                 if case.name in ("quadrotor", "rov"):
                     row["met"] = "yes" if ratio <= target else "NO"
             rows.append(row)
@@ -256,7 +361,8 @@ def run(samples: int) -> tuple[list[dict[str, Any]], dict[str, float]]:
 
 def markdown(rows: list[dict[str, Any]], fractions: dict[str, float], samples: int) -> str:
     problems = list(dict.fromkeys(r["problem"] for r in rows))
-    solvers = list(dict.fromkeys(r["solver"] for r in rows))
+    timed = [r for r in rows if r["kind"] != "ratio"]
+    solvers = list(dict.fromkeys(r["solver"] for r in timed))
     lookup = {(r["problem"], r["solver"]): r for r in rows}
     head = "| solver | " + " | ".join(f"{p} µs (ratio)" for p in problems) + " | target |"
     lines = [
@@ -264,7 +370,8 @@ def markdown(rows: list[dict[str, Any]], fractions: dict[str, float], samples: i
         + "(unattainable: "
         + ", ".join(f"{p} {100 * f:.0f} %" for p, f in fractions.items())
         + "). Ratio = allocenvs / its reference in the same run; targets apply to the "
-        "quadrotor and ROV.",
+        "quadrotor and ROV. An osqp row is measured against raw OSQP on the form it chose "
+        "(c = condensed, l = lifted).",
         "",
         head,
         "|" + "---|" * (len(problems) + 2),
@@ -279,10 +386,33 @@ def markdown(rows: list[dict[str, Any]], fractions: dict[str, float], samples: i
                 continue
             cell = f"{r['median_us']:.1f}"
             if r["ratio"] != "":
-                cell += f" ({r['ratio']:.3f}{' ✗' if r['met'] == 'NO' else ''})"
+                form = f"{r['form'][0]}, " if r["form"] else ""
+                cell += f" ({form}{r['ratio']:.3f}{' ✗' if r['met'] == 'NO' else ''})"
                 target = r["target"]
             cells.append(cell)
         lines.append(f"| {s} | " + " | ".join(cells) + f" | {target} |")
+    ratio_rows = list(dict.fromkeys(r["solver"] for r in rows if r["kind"] == "ratio"))
+    lines += [
+        "",
+        "OSQP: the allocator's time over raw OSQP on each form, and each row's largest relative "
+        "cost error against BVLS (on 100 of the demands).",
+        "",
+        "| row | " + " | ".join(problems) + " |",
+        "|" + "---|" * (len(problems) + 1),
+    ]
+    for s in ratio_rows:
+        cells = [
+            f"{lookup[(p, s)]['median_us']:.3f}" if (p, s) in lookup else "—" for p in problems
+        ]
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    for s in solvers:
+        if not any(lookup.get((p, s), {}).get("cost_error", "") != "" for p in problems):
+            continue
+        cells = []
+        for p in problems:
+            err = lookup.get((p, s), {}).get("cost_error", "")
+            cells.append("—" if err == "" else f"cost err {err:.1e}")
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

@@ -13,6 +13,7 @@ from problems import PROBLEMS, applicable, grasp, quadrotor, rov
 from scipy.optimize import lsq_linear
 
 from allocenvs.allocation import (
+    ALLOCATOR_ALIASES,
     ALLOCATORS,
     RateLimited,
     direction_error,
@@ -36,8 +37,10 @@ def _args(method: str):
 
 # ---------------------------------------------------------------- registry
 def test_registry_names_the_dissertation_methods_and_more() -> None:
-    assert {"none", "dca", "simplex", "wls", "pdip", "osqp", "sla"} <= set(ALLOCATORS)
+    assert {"pinv", "dca", "simplex", "wls", "pdip", "osqp", "sla"} <= set(ALLOCATORS)
     assert {"linf", "cgi", "sequential"} <= set(ALLOCATORS)
+    # the dissertation's "none" is an alias, not a second registry entry
+    assert ALLOCATOR_ALIASES == {"none": "pinv"} and "none" not in ALLOCATORS
     for name, cls in ALLOCATORS.items():
         assert cls.name == name
         assert cls.__module__.startswith("allocenvs.allocation.")
@@ -114,7 +117,7 @@ def test_bad_weights_are_value_errors() -> None:
         make_allocator("wls", B, lo, hi, Wv=np.ones(4))
     with pytest.raises(ValueError, match="Wu must have finite positive"):
         make_allocator("wls", B, lo, hi, Wu=[1, 0, 1, 1])
-    with pytest.raises(ValueError, match="gamma must be a finite positive"):
+    with pytest.raises(ValueError, match="gamma must be a positive finite number"):
         make_allocator("pdip", B, lo, hi, gamma=-1)
     with pytest.raises(ValueError, match="max_iter must be a positive integer"):
         make_allocator("wls", B, lo, hi, max_iter=0)
@@ -402,34 +405,49 @@ def test_far_out_thrust_demand_saturates_every_rotor(method: str) -> None:
 
 
 @pytest.mark.parametrize("method", ALL)
-def test_demands_beyond_any_physical_scale_are_rejected(method: str) -> None:
+def test_demands_beyond_the_limit_are_solved_along_their_direction(method: str) -> None:
+    """The demand policy: any finite demand is answered, the same way by every method.
+
+    Beyond DEMAND_RANGE_LIMIT times the attainable range the answer is the one
+    for the demand's direction at the limit (so it no longer depends on the
+    magnitude), while vce and de refer to the demand as given, without
+    overflow.  Before, linf raised at 1.94e10, wls gave vce = inf at 1e300 and
+    dca gave no_scale with u = 0 at 1e40.
+    """
+    args = _args(method)
+    alloc = make_allocator(method, *args)
+    rng = np.random.default_rng(30)
+    direction = rng.normal(size=alloc.n)
+    direction /= np.linalg.norm(direction)
+    limit = alloc.demand_limit
+    reach = np.abs(args[0]) @ np.maximum(np.abs(args[1]), np.abs(args[2]))
+    assert limit == pytest.approx(1e9 * reach.max())
+    at_limit = make_allocator(method, *args)(direction * (limit / np.abs(direction).max()))
+    for size in (1e15, 1e40, 1e300, 1.7e308):
+        nu_d = direction * size
+        res = make_allocator(method, *args)(nu_d)
+        np.testing.assert_array_equal(res.nu_d, nu_d)
+        # what the policy says, computed here: the demand scaled down to the limit
+        ref = make_allocator(method, *args)(nu_d * (limit / np.abs(nu_d).max()))
+        np.testing.assert_array_equal(res.u, ref.u)
+        # and that is the answer at the limit, to the accuracy floating point leaves there
+        np.testing.assert_allclose(res.nu, at_limit.nu, atol=1e-6 * np.linalg.norm(reach))
+        assert np.isfinite(res.vce) and np.isfinite(res.de)
+        # ||nu_d - B u|| for ||nu_d|| >> ||B u||: the exact value is ||nu_d|| to rounding
+        assert res.vce == pytest.approx(size, rel=1e-12)
+        assert res.de == pytest.approx(direction_error(direction, res.nu), abs=1e-9)
+        assert res.status in {"saturated", "no_scale"} and not res.attained
+
+
+@pytest.mark.parametrize("method", ALL)
+def test_demands_up_to_the_limit_are_solved_as_given(method: str) -> None:
     alloc = make_allocator(method, *_args(method))
-    with pytest.raises(ValueError, match=r"beyond .* times the attainable range"):
-        alloc(np.full(alloc.n, 1e15))
-
-
-UNBOUNDED_OK = [m for m in ALL if not ALLOCATORS[m].requires_finite_bounds]
-
-
-@pytest.mark.parametrize("method", UNBOUNDED_OK)
-def test_bad_demands_are_rejected_with_unbounded_actuators(method: str) -> None:
-    """An infinite bound makes the attainable range infinite; NaN/inf still fail loudly."""
-    B = np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 1.0]])
-    if method == "sla":
-        B = np.hstack([np.eye(2), np.eye(2)])
-    m = B.shape[1]
-    lo, hi = np.full(m, -1.0), np.full(m, 1.0)
-    lo[0], hi[0] = -np.inf, np.inf
-    alloc = make_allocator(method, B, lo, hi)
-    for bad in (np.array([np.nan, 0.0]), np.array([np.inf, 0.0]), np.array([-np.inf, 1.0])):
-        with pytest.raises(ValueError, match="nu_d must be finite"):
-            alloc(bad)
-    with pytest.raises(ValueError, match="beyond"):
-        alloc(np.array([1e300, 0.0]))
-    res = alloc(np.array([1e6, 0.5]))  # a large demand is fine: finite, inside the box
-    assert np.all(np.isfinite(res.u)) and np.all(res.u >= lo) and np.all(res.u <= hi)
-    if method in ("wls", "osqp"):  # attainable through the unbounded actuator
-        assert res.vce <= 1e-6 * 1e6
+    nu_d = np.zeros(alloc.n)
+    nu_d[0] = 0.5 * alloc.demand_limit
+    res = alloc(nu_d)
+    scaled = alloc(nu_d * 1e3)  # beyond: the same direction at the limit
+    assert not np.allclose(res.nu, 0.0) or method == "dca"
+    assert np.all(np.isfinite(res.u)) and np.all(np.isfinite(scaled.u))
 
 
 def test_osqp_setup_failure_is_a_value_error() -> None:
@@ -455,7 +473,9 @@ def test_result_is_a_frozen_dataclass_with_the_contract_fields() -> None:
 
     res = make_allocator("wls", *_args("wls"))(np.array([1.0, 2.0, 0.1]))
     names = [f.name for f in dataclasses.fields(res)]
-    assert names == ["u", "nu", "nu_d", "vce", "de", "status", "iterations"]
+    assert names == [
+        "u", "nu", "nu_d", "vce", "de", "status", "iterations", "attained", "extras"
+    ]  # fmt: skip
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.vce = 0.0  # type: ignore[misc]
     assert all(getattr(res, name) is not None for name in names)  # every slot was set

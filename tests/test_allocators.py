@@ -48,6 +48,11 @@ def test_result_is_feasible_and_consistent(method: str, problem: Problem) -> Non
             allowed.add("max_iter")
         assert res.status in allowed, res.status
         assert res.success == (res.status in {"optimal", "saturated"})
+        # "met" is the same test for every method: vce within its tolerance
+        tol_abs, tol_rel = alloc.attain_tolerance
+        assert res.attained == (res.vce <= tol_abs + tol_rel * np.linalg.norm(nu_d))
+        if res.success:
+            assert (res.status == "optimal") == res.attained
 
 
 # tolerances on ||B u - nu_d|| for attainable demands, relative to 1 + ||nu_d||;
@@ -183,7 +188,7 @@ def test_osqp_is_not_fooled_by_a_spurious_infeasibility_certificate() -> None:
     b = np.concatenate([np.sqrt(gamma) * nu_d, np.zeros(2)])
     ref = lsq_linear(A, b, bounds=(lo, hi), method="bvls", tol=1e-15).x
     res = make_allocator("osqp", B, lo, hi, gamma=gamma)(nu_d)
-    assert res.status == "optimal"
+    assert res.status == "saturated"  # solved; |B u| <= 3e4 cannot meet 1e5
     np.testing.assert_allclose(res.u, ref, atol=1e-6)
 
 
@@ -255,7 +260,9 @@ def test_simplex_reaches_highs_l1_optimum(problem: Problem) -> None:
         res = alloc(nu_d)
         obj = float(Wv @ np.abs(problem.B @ res.u - nu_d))
         assert obj == pytest.approx(ref, abs=1e-9 * (1 + abs(ref))), (obj, ref)
-        assert res.status == "optimal"
+        assert res.success
+        # HiGHS' optimum is zero exactly when the demand is attainable
+        assert res.attained == (ref <= 1e-9 * (1 + float(np.abs(nu_d).sum())))
 
 
 def _highs_dca_scale(problem: Problem, nu_d: np.ndarray) -> float:
@@ -276,8 +283,9 @@ def test_dca_matches_lp_scale_and_keeps_direction(problem: Problem) -> None:
     for nu_d in problem.demands(rng, 16):
         a_ref = _highs_dca_scale(problem, nu_d)
         res = alloc(nu_d)
-        assert alloc.scale == pytest.approx(a_ref, rel=1e-7, abs=1e-9)
-        if res.status == "optimal":
+        assert res.extras["scale"] == pytest.approx(a_ref, rel=1e-7, abs=1e-9)
+        if res.success:
+            assert res.attained == (a_ref >= 1.0 - 1e-9)
             assert res.de < 1e-8
             # scaled onto the boundary when unattainable, exact when attainable
             np.testing.assert_allclose(
@@ -287,7 +295,7 @@ def test_dca_matches_lp_scale_and_keeps_direction(problem: Problem) -> None:
             assert res.status == "no_scale" and a_ref < 1e-9
             assert np.all(res.u == np.clip(0.0, problem.u_min, problem.u_max))
         if interior and problem.name != "rank_deficient":
-            assert res.status == "optimal"  # 0 inside the box: some positive scale exists
+            assert res.success  # 0 inside the box: some positive scale exists
 
 
 @pytest.mark.parametrize(
@@ -317,7 +325,7 @@ def test_lp_methods_do_not_depend_on_units(k_B: float, k_u: float) -> None:
         dca = make_allocator("dca", Bk, lok, hik)
         res = dca(nuk)
         a_ref = _highs_dca_scale(unit, nu_d)
-        assert dca.scale == pytest.approx(a_ref, rel=1e-7, abs=1e-9)
+        assert res.extras["scale"] == pytest.approx(a_ref, rel=1e-7, abs=1e-9)
         if a_ref > 1e-9:
             np.testing.assert_allclose(
                 res.nu / k, min(a_ref, 1.0) * nu_d, atol=1e-8 * (1 + np.abs(nu_d).max())
@@ -397,8 +405,9 @@ def test_dca_meets_attainable_demands_when_zero_is_outside_the_box() -> None:
                 continue
             a_lo, a_hi = scales
             assert np.all(res.u >= lo) and np.all(res.u <= hi)
-            assert res.status == "optimal" and res.de < 1e-7
+            assert res.success and res.de < 1e-7
             target = min(max(1.0, a_lo), a_hi)  # the attainable scale nearest 1
+            assert res.attained == (abs(target - 1.0) < 1e-9)
             tol = 1e-7 * (1 + np.abs(nu_d).max())
             np.testing.assert_allclose(res.nu, target * nu_d, atol=tol)
             checked += 1
@@ -477,7 +486,7 @@ def test_sequential_gives_up_yaw_first_on_quadrotor() -> None:
     res = alloc(nu_d)
     np.testing.assert_allclose(res.nu[:3], nu_d[:3], rtol=1e-9, atol=1e-12)
     assert 0 < res.nu[3] < nu_d[3]
-    assert res.status == "optimal"
+    assert res.status == "saturated" and not res.attained  # the yaw demand is not met
     # plain clipping loses thrust and attitude torques as well
     none = build("none", p)(nu_d)
     assert np.abs(none.nu[:3] - nu_d[:3]).max() > 1e-3

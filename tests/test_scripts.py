@@ -31,7 +31,13 @@ def test_benchmark_allocators_short_run(tmp_path: Path, capsys: pytest.CaptureFi
     table = capsys.readouterr().out
     for name in ALLOCATORS:
         assert f"| {name} |" in table
-    for ref in ("pinv+clip", "BVLS (lsq_linear)", "linprog HiGHS (l1 LP)", "raw OSQP"):
+    for ref in (
+        "pinv+clip",
+        "BVLS (lsq_linear)",
+        "linprog HiGHS (l1 LP)",
+        "raw OSQP condensed",
+        "raw OSQP lifted",
+    ):
         assert f"| {ref} |" in table
     with open(out.with_suffix(".csv")) as fh:
         rows = list(csv.DictReader(fh))

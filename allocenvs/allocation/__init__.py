@@ -8,19 +8,35 @@ with ``B`` of shape ``(n, m)``.  Build one with :func:`make_allocator` and call
 it with the demand::
 
     alloc = make_allocator("wls", B, u_min, u_max, gamma=1e6)
-    res = alloc(nu_d)          # AllocationResult: u, nu, vce, de, status, iterations
+    res = alloc(nu_d)   # AllocationResult: u, nu, nu_d, vce, de, status, iterations,
+                        # attained, extras
 
-Registered methods (:data:`ALLOCATORS`): ``none`` (pseudo-inverse, clipped),
+Registered methods (:data:`ALLOCATORS`): ``pinv`` (pseudo-inverse, clipped; the
+dissertation's ``none``, still accepted as an alias, :data:`ALLOCATOR_ALIASES`),
 ``dca`` (direct allocation), ``simplex`` (l1 error LP), ``wls`` (active-set
 weighted least squares), ``pdip`` (interior point), ``osqp`` (the same QP by
 OSQP), ``sla`` (static load allocation), ``linf`` (l-infinity load
 balancing), ``cgi`` (redistributed pseudo-inverse) and ``sequential``
 (PX4-style prioritised desaturation).  Rate limits wrap any of them.
 
+Statuses, the demand policy and each method's conditioning range: ``docs/allocation.md``.
 This layer depends on numpy, scipy, numba and OSQP only (no gymnasium).
 """
 
-from ._base import AllocationResult, Allocator
+from ._base import (
+    DEMAND_ABS_LIMIT,
+    DEMAND_RANGE_LIMIT,
+    FAILED,
+    MAX_ITER,
+    NO_SCALE,
+    OPTIMAL,
+    SATURATED,
+    STATUSES,
+    SUCCESS_STATUSES,
+    AllocationResult,
+    Allocator,
+    Option,
+)
 from .cgi import CGI
 from .dca import DCA
 from .linf import LInf
@@ -29,7 +45,13 @@ from .osqp_qp import OSQPAllocator
 from .pdip import PDIP
 from .pseudo_inverse import PseudoInverse, weighted_pseudo_inverse
 from .rate_limit import RateLimited, rate_window
-from .registry import ALLOCATORS, make_allocator, register_allocator
+from .registry import (
+    ALLOCATOR_ALIASES,
+    ALLOCATORS,
+    allocator_class,
+    make_allocator,
+    register_allocator,
+)
 from .sequential import SequentialDesaturation
 from .simplex import Simplex
 from .sla import (
@@ -45,19 +67,31 @@ from .wls import WLS
 
 __all__ = [
     "ALLOCATORS",
+    "ALLOCATOR_ALIASES",
     "CGI",
     "DCA",
+    "DEMAND_ABS_LIMIT",
+    "DEMAND_RANGE_LIMIT",
+    "FAILED",
+    "MAX_ITER",
+    "NO_SCALE",
+    "OPTIMAL",
     "PDIP",
+    "SATURATED",
     "SLA",
+    "STATUSES",
+    "SUCCESS_STATUSES",
     "WLS",
     "AllocationResult",
     "Allocator",
     "LInf",
     "OSQPAllocator",
+    "Option",
     "PseudoInverse",
     "RateLimited",
     "SequentialDesaturation",
     "Simplex",
+    "allocator_class",
     "direction_error",
     "grasp_matrix",
     "internal_moment",

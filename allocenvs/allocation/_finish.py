@@ -1,7 +1,10 @@
-"""Compiled post-processing shared by every allocator: clip, ``B u``, VCE and DE.
+"""Compiled post-processing shared by every allocator: clip, ``B u``, VCE, DE and "met".
 
 It runs on every allocation, so it is one small compiled function rather than a
 handful of numpy calls (each of which costs about a microsecond of overhead).
+The norms are computed on vectors divided by their largest entry, so that a
+demand anywhere in the float64 range (the env layer passes up to 1e300) gives
+a finite VCE and DE instead of an overflow.
 """
 
 from __future__ import annotations
@@ -16,35 +19,54 @@ ZERO_NORM = 1e-12  # SPEC §1.3: a norm below this counts as zero
 
 
 @njit_cached
-def vce_de(nu_d: np.ndarray, nu: np.ndarray) -> tuple[float, float]:
-    """VCE (eq. 2.56) and DE (eq. 2.57) with the zero cases of SPEC §1.3."""
-    n = nu_d.shape[0]
-    e2 = 0.0
-    nd2 = 0.0
-    nn2 = 0.0
-    for i in range(n):
-        e2 += (nu_d[i] - nu[i]) ** 2
-        nd2 += nu_d[i] ** 2
-        nn2 += nu[i] ** 2
-    vce = math.sqrt(e2)
-    nd = math.sqrt(nd2)
-    nn = math.sqrt(nn2)
-    if nd < ZERO_NORM:
-        return vce, 0.0
-    inv_nn = 1.0 / nn if nn >= ZERO_NORM else 0.0
-    d2 = 0.0
-    for i in range(n):
-        d2 += (nu_d[i] / nd - nu[i] * inv_nn) ** 2
-    return vce, math.sqrt(d2)
+def scaled_norm(x: np.ndarray) -> float:
+    """``||x||_2`` without overflow or underflow of the squares."""
+    s = 0.0
+    for i in range(x.shape[0]):
+        s = max(s, abs(x[i]))
+    if s == 0.0 or not math.isfinite(s):
+        return s
+    t = 0.0
+    for i in range(x.shape[0]):
+        t += (x[i] / s) ** 2
+    return s * math.sqrt(t)
 
 
 @njit_cached
-def all_finite(x: np.ndarray) -> bool:
-    """True when every entry of the 1-D array ``x`` is finite."""
-    for i in range(x.shape[0]):
-        if not math.isfinite(x[i]):
-            return False
-    return True
+def vce_de(nu_d: np.ndarray, nu: np.ndarray) -> tuple[float, float]:
+    """VCE (eq. 2.56) and DE (eq. 2.57) with the zero cases of SPEC §1.3, overflow-free.
+
+    Each norm is taken of the vector divided by its own largest entry, so that
+    neither overflows nor underflows (``nu_d`` of 1e300 beside ``nu`` of 10).
+    """
+    n = nu_d.shape[0]
+    s = 0.0
+    sd = 0.0
+    sn = 0.0
+    for i in range(n):
+        sd = max(sd, abs(nu_d[i]))
+        sn = max(sn, abs(nu[i]))
+    s = max(sd, sn)
+    if s == 0.0:
+        return 0.0, 0.0
+    if not math.isfinite(s):  # an infinite nu (B u overflowed): nothing is finite
+        return math.inf, 2.0
+    e2 = 0.0
+    for i in range(n):
+        e2 += (nu_d[i] / s - nu[i] / s) ** 2
+    vce = s * math.sqrt(e2)
+    nd = scaled_norm(nu_d)
+    if nd < ZERO_NORM:
+        return vce, 0.0
+    nn = scaled_norm(nu)
+    d2 = 0.0
+    if nn >= ZERO_NORM:
+        for i in range(n):
+            d2 += ((nu_d[i] / sd) / (nd / sd) - (nu[i] / sn) / (nn / sn)) ** 2
+    else:
+        for i in range(n):
+            d2 += ((nu_d[i] / sd) / (nd / sd)) ** 2
+    return vce, math.sqrt(d2)
 
 
 @njit_cached
@@ -61,28 +83,31 @@ def max_abs(x: np.ndarray) -> float:
 
 @njit_cached
 def finish(
-    B: np.ndarray, u: np.ndarray, u_min: np.ndarray, u_max: np.ndarray, nu_d: np.ndarray
+    B: np.ndarray,
+    u: np.ndarray,
+    u_min: np.ndarray,
+    u_max: np.ndarray,
+    nu_d: np.ndarray,
+    tol_abs: float,
+    tol_rel: float,
 ) -> tuple[np.ndarray, np.ndarray, float, float, bool, bool]:
-    """Clip ``u`` into the box, form ``nu = B u`` and the metrics.
+    """Clip ``u`` into the box, form ``nu = B u``, the metrics and whether the demand was met.
 
     The clip only removes rounding (every method returns a feasible ``u`` up to
     floating point), except for the unmanaged methods, whose answer *is* the
-    clipped one.  ``finite`` is False when the method produced NaN or inf;
-    ``clipped`` is True when some entry moved by more than rounding.
+    clipped one.  ``finite`` is False when the method produced NaN or inf
+    (those entries are replaced by 0 before the clip).  ``attained`` is
+    ``vce <= tol_abs + tol_rel ||nu_d||``.
     """
     n, m = B.shape
     out = np.empty(m)
     finite = True
-    clipped = False
     for j in range(m):
         v = u[j]
         if not math.isfinite(v):
             finite = False
             v = 0.0
-        w = min(max(v, u_min[j]), u_max[j])
-        if abs(w - v) > 1e-9 * (1.0 + abs(w)):
-            clipped = True
-        out[j] = w
+        out[j] = min(max(v, u_min[j]), u_max[j])
     nu = np.zeros(n)
     for i in range(n):
         s = 0.0
@@ -90,4 +115,7 @@ def finish(
             s += B[i, j] * out[j]
         nu[i] = s
     vce, de = vce_de(nu_d, nu)
-    return out, nu, vce, de, finite, clipped
+    tol = tol_abs
+    if tol_rel > 0.0:
+        tol += tol_rel * scaled_norm(nu_d)
+    return out, nu, vce, de, finite, vce <= tol

@@ -21,9 +21,16 @@ def column_scale(u_min: FloatArray, u_max: FloatArray) -> FloatArray:
 
 
 def row_scale(BS: FloatArray) -> FloatArray:
-    """Per-row scale ``max_j |BS_ij|`` (1 for a zero row) of the column-scaled ``B S``."""
-    r = np.max(np.abs(BS), axis=1) if BS.shape[1] else np.ones(BS.shape[0])
-    return np.where(r > 0.0, r, 1.0)
+    """Per-row scale ``max_j |BS_ij|`` of the column-scaled ``B S``.
+
+    A zero row gets the largest scale of the others (1 if all are zero), not 1:
+    a fixed 1 would be a unit, and next to rows of 1e-11 it made the others'
+    l1 weights fall below the simplex's dual tolerance (the LP then stopped at
+    its first basis, "optimal" after 0 iterations, with the error untouched).
+    """
+    r = np.max(np.abs(BS), axis=1) if BS.shape[1] else np.zeros(BS.shape[0])
+    top = float(r.max()) if r.size else 0.0
+    return np.where(r > 0.0, r, top if top > 0.0 else 1.0)
 
 
 def status_name(code: int) -> str:

@@ -20,19 +20,19 @@ mean what they mean for :mod:`~allocenvs.allocation.pseudo_inverse`.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from ._base import (
+    NO_EXTRAS,
     OPTIMAL,
-    SATURATED,
     Allocator,
     FloatArray,
-    positive_scalar,
-    preferred_control,
-    weight_vector,
+    positive_option,
+    preference_option,
+    weight_option,
 )
 
 __all__ = ["CGI"]
@@ -54,30 +54,16 @@ class CGI(Allocator):
     """
 
     name: ClassVar[str] = "cgi"
+    Wu = weight_option("m", "Positive diagonal actuator weights.", diagonal=True)
+    u_pref = preference_option()
+    rcond = positive_option(1e-10, "Relative cut-off for small singular values.")
     requires_finite_bounds: ClassVar[bool] = False
 
-    def __init__(
-        self,
-        B: ArrayLike,
-        u_min: ArrayLike,
-        u_max: ArrayLike,
-        *,
-        Wu: ArrayLike | None = None,
-        u_pref: ArrayLike | None = None,
-        rcond: float = 1e-10,
-    ) -> None:
-        super().__init__(B, u_min, u_max)
-        self.Wu = weight_vector("Wu", Wu, self.m)
-        self.u_pref = preferred_control(u_pref, self.m)
-        self.rcond = positive_scalar("rcond", rcond)
-        self._options = {"Wu": Wu, "u_pref": u_pref, "rcond": rcond}
-
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
         u = np.clip(self.u_pref, self.u_min, self.u_max)
         free = np.ones(self.m, dtype=bool)
         nu_r = nu_d.copy()
         passes = 0
-        status = OPTIMAL
         while free.any():
             passes += 1
             idx = np.flatnonzero(free)
@@ -90,8 +76,8 @@ class CGI(Allocator):
             u[idx] = np.clip(uf, lo, hi)
             if not viol.any():
                 break
-            status = SATURATED
             sat = idx[viol]
             nu_r = nu_r - self.B[:, sat] @ u[sat]
             free[sat] = False
-        return u, status, passes
+        # the heuristic always finishes; whether it met the demand is the base class's call
+        return u, OPTIMAL, passes, NO_EXTRAS

@@ -25,19 +25,29 @@ The LP is solved by the two-phase bounded simplex method of
 that, and the demand by its norm.  For an overactuated
 ``B`` the ``u`` that achieves the optimal scale is not unique; the method
 returns the vertex it reaches, deterministically (no secondary objective, as
-in the dissertation).  The last scale is available as :attr:`DCA.scale`.
+in the dissertation).  The optimal scale of each call travels on its result,
+``result.extras["scale"]`` (``a`` for the demand as given; ``nan`` when the LP
+did not finish).
 """
 
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from . import _simplex
-from ._base import NO_SCALE, OPTIMAL, Allocator, FloatArray, positive_int, positive_scalar
+from ._base import (
+    NO_SCALE,
+    OPTIMAL,
+    Allocator,
+    FloatArray,
+    count_option,
+    positive_option,
+)
+from ._finish import scaled_norm
 from ._lp_common import column_scale, row_scale, status_name
 
 __all__ = ["DCA"]
@@ -57,31 +67,17 @@ class DCA(Allocator):
     max_iter : int
         Simplex iteration limit (both phases).
 
-    Attributes
-    ----------
+    Extras
+    ------
     scale : float
-        The optimal scale ``a`` of the last call (``nan`` before the first).
+        The optimal scale ``a`` of the call (``B u = a nu_d`` before ``u / a``).
     """
 
     name: ClassVar[str] = "dca"
+    a_max = positive_option(1e4, "Upper bound on the scale a (QCAT: 1e4).")
+    max_iter = count_option(500, "Simplex iteration limit (both phases).")
 
-    def __init__(
-        self,
-        B: ArrayLike,
-        u_min: ArrayLike,
-        u_max: ArrayLike,
-        *,
-        a_max: float = 1e4,
-        max_iter: int = 500,
-    ) -> None:
-        super().__init__(B, u_min, u_max)
-        self.a_max = positive_scalar("a_max", a_max)
-        self.max_iter = positive_int("max_iter", max_iter)
-        self._options = {"a_max": a_max, "max_iter": max_iter}
-        self.scale = math.nan
-        self._prepare()
-
-    def _prepare(self) -> None:
+    def _setup(self) -> None:
         m = self.m
         self._s = column_scale(self.u_min, self.u_max)
         self._A = np.zeros((self.n, m + 1))
@@ -95,44 +91,41 @@ class DCA(Allocator):
         self._b = np.zeros(self.n)
         self._zero_in_box = bool(np.all(self.u_min <= 0.0) and np.all(self.u_max >= 0.0))
 
-    def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
-        self._prepare()
-
     def _zero(self) -> FloatArray:
         return np.clip(np.zeros(self.m), self.u_min, self.u_max)
 
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
+    def _rescale_extras(self, extras: Mapping[str, Any], factor: float) -> Mapping[str, Any]:
+        # solved at factor * nu_d: B u = a' factor nu_d, so the scale of nu_d is a' factor
+        return {"scale": float(extras["scale"]) * factor}
+
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
         m = self.m
         d = nu_d / self._rho  # in units of the attainable range (rows of B S)
-        norm = math.sqrt(float(d @ d))
+        norm = scaled_norm(d)  # no overflow of the squares
         if norm < _ZERO:  # no direction to keep: the demand is zero on this scale
-            self.scale = 1.0
-            return self._zero(), OPTIMAL, 0
+            return self._zero(), OPTIMAL, 0, {"scale": 1.0}
         # column of the (row-scaled) demand, a' = a ||d||, so that a' is O(|B u|)
-        self._A[:, m] = -d / norm
-        self._hi[m] = self.a_max * norm
-        x, code, it = _simplex.lp_with_artificials(
-            self._A, self._b, self._c, self._lo, self._hi, self.max_iter
-        )
+        # (the demand's column is scratch space, overwritten by every call)
+        A, hi = self._A, self._hi
+        A[:, m] = -d / norm
+        hi[m] = self.a_max * norm
+        x, code, it = _simplex.lp_with_artificials(A, self._b, self._c, self._lo, hi, self.max_iter)
         status = status_name(code)
         a = float(x[m]) / norm
         if code == _simplex.INFEASIBLE or (status == OPTIMAL and a <= _ZERO):
-            self.scale = 0.0
-            return self._zero(), NO_SCALE, it
+            return self._zero(), NO_SCALE, it, {"scale": 0.0}
         if status != OPTIMAL:
-            self.scale = math.nan
-            return self._zero(), status, it
-        self.scale = a
+            return self._zero(), status, it, {"scale": math.nan}
         u = x[:m] * self._s
         if a > 1.0:
             if self._zero_in_box:
                 u = u / a
             else:
-                u, more = self._attain(nu_d, norm)
+                u, more = self._attain(A, norm)
                 it += more
-        return u, OPTIMAL, it
+        return u, OPTIMAL, it, {"scale": a}
 
-    def _attain(self, nu_d: FloatArray, norm: float) -> tuple[FloatArray, int]:
+    def _attain(self, A: FloatArray, norm: float) -> tuple[FloatArray, int]:
         """``u`` with ``B u = a nu_d``, ``a`` as close to 1 as attainable (0 outside the box).
 
         Then ``u / a`` may leave the box, so the scale is bounded instead: first
@@ -143,13 +136,11 @@ class DCA(Allocator):
         m = self.m
         hi, c = self._hi.copy(), self._c.copy()
         hi[m] = norm
-        x, code, it = _simplex.lp_with_artificials(self._A, self._b, c, self._lo, hi, self.max_iter)
+        x, code, it = _simplex.lp_with_artificials(A, self._b, c, self._lo, hi, self.max_iter)
         if code == _simplex.INFEASIBLE:
             c[m] = 1.0
             hi[m] = self.a_max * norm
-            x, code, more = _simplex.lp_with_artificials(
-                self._A, self._b, c, self._lo, hi, self.max_iter
-            )
+            x, code, more = _simplex.lp_with_artificials(A, self._b, c, self._lo, hi, self.max_iter)
             it += more
         if code != _simplex.OPTIMAL:  # cannot happen for a > 1 attainable; stay safe
             return self._zero(), it

@@ -21,13 +21,21 @@ by the bounded simplex method of :mod:`allocenvs.allocation._simplex`
 
 from __future__ import annotations
 
-from typing import ClassVar
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from . import _simplex
-from ._base import OPTIMAL, Allocator, FloatArray, positive_int, preferred_control, weight_vector
+from ._base import (
+    NO_EXTRAS,
+    OPTIMAL,
+    Allocator,
+    FloatArray,
+    count_option,
+    preference_option,
+    weight_option,
+)
 from ._lp_common import column_scale, status_name
 from .simplex import Simplex
 
@@ -52,27 +60,12 @@ class LInf(Allocator):
     """
 
     name: ClassVar[str] = "linf"
+    Wv = weight_option("n", "Positive per-axis weights of the l1 error.", diagonal=True)
+    Wu = weight_option("m", "Positive per-actuator weights of the peak effort.", diagonal=True)
+    u_pref = preference_option("Preferred control the peak deviation is measured from.")
+    max_iter = count_option(1000, "Simplex iteration limit per stage.")
 
-    def __init__(
-        self,
-        B: ArrayLike,
-        u_min: ArrayLike,
-        u_max: ArrayLike,
-        *,
-        Wv: ArrayLike | None = None,
-        Wu: ArrayLike | None = None,
-        u_pref: ArrayLike | None = None,
-        max_iter: int = 1000,
-    ) -> None:
-        super().__init__(B, u_min, u_max)
-        self.Wv = weight_vector("Wv", Wv, self.n)
-        self.Wu = weight_vector("Wu", Wu, self.m)
-        self.u_pref = preferred_control(u_pref, self.m)
-        self.max_iter = positive_int("max_iter", max_iter)
-        self._options = {"Wv": Wv, "Wu": Wu, "u_pref": u_pref, "max_iter": max_iter}
-        self._prepare()
-
-    def _prepare(self) -> None:
+    def _setup(self) -> None:
         n, m = self.n, self.m
         self._stage1 = Simplex(self.B, self.u_min, self.u_max, Wv=self.Wv, max_iter=self.max_iter)
         s = column_scale(self.u_min, self.u_max)
@@ -88,7 +81,10 @@ class LInf(Allocator):
         A[:n, :m] = self.B * s / rho[:, None]
         A[:n, ie : ie + n] = np.eye(n)
         A[:n, ie + n : ie + 2 * n] = -np.eye(n)
+        # peak rows in units of the largest weighted span, so that t is O(1) too
         ws = self.Wu * s
+        self._tscale = float(np.max(ws))
+        ws = ws / self._tscale
         A[n : n + m, :m] = np.diag(ws)
         A[n : n + m, it] = -1.0
         A[n : n + m, isp : isp + m] = np.eye(m)
@@ -107,28 +103,29 @@ class LInf(Allocator):
         self._hi[:m] = self.u_max / s
         self._c = np.zeros(N)
         self._c[it] = 1.0
-        self._span = float(self.Wv @ (np.abs(self.B) @ (self.u_max - self.u_min))) + 1e-300
-        wup = self.Wu * self.u_pref
+        # the l1 budget's rounding slack: 1e-12 of the attainable range in the
+        # budget's own (row-scaled) units, sum_i Wv_i rho_i / wmax * (span of row i)
+        span_rows = np.abs(A[:n, :m]) @ (self._hi[:m] - self._lo[:m])
+        self._slack = 1e-12 * float((wr / self._wmax) @ span_rows) + 1e-300
+        wup = self.Wu * self.u_pref / self._tscale
         self._b = np.concatenate([np.zeros(n), wup, -wup, [0.0]])
 
-    def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
-        self._prepare()
-
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
-        first = self._stage1(nu_d)
-        if first.status != OPTIMAL:
-            return first.u, first.status, first.iterations
-        e_star = float(self.Wv @ np.abs(nu_d - first.nu))
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
+        first = self._stage1.solve(nu_d)
+        if first.status not in ("optimal", "saturated"):
+            return first.u, first.status, first.iterations, NO_EXTRAS
         b = self._b.copy()
         b[: self.n] = nu_d / self._rho
-        # slack for rounding only: relative to the attainable range, not to e_star
-        # (a far-out demand has a huge e_star, and a slack relative to it would let
-        # stage 2 trade away l1 optimality)
-        b[-1] = (e_star * (1.0 + 1e-14) + 1e-12 * self._span) / self._wmax
+        # stage 1's l1 error in the budget's units; slack for rounding only, relative
+        # to the attainable range, not to e_star (a far-out demand has a huge e_star,
+        # and a slack relative to it would let stage 2 trade away l1 optimality)
+        wr = self._A[-1, self.m : self.m + self.n]
+        e_star = float(wr @ np.abs(b[: self.n] - self._A[: self.n, : self.m] @ (first.u / self._s)))
+        b[-1] = e_star * (1.0 + 1e-14) + self._slack
         x, code, it = _simplex.lp_with_artificials(
             self._A, b, self._c, self._lo, self._hi, self.max_iter
         )
         if code != _simplex.OPTIMAL:
             # stage 1's answer is feasible and l1-optimal: a safe fallback
-            return first.u, status_name(code), first.iterations + it
-        return x[: self.m] * self._s, OPTIMAL, first.iterations + it
+            return first.u, status_name(code), first.iterations + it, NO_EXTRAS
+        return x[: self.m] * self._s, OPTIMAL, first.iterations + it, NO_EXTRAS

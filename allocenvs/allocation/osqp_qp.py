@@ -5,66 +5,156 @@ Solves the same problem as :mod:`~allocenvs.allocation.wls`,
     min_u ||Wu (u - u_pref)||^2 + gamma ||Wv (B u - nu_d)||^2
     s.t.  u_min <= u <= u_max
 
-in OSQP's form ``min 1/2 x^T P x + q^T x  s.t.  l <= A x <= u`` with the
+in OSQP's form ``min 1/2 x^T P x + q^T x  s.t.  l <= A x <= u``, with the
 actuators scaled by their range, ``u = S y`` (``S = diag(max(|u_min|, |u_max|))``
-at set-up), and the error lifted into its own variable, ``x = [y; e]``,
-``e = Wv (B u - nu_d)``:
+at set-up), ``M = Wv B S``, ``H = 2 S Wu^T Wu S`` and ``q_u = -2 S Wu^T Wu u_pref``,
+in one of two forms:
 
-    P = blkdiag(2 S Wu^T Wu S, 2 gamma I),   q = [-2 S Wu^T Wu u_pref; 0],
-    A = [[Wv B S, -I], [I, 0]],   l = [Wv nu_d; S^-1 u_min],   u = [Wv nu_d; S^-1 u_max].
+* **condensed** (``m`` variables): ``x = y``,
+  ``P = H + 2 gamma M^T M``, ``q = q_u - 2 gamma M^T Wv nu_d``, ``A = I``,
+  ``l = S^-1 u_min``, ``u = S^-1 u_max``; each call updates ``q``.
+* **lifted** (``m + n`` variables): the weighted error gets its own variable,
+  ``x = [y; e]``, ``e = (M y - Wv nu_d) / rho`` with ``rho = max |M_ij|``,
+  ``P = blkdiag(H, 2 gamma rho^2 I)``, ``q = [q_u; 0]``,
+  ``A = [[M / rho, -I], [I, 0]]``, ``l = [Wv nu_d / rho; S^-1 u_min]``,
+  ``u = [Wv nu_d / rho; S^-1 u_max]``; each call updates the equality rows.
 
-The scaling is a change of variables, not of the problem; it cuts the ADMM
-iterations on the quadrotor (``u = Omega^2`` up to 5e4, ``Wu = 1/u_max``) from
-about 4700 to about 180.
-Lifting keeps ``P`` block diagonal, so the stiffness that ``gamma`` brings
-(``gamma = 1e6`` against unit control weights) lands on a diagonal that
-OSQP's scaling equilibrates; the condensed form ``P = 2 (Wu^T Wu + gamma
-B^T Wv^T Wv B)`` stalled ADMM at its iteration limit on such problems in our
-tests.  The workspace is set up once; each call updates the equality bounds
-only and solves from the previous primal-dual pair (OSQP's warm start);
-``update(B=...)`` refreshes the values of ``A`` in place (its sparsity pattern
-holds the whole ``Wv B`` block, zeros included) and
-``update(u_min=..., u_max=...)`` the box.
+Both are divided by the largest diagonal entry of ``P``, so that OSQP sees
+O(1) data whatever the units (a positive factor on the cost and a scale of
+``e`` change no minimiser).  The scaling of ``u`` cuts the ADMM iterations on
+the quadrotor (``u = Omega^2`` up to 5e4, ``Wu = 1/u_max``) from about 4700
+to about 180.
+
+**Which form** (``form="auto"``, the default).  The condensed form is about
+1.5x cheaper per solve, but OSQP stops when its dual residual is below
+``eps_rel`` times the size of ``q``, which carries ``gamma``: the control
+term is then resolved only to about ``eps_rel * kappa`` of itself, with
+``kappa = lambda_max(P) / lambda_min(H)`` the stiffness ``gamma`` brings.  The
+predicted relative cost error of the condensed form is
+
+    err_c = eps^2 lambda_max(P)^2 / (lambda_min(P) lambda_min(H)),   eps = max(eps_abs, eps_rel),
+
+(measured: 1-35x above the error OSQP actually makes; tight when ``B`` has
+more columns than rows, so that the control term alone fixes the null-space
+part) and ``auto`` takes the condensed form when ``err_c <= 100 eps``
+(:data:`CONDENSED_ERROR_FACTOR`; the lifted form reaches about ``eps``), the
+lifted one otherwise; there the stiffness lands on a diagonal that OSQP's scaling
+equilibrates, and the condensed form stalled at its iteration limit or
+stopped with costs wrong by 1e-3..10 in our measurements (ROV with
+``gamma >= 1e2``, random 4 x 7 with ``gamma >= 1e4``).  ``update(B=...)``
+re-applies the rule and rebuilds the solver if the form changes.
+
+**Robustness.**  Every vector is checked (finite, below OSQP's infinity 1e30)
+before it reaches OSQP, and OSQP's return codes are checked, so a rejected
+update is a ``"failed"`` status with the safe command, never the previous
+call's answer, and OSQP never prints (its C code prints on rejected data;
+the demand policy of :class:`~allocenvs.allocation.Allocator` and the
+normalisation above keep the data in range, so it is not rejected).
+Solution polishing is off by default because OSQP 1.x prints a line to
+stdout on every polished solve with no active bound, whatever ``verbose``
+says (osqp/osqp issue #785); ``polish=True`` turns it on.
 
 OSQP is an ADMM method: its answer is accurate to ``eps_abs``/``eps_rel``
-(about 2e-8 relative in cost at the defaults, which are tighter than OSQP's
-own 1e-3 because allocations are compared with each other), not exact like
-:class:`~allocenvs.allocation.wls.WLS`, and in directions where the cost is
-nearly flat two answers of the same cost may differ.  Solution polishing,
-which would make it exact when the active set is identified, is off by
-default because OSQP 1.x prints a line to stdout on every polished solve with
-no active bound, whatever ``verbose`` says (osqp/osqp issue #785);
-``polish=True`` turns it on.  An iteration or time limit is reported as
-``"max_iter"`` (with the last iterate, clipped to the box); OSQP's
-infeasibility detection is set to 1e-12 because the problem is always
-feasible, and any other status gives the safe fallback with ``"failed"``.
+(defaults 1e-8, tighter than OSQP's own 1e-3 because allocations are compared
+with each other), not exact like :class:`~allocenvs.allocation.wls.WLS`, and in
+directions where the cost is nearly flat two answers of the same cost may
+differ.  An iteration or time limit is ``"max_iter"`` (with the last iterate,
+clipped to the box); OSQP's infeasibility detection is set to 1e-12 because
+the problem is always feasible, and any other OSQP status gives the safe
+command with ``"failed"``.  The solver talks to OSQP's compiled solver object
+(``OSQP()._solver``) for the per-call update and solve: the Python wrapper's
+``update``/``solve`` cost about 25 us more per call and drop update's return
+code.  A pickled or copied allocator rebuilds its OSQP solver and restores the
+warm start (primal-dual pair and ``rho``), so it answers as the original does.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
-from numpy.typing import ArrayLike
 
+from ..core.jit import njit_cached
 from ._base import (
+    FAILED,
     MAX_ITER,
+    NO_EXTRAS,
     OPTIMAL,
     Allocator,
     FloatArray,
-    positive_int,
-    positive_scalar,
-    preferred_control,
-    weight_matrix,
+    Option,
+    count_option,
+    flag_option,
+    positive_option,
+    preference_option,
+    weight_option,
 )
+from ._qp_common import qp_attain_rtol
 
-__all__ = ["OSQPAllocator"]
+__all__ = ["CONDENSED_ERROR_FACTOR", "OSQPAllocator", "condensed_error"]
 
-_SOLVED = ("solved", "solved inaccurate")
-#: statuses whose x is still an ADMM iterate (usable, clipped to the box)
-_ITERATE = ("maximum iterations reached", "run time limit reached")
+#: ``auto`` takes the condensed form when its predicted relative cost error is at
+#: most this many times ``eps = max(eps_abs, eps_rel)`` (the lifted form's accuracy).
+CONDENSED_ERROR_FACTOR = 100.0
+_INFTY = 1e30  # OSQP_INFTY: OSQP treats larger bounds as infinite (and rejects l > u)
+_LIMIT = 1e28  # largest |value| handed to OSQP as data
+_SOLVED = (1, 2)  # OSQP_SOLVED, OSQP_SOLVED_INACCURATE
+_ITERATE = (7, 8)  # max iterations, time limit: x is still a usable ADMM iterate
+_FORMS = ("auto", "condensed", "lifted")
+
+
+@njit_cached
+def _demand_rows(G: np.ndarray, nu_d: np.ndarray, base: np.ndarray, out: np.ndarray) -> float:
+    """``out[:k] = base[:k] + G nu_d`` (``k`` rows of ``G``) in place; returns its ``max |.|``.
+
+    ``inf`` if an entry is not finite.  One compiled call instead of three numpy
+    operations and a check (the condensed form's ``q``, the lifted form's rows).
+    """
+    k, n = G.shape
+    top = 0.0
+    for i in range(k):
+        v = base[i]
+        for j in range(n):
+            v += G[i, j] * nu_d[j]
+        out[i] = v
+        a = abs(v)
+        if not a <= top:  # also catches NaN
+            top = a if a == a else np.inf
+    return top
+
+
+def condensed_error(P_condensed: FloatArray, H: FloatArray, eps: float) -> float:
+    """Predicted relative cost error of the condensed form (see the module docstring)."""
+    ev = np.linalg.eigvalsh(0.5 * (P_condensed + P_condensed.T))
+    hv = np.linalg.eigvalsh(0.5 * (H + H.T))
+    lo, top, hmin = float(ev[0]), float(ev[-1]), float(hv[0])
+    if not (lo > 0.0 and hmin > 0.0):
+        return np.inf
+    return eps * eps * top * top / (lo * hmin)
+
+
+def _check_settings(_alloc: Any, _name: str, value: Any) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise TypeError(f"settings must be a dict of OSQP settings, got {type(value).__name__}")
+    valid = [a for a in dir(osqp.OSQP().ext.OSQPSettings()) if not a.startswith("_")]
+    unknown = sorted(k for k in value if k not in valid)
+    if unknown:
+        raise TypeError(
+            f"settings has unknown OSQP setting(s) {', '.join(map(repr, unknown))}; "
+            f"OSQP takes: {', '.join(valid)}"
+        )
+    return dict(value)
+
+
+def _check_form(_alloc: Any, _name: str, value: Any) -> str:
+    if value not in _FORMS:
+        raise ValueError(f"form must be one of {list(_FORMS)}, got {value!r}")
+    return str(value)
 
 
 class OSQPAllocator(Allocator):
@@ -85,41 +175,41 @@ class OSQPAllocator(Allocator):
         default; see the module docstring).
     warm_start : bool
         Warm-start each solve from the previous primal-dual pair.
+    form : {"auto", "condensed", "lifted"}
+        The QP's form; ``"auto"`` chooses by the rule of the module docstring.
     settings : dict, optional
         Further OSQP settings, passed through (see OSQP's documentation).
+
+    Attributes
+    ----------
+    qp_form : str
+        The form in use, ``"condensed"`` or ``"lifted"``.
     """
 
     name: ClassVar[str] = "osqp"
+    gamma = positive_option(1e6, "Weight of the virtual-control error.")
+    Wv = weight_option("n", "Virtual-control weight, (n,) diagonal or (n, n).")
+    Wu = weight_option("m", "Actuator weight, (m,) diagonal or nonsingular (m, m).")
+    u_pref = preference_option()
+    eps_abs = positive_option(1e-8, "OSQP's absolute tolerance.")
+    eps_rel = positive_option(1e-8, "OSQP's relative tolerance.")
+    max_iter = count_option(20000, "OSQP's ADMM iteration limit.")
+    polish = flag_option(False, "Polish the ADMM answer (OSQP prints when it does).")
+    warm_start = flag_option(True, "Warm-start from the previous primal-dual pair.")
+    form = Option("auto", _check_form, "QP form: 'auto', 'condensed' or 'lifted'.", "str")
+    settings = Option(None, _check_settings, "Further OSQP settings.", "dict | None")
     requires_finite_bounds: ClassVar[bool] = False
+    attain_rtol: ClassVar[float] = 1e-6  # ADMM accuracy at eps 1e-8
 
-    def __init__(
-        self,
-        B: ArrayLike,
-        u_min: ArrayLike,
-        u_max: ArrayLike,
-        *,
-        gamma: float = 1e6,
-        Wv: ArrayLike | None = None,
-        Wu: ArrayLike | None = None,
-        u_pref: ArrayLike | None = None,
-        eps_abs: float = 1e-8,
-        eps_rel: float = 1e-8,
-        max_iter: int = 20000,
-        polish: bool = False,
-        warm_start: bool = True,
-        settings: dict[str, Any] | None = None,
-    ) -> None:
-        super().__init__(B, u_min, u_max)
-        self.gamma = positive_scalar("gamma", gamma)
-        self.Wv = weight_matrix("Wv", Wv, self.n)
-        self.Wu = weight_matrix("Wu", Wu, self.m)
-        self.u_pref = preferred_control(u_pref, self.m)
-        self.warm_start = bool(warm_start)
+    # ------------------------------------------------------------------ data
+    def _setup(self) -> None:
+        s = np.maximum(np.abs(self.u_min), np.abs(self.u_max))
+        self._s = np.where(np.isfinite(s) & (s > 0), s, 1.0)
         self._settings: dict[str, Any] = {
-            "eps_abs": positive_scalar("eps_abs", eps_abs),
-            "eps_rel": positive_scalar("eps_rel", eps_rel),
-            "max_iter": positive_int("max_iter", max_iter),
-            "polishing": bool(polish),
+            "eps_abs": self.eps_abs,
+            "eps_rel": self.eps_rel,
+            "max_iter": self.max_iter,
+            "polishing": self.polish,
             "warm_starting": self.warm_start,
             "verbose": False,
             # The QP is always feasible and strictly convex, so any infeasibility
@@ -127,88 +217,174 @@ class OSQPAllocator(Allocator):
             # scaled problems (B times the span ~1e4) and its x was garbage.
             "eps_prim_inf": 1e-12,
             "eps_dual_inf": 1e-12,
+            **self.settings,
         }
-        if settings:
-            self._settings.update(settings)
-        self._options = {
-            "gamma": gamma, "Wv": Wv, "Wu": Wu, "u_pref": u_pref, "eps_abs": eps_abs,
-            "eps_rel": eps_rel, "max_iter": max_iter, "polish": polish,
-            "warm_start": warm_start, "settings": settings,
-        }  # fmt: skip
-        self._setup()
+        self._data()
 
-    def _a_values(self) -> np.ndarray:
-        return np.ascontiguousarray((self.Wv @ self.B * self._s)[self._a_rows, self._a_cols])
-
-    def _setup(self) -> None:
+    def _data(self) -> None:
+        """The QP's matrices for the current B, in the form the rule picks."""
         n, m = self.n, self.m
-        # actuators scaled by their range at set-up, u = s x (see the module docstring)
-        s = np.maximum(np.abs(self.u_min), np.abs(self.u_max))
-        self._s = np.where(np.isfinite(s) & (s > 0), s, 1.0)
-        WuS = self.Wu * self._s
+        S = self._s
         with np.errstate(over="ignore", invalid="ignore"):  # checked just below
+            WuS = self.Wu * S
             H = 2.0 * WuS.T @ WuS
-            q = -2.0 * WuS.T @ self.Wu @ self.u_pref
-        if not (np.isfinite(H).all() and np.isfinite(q).all()):
+            q_u = -2.0 * WuS.T @ (self.Wu @ self.u_pref)
+            M = self.Wv @ self.B * S
+            Pc = H + 2.0 * self.gamma * M.T @ M
+        if not (np.isfinite(H).all() and np.isfinite(q_u).all() and np.isfinite(Pc).all()):
             raise ValueError(
-                "OSQP could not set up the problem: Wu scaled by the actuator range "
-                f"(max |u_min|, |u_max| = {float(np.max(s)):.3g}) overflows; "
-                "check that the magnitudes of u_min, u_max and Wu are within floating-point reason"
+                "OSQP could not set up the problem: the QP's data overflow (max |u_min|, "
+                f"|u_max| = {float(np.max(S)):.3g}, gamma = {self.gamma:g}); check that the "
+                "magnitudes of B, u_min, u_max, Wu and gamma are within floating-point reason"
             )
-        P = sp.triu(sp.block_diag([H, 2.0 * self.gamma * sp.identity(n)]), format="csc")
-        self._q = np.concatenate([q, np.zeros(n)])
-        # pattern of A: the whole Wv B block (zeros included, so update(B=...) can fill
-        # any entry), then -I for e and I for the box rows
-        rows = [np.repeat(np.arange(n), m), np.arange(n), n + np.arange(m)]
-        cols = [np.tile(np.arange(m), n), m + np.arange(n), np.arange(m)]
-        self._a_rows, self._a_cols = rows[0], cols[0]
-        data = np.concatenate([self._a_values(), -np.ones(n), np.ones(m)])
-        A = sp.coo_matrix(
-            (data, (np.concatenate(rows), np.concatenate(cols))), shape=(n + m, m + n)
-        ).tocsc()
-        # CSC order of the Wv B entries inside A.data, for in-place value updates
-        order = sp.coo_matrix(
-            (np.arange(1, data.size + 1, dtype=float),
-             (np.concatenate(rows), np.concatenate(cols))), shape=(n + m, m + n),
-        ).tocsc()  # fmt: skip
-        self._a_perm = np.argsort(order.data.astype(np.int64) - 1)
-        self._a_data = A.data.copy()
-        self._l = np.concatenate([np.zeros(n), self.u_min / self._s])
-        self._u = np.concatenate([np.zeros(n), self.u_max / self._s])
-        self._solver = osqp.OSQP()
+        eps = max(self.eps_abs, self.eps_rel)
+        form = self.form
+        if form == "auto":
+            err = condensed_error(Pc, H, eps)
+            form = "condensed" if err <= CONDENSED_ERROR_FACTOR * eps else "lifted"
+        rho = float(np.max(np.abs(M)))
+        rho = rho if rho > 0.0 else 1.0
+        if form == "condensed":
+            c = float(np.max(np.diag(Pc)))
+            self._P = self._upper(Pc / c, 0)
+            self._q0 = q_u / c
+            self._G = np.ascontiguousarray(-2.0 * self.gamma * (M.T @ self.Wv) / c)
+            self._A = sp.identity(m, format="csc")
+            self._rows = 0
+        else:
+            ge = 2.0 * self.gamma * rho * rho
+            c = float(np.max(np.diag(H)))  # the control term O(1), as for unit weights
+            self._P = self._upper(H / c, n, ge / c)
+            self._q0 = np.concatenate([q_u, np.zeros(n)]) / c
+            self._G = np.ascontiguousarray(self.Wv / rho)
+            self._A = self._lifted_A(M / rho)
+            self._rows = n
+        self.qp_form = form
+        self._rho, self._c = rho, c
+        self._qbuf = self._q0.copy()  # the condensed form's q, refilled by every call
+        self._zero = np.zeros(self._rows)
+        if not (np.isfinite(self._P.data).all() and np.isfinite(self._A.data).all()):
+            raise ValueError("OSQP could not set up the problem: its scaled data are not finite")
+
+    @staticmethod
+    def _upper(H: FloatArray, extra: int, diag: float = 0.0) -> sp.csc_matrix:
+        """``triu(blkdiag(H, diag I_extra))`` with H's whole upper triangle as its pattern.
+
+        Zeros are kept as entries, so that ``update(B=...)`` can refill the values
+        in the same order whatever becomes nonzero.
+        """
+        m = H.shape[0]
+        rows, cols = np.triu_indices(m)
+        r = np.concatenate([rows, m + np.arange(extra)])
+        k = np.concatenate([cols, m + np.arange(extra)])
+        v = np.concatenate([H[rows, cols], np.full(extra, diag)])
+        P = sp.csc_matrix((v, (r, k)), shape=(m + extra, m + extra))
+        P.sort_indices()
+        return P
+
+    def _lifted_A(self, Ms: FloatArray) -> sp.csc_matrix:
+        # the whole M block's pattern, zeros included, so that update(B=...) can fill any entry
+        n, m = self.n, self.m
+        rows = np.concatenate([np.repeat(np.arange(n), m), np.arange(n), n + np.arange(m)])
+        cols = np.concatenate([np.tile(np.arange(m), n), m + np.arange(n), np.arange(m)])
+        vals = np.concatenate([Ms.ravel(), -np.ones(n), np.ones(m)])
+        A = sp.csc_matrix((vals, (rows, cols)), shape=(n + m, m + n))
+        A.sort_indices()
+        return A
+
+    def _bounds_vectors(self) -> None:
+        k = self._rows
+        lo = np.maximum(self.u_min / self._s, -_INFTY)
+        hi = np.minimum(self.u_max / self._s, _INFTY)
+        self._l = np.concatenate([np.zeros(k), lo])
+        self._u = np.concatenate([np.zeros(k), hi])
+
+    def _attain_rtol(self) -> float:
+        rtol = max(self.attain_rtol, 100.0 * max(self.eps_abs, self.eps_rel))
+        return qp_attain_rtol(self.B, self.Wv, self.Wu, self.gamma, rtol)
+
+    # ---------------------------------------------------------------- solver
+    def _build(self, warm: tuple[FloatArray, FloatArray, float] | None = None) -> None:
+        self._bounds_vectors()
+        solver = osqp.OSQP()
         try:
-            self._solver.setup(P, self._q, A, self._l, self._u, **self._settings)
+            solver.setup(self._P, self._q0.copy(), self._A, self._l, self._u, **self._settings)
         except Exception as exc:  # OSQP raises its own exception types for bad data
             raise ValueError(
                 f"OSQP could not set up the problem from B, u_min and u_max ({exc}); "
                 "check that their magnitudes are within floating-point reason"
             ) from exc
+        self._osqp = solver
+        self._ext = solver._solver  # the compiled solver (see the module docstring)
+        if warm is not None:
+            x, y, rho = warm
+            self._ext.update_rho(rho)
+            self._ext.warm_start(x, y)
 
     def reset(self) -> None:
-        self._setup()
+        self._build()
 
     def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
         if B_changed:
-            # positions (in CSC data order) of the first n*m triplets, the Wv B block
-            self._a_data[self._a_perm[: self.n * self.m]] = self._a_values()
-            self._solver.update(Ax=self._a_data)
+            form, n = self.qp_form, self._rows
+            self._data()
+            if self.qp_form != form or self._rows != n:
+                self._build()
+                return
+            code = self._ext.update_data_mat(P_x=self._P.data, P_i=None, A_x=self._A.data, A_i=None)
+            if self._rows and code == 0:  # lifted: q is constant but for the normalisation
+                code = self._ext.update_data_vec(q=self._q0, l=None, u=None)
+            if code != 0:
+                self._build()
+                return
         if bounds_changed:
-            self._l[self.n :] = self.u_min / self._s
-            self._u[self.n :] = self.u_max / self._s
-            self._solver.update(l=self._l, u=self._u)
+            self._bounds_vectors()
+            code = self._ext.update_data_vec(q=None, l=self._l, u=self._u)
+            if code != 0:
+                self._build()
 
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
-        r = self.Wv @ nu_d
-        self._l[: self.n] = r
-        self._u[: self.n] = r
-        self._solver.update(l=self._l, u=self._u)
-        res = self._solver.solve(raise_error=False)
-        info = res.info
-        status = OPTIMAL if info.status in _SOLVED else MAX_ITER
-        x = res.x
-        if x is None or not (status == OPTIMAL or info.status in _ITERATE):
-            # no iterate, or a certificate instead of one: the base class falls back
-            # safely (status "failed") and resets the warm start
-            return np.full(self.m, np.nan), status, int(info.iter)
+    # ------------------------------------------------------------------ solve
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
+        ext = self._ext
+        if self._rows:  # lifted: the equality rows carry the demand, l = u there
+            top = _demand_rows(self._G, nu_d, self._zero, self._l)
+            if not top < _LIMIT:
+                return self._fallback(), FAILED, 0, NO_EXTRAS
+            self._u[: self._rows] = self._l[: self._rows]
+            code = ext.update_data_vec(q=None, l=self._l, u=self._u)
+        else:  # condensed: the linear term carries the demand
+            top = _demand_rows(self._G, nu_d, self._q0, self._qbuf)
+            if not top < _LIMIT:
+                return self._fallback(), FAILED, 0, NO_EXTRAS
+            code = ext.update_data_vec(q=self._qbuf, l=None, u=None)
+        if code != 0:  # rejected: never return the previous demand's answer
+            return self._fallback(), FAILED, 0, NO_EXTRAS
+        ext.solve()
+        info = ext.info
+        val = info.status_val
+        it = int(info.iter)
+        if val in _SOLVED:
+            status = OPTIMAL
+        elif val in _ITERATE:
+            status = MAX_ITER
+        else:  # a certificate or an error instead of an iterate: the safe command
+            return self._fallback(), FAILED, it, NO_EXTRAS
         # non-finite entries are caught by the base class, which falls back safely
-        return x[: self.m] * self._s, status, int(info.iter)
+        return ext.solution.x[: self.m] * self._s, status, it, NO_EXTRAS
+
+    # ------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        ext = state.pop("_ext")
+        state.pop("_osqp")
+        sol = ext.solution
+        state["_warm"] = (
+            np.array(sol.x, dtype=np.float64), np.array(sol.y, dtype=np.float64),
+            float(ext.get_settings().rho),
+        )  # fmt: skip
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        warm = state.pop("_warm")
+        self.__dict__.update(state)
+        self._build(warm)

@@ -44,24 +44,25 @@ from the problem and held at their bound.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from ..core.jit import njit_cached
 from ..core.linalg import cholesky_solve
 from ._base import (
     MAX_ITER,
+    NO_EXTRAS,
     OPTIMAL,
     Allocator,
     FloatArray,
-    positive_int,
-    positive_scalar,
-    preferred_control,
-    weight_matrix,
-    weight_vector,
+    count_option,
+    positive_option,
+    preference_option,
+    weight_option,
 )
+from ._qp_common import qp_attain_rtol
 
 __all__ = ["PDIP", "pdip_box_qp"]
 
@@ -207,33 +208,16 @@ class PDIP(Allocator):
     """
 
     name: ClassVar[str] = "pdip"
+    gamma = positive_option(1e4, "Weight of the virtual-control error (QCAT: 1e4).")
+    Wv = weight_option("n", "Virtual-control weight, (n,) or (n, n).")
+    Wu = weight_option("m", "Diagonal actuator weight, (m,).", diagonal=True)
+    u_pref = preference_option()
+    tol = positive_option(1e-9, "Relative duality-gap tolerance.")
+    max_iter = count_option(100, "Iteration limit (QCAT imax = 100).")
+    # the stopping rule bounds the error in the box-normalised u by about sqrt(tol)
+    attain_rtol: ClassVar[float] = 1e-7
 
-    def __init__(
-        self,
-        B: ArrayLike,
-        u_min: ArrayLike,
-        u_max: ArrayLike,
-        *,
-        gamma: float = 1e4,
-        Wv: ArrayLike | None = None,
-        Wu: ArrayLike | None = None,
-        u_pref: ArrayLike | None = None,
-        tol: float = 1e-9,
-        max_iter: int = 100,
-    ) -> None:
-        super().__init__(B, u_min, u_max)
-        self.gamma = positive_scalar("gamma", gamma)
-        self.Wv = weight_matrix("Wv", Wv, self.n)
-        self.Wu = weight_vector("Wu", Wu, self.m)
-        self.u_pref = preferred_control(u_pref, self.m)
-        self.tol = positive_scalar("tol", tol)
-        self.max_iter = positive_int("max_iter", max_iter)
-        self._options = {
-            "gamma": gamma, "Wv": Wv, "Wu": Wu, "u_pref": u_pref, "tol": tol, "max_iter": max_iter,
-        }  # fmt: skip
-        self._prepare()
-
-    def _prepare(self) -> None:
+    def _setup(self) -> None:
         free = self.u_max > self.u_min
         self._free = np.flatnonzero(free)
         self._fixed = np.flatnonzero(~free)
@@ -245,14 +229,14 @@ class PDIP(Allocator):
         self._y0 = (self.u_pref - self.u_min)[self._free] / span
         self._nu_fixed = self.B @ self.u_min  # contribution of every actuator at u_min
 
-    def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
-        self._prepare()
+    def _attain_rtol(self) -> float:
+        return qp_attain_rtol(self.B, self.Wv, np.diag(self.Wu), self.gamma, self.attain_rtol)
 
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
         u = self.u_min.copy()
         if self._free.size == 0:
-            return u, OPTIMAL, 0
+            return u, OPTIMAL, 0, NO_EXTRAS
         nu0 = self.Wv @ (nu_d - self._nu_fixed)
         y, it, ok = pdip_box_qp(self._Bs, nu0, self._hd2, self._y0, self.tol, self.max_iter)
         u[self._free] += self._span * y
-        return u, (OPTIMAL if ok else MAX_ITER), it
+        return u, (OPTIMAL if ok else MAX_ITER), it, NO_EXTRAS

@@ -17,17 +17,30 @@ A rank-deficient ``B`` gets the least-squares solution of smallest weighted norm
 
 Nothing manages the saturation: when the answer leaves the box the clipped
 command changes both the magnitude and the direction of ``B u``, and the status
-is ``"saturated"``.  This is the dissertation's baseline ``none``.
+is ``"saturated"`` whenever the clipped command misses the demand.  This is
+the dissertation's baseline ``none``; it is registered as ``pinv`` (so that it
+cannot be mistaken for an env's ``allocator=None``, the raw plant), with
+``none`` kept as an alias.
 """
 
 from __future__ import annotations
 
-from typing import ClassVar
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._base import OPTIMAL, Allocator, FloatArray, positive_scalar, preferred_control, weight_matrix
+from ._base import (
+    NO_EXTRAS,
+    OPTIMAL,
+    Allocator,
+    FloatArray,
+    positive_option,
+    preference_option,
+    weight_matrix,
+    weight_option,
+)
 
 __all__ = ["PseudoInverse", "weighted_pseudo_inverse"]
 
@@ -47,6 +60,9 @@ def _pinv_weighted(B: FloatArray, Wu_inv: np.ndarray, rcond: float) -> FloatArra
 class PseudoInverse(Allocator):
     """``u = sat(u_pref + B_W^+ (nu_d - B u_pref))``; see the module docstring.
 
+    Registered as ``"pinv"``; ``"none"`` (the dissertation's name for
+    unmanaged saturation) is an alias of it.
+
     Parameters
     ----------
     B, u_min, u_max
@@ -59,26 +75,14 @@ class PseudoInverse(Allocator):
         Relative cut-off for small singular values of ``B Wu^-1``.
     """
 
-    name: ClassVar[str] = "none"
+    name: ClassVar[str] = "pinv"
+    Wu = weight_option("m", "Actuator weight (vector = diagonal, or nonsingular matrix).")
+    u_pref = preference_option()
+    rcond = positive_option(1e-10, "Relative cut-off for small singular values.")
     requires_finite_bounds: ClassVar[bool] = False
-    clips: ClassVar[bool] = True
 
-    def __init__(
-        self,
-        B: ArrayLike,
-        u_min: ArrayLike,
-        u_max: ArrayLike,
-        *,
-        Wu: ArrayLike | None = None,
-        u_pref: ArrayLike | None = None,
-        rcond: float = 1e-10,
-    ) -> None:
-        super().__init__(B, u_min, u_max)
-        self.Wu = weight_matrix("Wu", Wu, self.m)
-        self.u_pref = preferred_control(u_pref, self.m)
-        self.rcond = positive_scalar("rcond", rcond)
+    def _setup(self) -> None:
         self._Wu_inv = np.linalg.inv(self.Wu)  # Wu is checked once, not on every update(B=...)
-        self._options = {"Wu": Wu, "u_pref": u_pref, "rcond": rcond}
         self._factor()
 
     def _factor(self) -> None:
@@ -89,5 +93,5 @@ class PseudoInverse(Allocator):
         if B_changed:
             self._factor()
 
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
-        return self.P @ nu_d + self._offset, OPTIMAL, 0
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
+        return self.P @ nu_d + self._offset, OPTIMAL, 0, NO_EXTRAS

@@ -15,18 +15,19 @@ collapses onto the bound nearest the previous command.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core import checks
 from ._base import (
     AllocationResult,
     Allocator,
     FloatArray,
-    _as_vector,
-    check_bounds,
-    positive_scalar,
+    Option,
+    check_vector,
 )
 
 __all__ = ["RateLimited", "rate_window"]
@@ -54,6 +55,36 @@ def rate_window(
     return lo, hi
 
 
+def _rate(sign: float) -> Option[FloatArray]:
+    def check(alloc: Any, name: str, value: Any) -> FloatArray:
+        if value is None:
+            raise TypeError(f"rate limits need rate_min, rate_max and dt; missing {name}")
+        arr = check_vector(name, value, alloc.m, "(one per actuator)")
+        if np.any(sign * arr < 0):
+            raise ValueError(
+                f"rate limits must satisfy rate_min <= 0 <= rate_max, got {name} = {arr}"
+            )
+        return arr
+
+    return Option(None, check, f"Rate limit ({'upper' if sign > 0 else 'lower'}), u/s.",
+                  "ArrayLike")  # fmt: skip
+
+
+def _required(_a: Any, name: str, value: Any) -> float:
+    if value is None:
+        raise TypeError(f"rate limits need rate_min, rate_max and dt; missing {name}")
+    return checks.positive(name, value)
+
+
+def _u_init(alloc: Any, _name: str, value: Any) -> FloatArray | None:
+    if value is None:
+        return None
+    arr = check_vector("u_init", value, alloc.m, "(one per actuator)")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"u_init must be finite, got {arr}")
+    return arr
+
+
 class RateLimited(Allocator):
     """Any allocator with actuator rate limits; see the module docstring.
 
@@ -68,40 +99,35 @@ class RateLimited(Allocator):
     u_init : array_like, optional
         The command before the first call; default: the first call is limited
         by the position bounds only.
+
+    The demand policy, the tolerance of "met" and the statuses are the inner
+    allocator's, for the rate window of the call.
     """
 
     name: ClassVar[str] = "rate_limited"
+    rate_min = _rate(-1.0)
+    rate_max = _rate(1.0)
+    dt = Option(None, _required, "Control period in seconds.", "float")
+    u_init = Option(None, _u_init, "The command before the first call.", "ArrayLike | None")
     requires_finite_bounds: ClassVar[bool] = False
 
-    def __init__(
-        self,
-        inner: Allocator,
-        *,
-        rate_min: ArrayLike,
-        rate_max: ArrayLike,
-        dt: float,
-        u_init: ArrayLike | None = None,
-    ) -> None:
+    def __init__(self, inner: Allocator, **options: Any) -> None:
         if not isinstance(inner, Allocator):
             raise TypeError(f"inner must be an Allocator, got {type(inner).__name__}")
         self.inner = inner
-        super().__init__(inner.B, inner.u_min, inner.u_max)
-        m = self.m
-        self.rate_min = _as_vector("rate_min", rate_min, m, "(one per actuator)")
-        self.rate_max = _as_vector("rate_max", rate_max, m, "(one per actuator)")
-        if np.any(self.rate_min > 0) or np.any(self.rate_max < 0):
-            raise ValueError("rate limits must satisfy rate_min <= 0 <= rate_max")
-        self.dt = positive_scalar("dt", dt)
-        self._u_init = (
-            None if u_init is None else _as_vector("u_init", u_init, m, "(one per actuator)")
-        )
-        if self._u_init is not None and not np.all(np.isfinite(self._u_init)):
-            raise ValueError(f"u_init must be finite, got {self._u_init}")
-        self.reset()
+        super().__init__(inner.B, inner.u_min, inner.u_max, **options)
+
+    def _check_bounds(self, u_min: Any, u_max: Any) -> tuple[FloatArray, FloatArray]:
+        # the inner method's requirements (finite bounds for the LP and PDIP methods)
+        return self.inner._check_bounds(u_min, u_max)
 
     def reset(self) -> None:
-        self.u_prev: FloatArray | None = None if self._u_init is None else self._u_init.copy()
+        self.u_prev: FloatArray | None = None if self.u_init is None else self.u_init.copy()
         self.inner.reset()
+
+    @property
+    def attain_tolerance(self) -> tuple[float, float]:
+        return self.inner.attain_tolerance
 
     def solve(self, nu_d: FloatArray) -> AllocationResult:
         if self.u_prev is None:
@@ -121,14 +147,28 @@ class RateLimited(Allocator):
         u_min: ArrayLike | None = None,
         u_max: ArrayLike | None = None,
     ) -> None:
-        """Change ``B`` or the *position* bounds; the rate window follows."""
+        """Change ``B`` or the *position* bounds; the rate window follows.
+
+        Both are checked as the inner allocator checks them (a method that
+        needs finite bounds refuses infinite ones here, not at the next call),
+        and the inner allocator's demand limit and tolerance follow the new
+        ``B`` at once.
+        """
+        lo, hi = self.u_min, self.u_max
         if u_min is not None or u_max is not None:
-            lo = self.u_min if u_min is None else u_min
-            hi = self.u_max if u_max is None else u_max
-            self.u_min, self.u_max = check_bounds(lo, hi, self.m)
+            lo, hi = self._check_bounds(
+                self.u_min if u_min is None else u_min, self.u_max if u_max is None else u_max
+            )
         if B is not None:
             self.inner.update(B=B)
             self.B = self.inner.B
+        self.u_min, self.u_max = lo, hi
+        self._refresh_limits(B is not None)
 
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:  # pragma: no cover
+    def _refresh_limits(self, B_changed: bool) -> None:
+        self._demand_limit = self.inner.demand_limit
+        self._tol_abs, self._tol_rel = self.inner.attain_tolerance
+        self._rtol = 0.0
+
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
         raise NotImplementedError("RateLimited delegates every call to its inner allocator")

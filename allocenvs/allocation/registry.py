@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import difflib
-import inspect
 from typing import Any
 
 from numpy.typing import ArrayLike
 
-from ._base import Allocator
+from ._base import Allocator, check_option_names
 from .cgi import CGI
 from .dca import DCA
 from .linf import LInf
@@ -21,16 +20,22 @@ from .simplex import Simplex
 from .sla import SLA
 from .wls import WLS
 
-__all__ = ["ALLOCATORS", "make_allocator", "register_allocator"]
+__all__ = ["ALLOCATORS", "ALLOCATOR_ALIASES", "make_allocator", "register_allocator"]
 
-#: Registry name -> allocator class.
+#: Registry name -> allocator class (canonical names only).
 ALLOCATORS: dict[str, type[Allocator]] = {}
+#: Other names ``make_allocator`` accepts -> the canonical name.  ``none`` is the
+#: dissertation's name for unmanaged saturation (pseudo-inverse, then clip); it is
+#: registered as ``pinv`` so that it is not mistaken for an env's ``allocator=None``.
+ALLOCATOR_ALIASES: dict[str, str] = {"none": "pinv"}
 
 
 def register_allocator(cls: type[Allocator]) -> type[Allocator]:
     """Add an :class:`Allocator` subclass to :data:`ALLOCATORS` under ``cls.name``."""
     if not cls.name:
         raise ValueError(f"{cls.__name__} has no registry name")
+    if cls.name in ALLOCATOR_ALIASES:
+        raise ValueError(f"{cls.name!r} is an alias of {ALLOCATOR_ALIASES[cls.name]!r}")
     ALLOCATORS[cls.name] = cls
     return cls
 
@@ -40,12 +45,20 @@ for _cls in (PseudoInverse, DCA, Simplex, WLS, PDIP, OSQPAllocator, SLA, LInf, C
     register_allocator(_cls)
 
 
-def _options_of(cls: type[Allocator]) -> list[str]:
-    params = inspect.signature(cls.__init__).parameters.values()
-    return [p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY]
-
-
-_RATE_OPTIONS = ("rate_min", "rate_max", "dt", "u_init")
+def allocator_class(name: str) -> type[Allocator]:
+    """The class registered as ``name`` (or an alias of it); ValueError suggesting the nearest."""
+    key = ALLOCATOR_ALIASES.get(name, name) if isinstance(name, str) else name
+    try:
+        return ALLOCATORS[key]
+    except (KeyError, TypeError):
+        names = sorted([*ALLOCATORS, *ALLOCATOR_ALIASES])
+        close = difflib.get_close_matches(str(name), names, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        aliases = ", ".join(f"{a} = {c}" for a, c in ALLOCATOR_ALIASES.items())
+        raise ValueError(
+            f"unknown allocator {name!r}{hint} Known: {', '.join(sorted(ALLOCATORS))} "
+            f"(aliases: {aliases})"
+        ) from None
 
 
 def make_allocator(
@@ -61,27 +74,11 @@ def make_allocator(
     Raises ``ValueError`` for an unknown name (suggesting the nearest one) and
     ``TypeError`` for an option the method does not take (listing those it does).
     """
-    try:
-        cls = ALLOCATORS[name]
-    except (KeyError, TypeError):
-        names = sorted(ALLOCATORS)
-        close = difflib.get_close_matches(str(name), names, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ValueError(f"unknown allocator {name!r}{hint} Known: {', '.join(names)}") from None
-    valid = _options_of(cls)
-    unknown = sorted(set(options) - set(valid) - set(_RATE_OPTIONS))
-    if unknown:
-        raise TypeError(
-            f"allocator {name!r} got unknown option(s) {', '.join(unknown)}; "
-            f"it takes: {', '.join([*valid, *_RATE_OPTIONS])}"
-        )
-    rate = {k: options.pop(k) for k in _RATE_OPTIONS if k in options}
+    cls = allocator_class(name)
+    rate_names = RateLimited.option_names()
+    check_option_names(f"allocator {name!r}", options, cls.option_names(), rate_names)
+    rate = {k: options.pop(k) for k in rate_names if k in options}
     alloc = cls(B, u_min, u_max, **options)
     if rate:
-        missing = [k for k in ("rate_min", "rate_max", "dt") if k not in rate]
-        if missing:
-            raise TypeError(
-                f"rate limits need rate_min, rate_max and dt; missing {', '.join(missing)}"
-            )
         return RateLimited(alloc, **rate)
     return alloc

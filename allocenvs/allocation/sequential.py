@@ -30,13 +30,21 @@ up yaw first, as PX4 does, and ``shift_axes=[0]`` is airmode.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import ClassVar
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
 
-from ._base import OPTIMAL, Allocator, FloatArray, positive_scalar, preferred_control
+from ._base import (
+    NO_EXTRAS,
+    OPTIMAL,
+    Allocator,
+    FloatArray,
+    Option,
+    positive_option,
+    preference_option,
+    weight_option,
+)
 from .pseudo_inverse import weighted_pseudo_inverse
 
 __all__ = ["SequentialDesaturation", "desaturation_gain"]
@@ -67,6 +75,36 @@ def _desaturate(
     return u + c2 * d
 
 
+def _axes(name: str, axes: Any, n: int) -> list[int]:
+    if isinstance(axes, (str, bytes, Mapping)) or not isinstance(axes, (Sequence, np.ndarray)):
+        raise TypeError(f"{name} must be a sequence of axis indices, got {type(axes).__name__}")
+    out = []
+    for a in axes:
+        if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, np.integer)):
+            raise TypeError(f"{name} must hold integer axis indices, got {a!r}")
+        if not 0 <= int(a) < n:
+            raise ValueError(f"{name} contains axis {int(a)}, expected 0 <= axis < n = {n}")
+        out.append(int(a))
+    if len(set(out)) != len(out):
+        raise ValueError(f"{name} repeats an axis: {out}")
+    return out
+
+
+def _check_priorities(alloc: Any, _name: str, priorities: Any) -> list[list[int]]:
+    n = alloc.n
+    if priorities is None:
+        return [list(range(n))]
+    if isinstance(priorities, (str, bytes, Mapping)) or not isinstance(priorities, Sequence):
+        raise TypeError(
+            f"priorities must be a sequence of axis groups, got {type(priorities).__name__}"
+        )
+    groups = [_axes("priorities", g, n) for g in priorities]
+    flat = [a for g in groups for a in g]
+    _axes("priorities", flat, n)
+    rest = [a for a in range(n) if a not in flat]
+    return [g for g in groups if g] + ([rest] if rest else [])
+
+
 class SequentialDesaturation(Allocator):
     """Pseudo-inverse with sequential, prioritised desaturation; see the module docstring.
 
@@ -86,60 +124,25 @@ class SequentialDesaturation(Allocator):
     """
 
     name: ClassVar[str] = "sequential"
-    clips: ClassVar[bool] = True
+    priorities = Option(None, _check_priorities, "Axis groups, most important first.",
+                        "Sequence[Sequence[int]] | None")  # fmt: skip
+    shift_axes = Option(None, lambda a, name, v: _axes(name, [] if v is None else v, a.n),
+                        "Axes the command may be shifted along (airmode).",
+                        "Sequence[int] | None")  # fmt: skip
+    Wu = weight_option("m", "Actuator weight of the pseudo-inverse.")
+    u_pref = preference_option()
+    rcond = positive_option(1e-10, "Relative cut-off for small singular values.")
     requires_finite_bounds: ClassVar[bool] = False
 
-    def __init__(
-        self,
-        B: ArrayLike,
-        u_min: ArrayLike,
-        u_max: ArrayLike,
-        *,
-        priorities: Sequence[Sequence[int]] | None = None,
-        shift_axes: Sequence[int] | None = None,
-        Wu: ArrayLike | None = None,
-        u_pref: ArrayLike | None = None,
-        rcond: float = 1e-10,
-    ) -> None:
-        super().__init__(B, u_min, u_max)
-        self.priorities = self._check_groups(priorities)
-        self.shift_axes = self._check_axes("shift_axes", shift_axes or [])
-        self.u_pref = preferred_control(u_pref, self.m)
-        self.rcond = positive_scalar("rcond", rcond)
-        self.Wu = Wu
-        self._options = {
-            "priorities": priorities, "shift_axes": shift_axes, "Wu": Wu,
-            "u_pref": u_pref, "rcond": rcond,
-        }  # fmt: skip
-        self._factor()
-
-    def _check_axes(self, name: str, axes: Sequence[int]) -> list[int]:
-        out = [int(a) for a in axes]
-        for a in out:
-            if not 0 <= a < self.n:
-                raise ValueError(f"{name} contains axis {a}, expected 0 <= axis < n = {self.n}")
-        if len(set(out)) != len(out):
-            raise ValueError(f"{name} repeats an axis: {out}")
-        return out
-
-    def _check_groups(self, priorities: Sequence[Sequence[int]] | None) -> list[list[int]]:
-        if priorities is None:
-            return [list(range(self.n))]
-        groups = [self._check_axes("priorities", g) for g in priorities]
-        flat = [a for g in groups for a in g]
-        self._check_axes("priorities", flat)
-        rest = [a for a in range(self.n) if a not in flat]
-        return [g for g in groups if g] + ([rest] if rest else [])
-
-    def _factor(self) -> None:
+    def _setup(self) -> None:
         self.P = weighted_pseudo_inverse(self.B, self.Wu, self.rcond)
         self._offset = self.u_pref - self.P @ (self.B @ self.u_pref)
 
     def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
         if B_changed:
-            self._factor()
+            self._setup()
 
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
         lo, hi = self.u_min, self.u_max
         u = self.P @ nu_d + self._offset
         steps = 0
@@ -152,4 +155,4 @@ class SequentialDesaturation(Allocator):
             d = self.P[:, self.shift_axes].sum(axis=1)
             u = _desaturate(u, d, lo, hi, -np.inf, np.inf)
             steps += 1
-        return u, OPTIMAL, steps
+        return u, OPTIMAL, steps, NO_EXTRAS

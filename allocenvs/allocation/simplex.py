@@ -27,13 +27,13 @@ on the history.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from . import _simplex
-from ._base import Allocator, FloatArray, positive_int, weight_vector
+from ._base import NO_EXTRAS, Allocator, FloatArray, count_option, weight_option
 from ._lp_common import column_scale, row_scale, status_name
 
 __all__ = ["Simplex"]
@@ -53,23 +53,10 @@ class Simplex(Allocator):
     """
 
     name: ClassVar[str] = "simplex"
+    Wv = weight_option("n", "Positive per-axis weights of the l1 error.", diagonal=True)
+    max_iter = count_option(500, "Simplex iteration limit.")
 
-    def __init__(
-        self,
-        B: ArrayLike,
-        u_min: ArrayLike,
-        u_max: ArrayLike,
-        *,
-        Wv: ArrayLike | None = None,
-        max_iter: int = 500,
-    ) -> None:
-        super().__init__(B, u_min, u_max)
-        self.Wv = weight_vector("Wv", Wv, self.n)
-        self.max_iter = positive_int("max_iter", max_iter)
-        self._options = {"Wv": Wv, "max_iter": max_iter}
-        self._prepare()
-
-    def _prepare(self) -> None:
+    def _setup(self) -> None:
         n, m = self.n, self.m
         self._s = column_scale(self.u_min, self.u_max)
         BS = self.B * self._s
@@ -87,10 +74,7 @@ class Simplex(Allocator):
         self._x0, self._up0 = x0, up
         self._nu0 = self._A[:, :m] @ x0[:m]
 
-    def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
-        self._prepare()
-
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
         n, m = self.n, self.m
         b = nu_d / self._rho
         res = b - self._nu0
@@ -98,4 +82,4 @@ class Simplex(Allocator):
         x, code, it = _simplex.lp_from_basis(
             self._A, b, self._c, self._lo, self._hi, self._x0, basis, self._up0, self.max_iter
         )
-        return x[:m] * self._s, status_name(code), it
+        return x[:m] * self._s, status_name(code), it, NO_EXTRAS

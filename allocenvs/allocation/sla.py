@@ -33,15 +33,16 @@ with ``Wu`` built from the shares (see :func:`share_weights`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import ClassVar
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..core import checks
 from ..core.spatial import grasp_matrix, skew
-from ._base import FloatArray, positive_int
-from .pseudo_inverse import PseudoInverse
+from ._base import NO_EXTRAS, OPTIMAL, Allocator, FloatArray, Option
+from .pseudo_inverse import _pinv_weighted
 
 __all__ = [
     "SLA",
@@ -56,7 +57,7 @@ __all__ = [
 
 
 def _check_shares(shares: ArrayLike, count: int) -> FloatArray:
-    beta = np.asarray(shares, dtype=np.float64)
+    beta = checks.real_array("shares", shares)
     if beta.shape != (count,):
         raise ValueError(f"shares has shape {beta.shape}, expected ({count},), one per agent")
     if not np.all(np.isfinite(beta)) or np.any(beta <= 0):
@@ -114,7 +115,22 @@ def internal_moment(r: ArrayLike, shares: ArrayLike, f_d: ArrayLike) -> FloatArr
     return np.cross(virtual_centre_offset(r, shares), np.asarray(f_d, dtype=np.float64))
 
 
-class SLA(PseudoInverse):
+def _check_agent_dim(alloc: Any, name: str, value: Any) -> int:
+    k = alloc.n if value is None else checks.count(name, value)
+    if alloc.m % k:
+        raise ValueError(
+            f"B has {alloc.m} columns, not a multiple of agent_dim = {k} "
+            "(one block of columns per agent)"
+        )
+    return k
+
+
+def _check_share_option(alloc: Any, _name: str, value: Any) -> FloatArray:
+    count = alloc.m // alloc.agent_dim
+    return np.full(count, 1.0 / count) if value is None else _check_shares(value, count)
+
+
+class SLA(Allocator):
     """Static load allocation; see the module docstring.
 
     Parameters
@@ -130,31 +146,24 @@ class SLA(PseudoInverse):
     """
 
     name: ClassVar[str] = "sla"
+    requires_finite_bounds: ClassVar[bool] = False
+    # agent_dim first: the number of shares depends on it
+    agent_dim = Option(None, _check_agent_dim, "Size of one agent's wrench; default n.", "int")
+    shares = Option(
+        None, _check_share_option, "Shares beta_i, positive, summing to 1.", "ArrayLike"
+    )
 
-    def __init__(
-        self,
-        B: ArrayLike,
-        u_min: ArrayLike,
-        u_max: ArrayLike,
-        *,
-        shares: Sequence[float] | ArrayLike | None = None,
-        agent_dim: int | None = None,
-    ) -> None:
-        G = np.asarray(B, dtype=np.float64)
-        if G.ndim != 2:
-            raise ValueError(f"B must be a 2-D array (the grasp matrix), got shape {G.shape}")
-        k = G.shape[0] if agent_dim is None else positive_int("agent_dim", agent_dim)
-        if G.shape[1] % k:
-            raise ValueError(
-                f"B has {G.shape[1]} columns, not a multiple of agent_dim = {k} "
-                "(one block of columns per agent)"
-            )
-        count = G.shape[1] // k
-        beta = np.full(count, 1.0 / count) if shares is None else _check_shares(shares, count)
-        self.shares = beta
-        self.agent_dim = k
-        super().__init__(B, u_min, u_max, Wu=share_weights(beta, k))
-        self._options = {"shares": tuple(beta), "agent_dim": k}
+    def _setup(self) -> None:
+        # the weighted pseudo-inverse W^-1 G^T (G W^-1 G^T)^-1 with W^-1 = blkdiag(beta_i I)
+        self._Wu_inv = np.diag(1.0 / share_weights(self.shares, self.agent_dim))
+        self._on_update(True, False)
+
+    def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
+        if B_changed:
+            self.P = _pinv_weighted(self.B, self._Wu_inv, 1e-10)
+
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
+        return self.P @ nu_d, OPTIMAL, 0, NO_EXTRAS
 
     def internal_wrench(self, h: ArrayLike) -> FloatArray:
         """Internal part of the agents' wrenches ``h`` for the current ``B``."""

@@ -38,24 +38,26 @@ iterate (always feasible) is returned with status ``"max_iter"``.
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from ..core.jit import njit_cached
 from ..core.linalg import lstsq_columns
 from ._base import (
     MAX_ITER,
+    NO_EXTRAS,
     OPTIMAL,
     Allocator,
     FloatArray,
-    positive_int,
-    positive_scalar,
-    preferred_control,
-    weight_matrix,
+    count_option,
+    flag_option,
+    positive_option,
+    preference_option,
+    weight_option,
 )
-from ._finish import finish
+from ._qp_common import qp_attain_rtol
 
 __all__ = ["WLS", "wls_active_set"]
 
@@ -208,25 +210,6 @@ def wls_active_set(
     return u, W, max_iter, False
 
 
-@njit_cached
-def _wls_finished(
-    B: np.ndarray,
-    A: np.ndarray,
-    Wv_s: np.ndarray,
-    b_tail: np.ndarray,
-    nu_d: np.ndarray,
-    u_min: np.ndarray,
-    u_max: np.ndarray,
-    u0: np.ndarray,
-    W0: np.ndarray,
-    max_iter: int,
-) -> tuple[np.ndarray, np.ndarray, float, float, bool, bool, np.ndarray, int, bool]:
-    """:func:`wls_active_set` and :func:`finish` in one compiled call (one dispatch)."""
-    u, W, it, ok = wls_active_set(A, Wv_s, b_tail, nu_d, u_min, u_max, u0, W0, max_iter)
-    u, nu, vce, de, finite, clipped = finish(B, u, u_min, u_max, nu_d)
-    return u, nu, vce, de, finite, clipped, W, it, ok
-
-
 class WLS(Allocator):
     """Weighted least squares by the active-set method; see the module docstring.
 
@@ -250,36 +233,22 @@ class WLS(Allocator):
     """
 
     name: ClassVar[str] = "wls"
+    gamma = positive_option(1e6, "Weight of the virtual-control error (QCAT: 1e6).")
+    Wv = weight_option("n", "Virtual-control weight, (n,) diagonal or (n, n).")
+    Wu = weight_option("m", "Actuator weight, (m,) diagonal or nonsingular (m, m).")
+    u_pref = preference_option()
+    max_iter = count_option(100, "Iteration limit (QCAT imax = 100).")
+    warm_start = flag_option(True, "Start from the previous solution and working set.")
     requires_finite_bounds: ClassVar[bool] = False
+    attain_rtol: ClassVar[float] = 1e-9
 
-    def __init__(
-        self,
-        B: ArrayLike,
-        u_min: ArrayLike,
-        u_max: ArrayLike,
-        *,
-        gamma: float = 1e6,
-        Wv: ArrayLike | None = None,
-        Wu: ArrayLike | None = None,
-        u_pref: ArrayLike | None = None,
-        max_iter: int = 100,
-        warm_start: bool = True,
-    ) -> None:
-        super().__init__(B, u_min, u_max)
-        self.gamma = positive_scalar("gamma", gamma)
-        self.Wv = weight_matrix("Wv", Wv, self.n)
-        self.Wu = weight_matrix("Wu", Wu, self.m)
-        self.u_pref = preferred_control(u_pref, self.m)
-        self.max_iter = positive_int("max_iter", max_iter)
-        self.warm_start = bool(warm_start)
-        self._options = {
-            "gamma": gamma, "Wv": Wv, "Wu": Wu, "u_pref": u_pref,
-            "max_iter": max_iter, "warm_start": warm_start,
-        }  # fmt: skip
-        self._Wv_s = math.sqrt(self.gamma) * self.Wv
+    def _setup(self) -> None:
+        self._Wv_s = np.ascontiguousarray(np.sqrt(self.gamma) * self.Wv)
         self._b_tail = self.Wu @ self.u_pref
         self._stack()
-        self.reset()
+
+    def _attain_rtol(self) -> float:
+        return qp_attain_rtol(self.B, self.Wv, self.Wu, self.gamma, self.attain_rtol)
 
     def _stack(self) -> None:
         self._A = np.ascontiguousarray(np.vstack([self._Wv_s @ self.B, self.Wu]))
@@ -310,17 +279,11 @@ class WLS(Allocator):
         """The working set of the last solution: -1 at ``u_min``, 0 free, +1 at ``u_max``."""
         return self._W.copy()
 
-    def _solve_and_finish(
-        self, nu_d: FloatArray
-    ) -> tuple[FloatArray, FloatArray, float, float, bool, bool, str, int]:
+    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
         u0, W0 = (self._u, self._W) if self.warm_start else self._cold_start()
-        u, nu, vce, de, finite, clipped, W, it, ok = _wls_finished(
-            self.B, self._A, self._Wv_s, self._b_tail, nu_d, self.u_min, self.u_max, u0, W0,
+        u, W, it, ok = wls_active_set(
+            self._A, self._Wv_s, self._b_tail, nu_d, self.u_min, self.u_max, u0, W0,
             self.max_iter,
         )  # fmt: skip
-        self._u, self._W = u.copy(), W  # u is also the result's: keep our own copy
-        return u, nu, vce, de, finite, clipped, (OPTIMAL if ok else MAX_ITER), it
-
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
-        u, *_, status, it = self._solve_and_finish(nu_d)
-        return u, status, it
+        self._u, self._W = u.copy(), W  # u goes on the result too: keep our own copy
+        return u, (OPTIMAL if ok else MAX_ITER), it, NO_EXTRAS
