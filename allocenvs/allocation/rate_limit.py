@@ -122,7 +122,15 @@ class RateLimited(Allocator):
         return self.inner._check_bounds(u_min, u_max)
 
     def reset(self) -> None:
+        """Forget the previous command (back to ``u_init``) and the inner warm start.
+
+        The inner allocator gets the position bounds back before its reset, so
+        that its cold start is the one of a new allocator, not one computed from
+        the last rate window.
+        """
         self.u_prev: FloatArray | None = None if self.u_init is None else self.u_init.copy()
+        if self.inner.u_min is not self.u_min or self.inner.u_max is not self.u_max:
+            self.inner.update(u_min=self.u_min, u_max=self.u_max)
         self.inner.reset()
 
     @property
