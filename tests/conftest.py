@@ -1,5 +1,31 @@
+import os
 import sys
 from pathlib import Path
 
+import pytest
+from hypothesis import HealthCheck, settings
+
 # the shared problem set (tests/problems.py) is imported by several test files
 sys.path.insert(0, str(Path(__file__).parent))
+
+# Hypothesis budgets: "ci" (the default) keeps the suite fast; HYPOTHESIS_PROFILE=dev
+# or =long runs the same properties on more examples.  The slow-marked long
+# versions set their own budget and run with --runslow.
+_common = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow]}
+settings.register_profile("ci", max_examples=20, **_common)
+settings.register_profile("dev", max_examples=100, **_common)
+settings.register_profile("long", max_examples=1000, **_common)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--runslow", action="store_true", help="run the slow-marked long tests")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if config.getoption("--runslow"):
+        return
+    skip = pytest.mark.skip(reason="slow: run with --runslow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)

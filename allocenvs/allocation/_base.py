@@ -378,6 +378,7 @@ class Allocator(abc.ABC):
 
     _option_names: ClassVar[tuple[str, ...]] = ()
     _rtol: float = -1.0  # the relative tolerance of "met", computed when B changes
+    _free_mask: NDArray[np.bool_] = np.zeros(0, dtype=bool)
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -524,8 +525,13 @@ class Allocator(abc.ABC):
         unbounded = bool(np.any(absB[:, ~bounded] > 0.0))
         peak = float(reach.max())
         self._demand_limit = DEMAND_ABS_LIMIT if unbounded else DEMAND_RANGE_LIMIT * peak
-        rtol: float = self._attain_rtol() if B_changed or self._rtol < 0.0 else self._rtol
-        self._rtol = rtol
+        free = self.u_max > self.u_min
+        if B_changed or self._rtol < 0.0 or not np.array_equal(free, self._free_mask):
+            # (recomputed only when B or the set of movable actuators changes: a rate
+            # window that moves every step costs no SVD)
+            self._rtol = self._attain_rtol()
+            self._free_mask = free
+        rtol = self._rtol
         self._tol_abs = rtol * float(np.linalg.norm(reach))
         self._tol_rel = rtol if unbounded else 0.0
 

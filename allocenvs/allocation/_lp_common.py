@@ -1,9 +1,14 @@
-"""Shared set-up of the LP-based allocators: column and row scaling, status mapping.
+"""Shared set-up of the LP-based allocators: fixed actuators, scaling, status mapping.
 
-The simplex tolerances are absolute, so the callers scale the LP to O(1) data:
-columns by the actuator range (scaled bounds in [-1, 1]) and rows of ``B S`` by
-their largest entry (so ``Wv |B| span`` of 1e-12 or 1e12 solves like 1).
-Neither changes the solution, only the numbers the pivots see.
+Actuators with collapsed bounds (``u_min = u_max``, a failure) are constants,
+not variables: they leave the LP and their contribution ``B_fixed u_fixed``
+moves to the right-hand side.  (Kept in, a dead actuator's large entry set the
+row scale and hid a live actuator's small one below the pivot tolerance.)
+The simplex tolerances are absolute, so the callers scale the LP of the free
+actuators to O(1) data: columns by the actuator range (scaled bounds in
+[-1, 1]) and rows of ``B S`` by their largest entry (so ``Wv |B| span`` of
+1e-12 or 1e12 solves like 1).  Neither changes the solution, only the numbers
+the pivots see.
 """
 
 from __future__ import annotations
@@ -12,6 +17,16 @@ import numpy as np
 
 from . import _simplex
 from ._base import FAILED, MAX_ITER, OPTIMAL, FloatArray
+
+
+def split_fixed(
+    B: FloatArray, u_min: FloatArray, u_max: FloatArray
+) -> tuple[np.ndarray, FloatArray]:
+    """Indices of the free actuators (``u_min < u_max``) and ``B_fixed u_fixed``."""
+    free = u_max > u_min
+    fixed = ~free
+    nu_fix = B[:, fixed] @ u_min[fixed] if fixed.any() else np.zeros(B.shape[0])
+    return np.flatnonzero(free), np.asarray(nu_fix, dtype=np.float64)
 
 
 def column_scale(u_min: FloatArray, u_max: FloatArray) -> FloatArray:

@@ -102,6 +102,30 @@ def _refactor(
 
 
 @njit_cached
+def _refine(
+    A: np.ndarray, b: np.ndarray, x: np.ndarray, basis: np.ndarray, Binv: np.ndarray
+) -> None:
+    """One step of iterative refinement of the basic values: ``x_B += B^-1 (b - A x)``.
+
+    The explicit inverse is not backward stable; on an ill-conditioned basis
+    (near-parallel actuators, cond ~1e11) the final ``x_B`` missed ``A x = b``
+    by 1e-8 of the data, and one refinement step brings the residual back to
+    rounding.
+    """
+    r, N = A.shape
+    res = b.copy()
+    for j in range(N):
+        if x[j] != 0.0:
+            for i in range(r):
+                res[i] -= A[i, j] * x[j]
+    for k in range(r):
+        s = 0.0
+        for i in range(r):
+            s += Binv[k, i] * res[i]
+        x[basis[k]] += s
+
+
+@njit_cached
 def _primal(
     A: np.ndarray,
     b: np.ndarray,
@@ -266,7 +290,9 @@ def lp_from_basis(
     at_upper = at_upper.copy()
     status, it = _primal(A, b, c, lo, hi, x, basis, is_basic, at_upper, max_iter)
     if status == OPTIMAL:
-        _refactor(A, b, x, basis, is_basic)
+        Binv, ok = _refactor(A, b, x, basis, is_basic)
+        if ok:
+            _refine(A, b, x, basis, Binv)
     return x, status, it
 
 
@@ -325,5 +351,7 @@ def lp_with_artificials(
             at_upper[N + i] = False
     status, it2 = _primal(A1, b, c2, lo1, hi1, x, basis, is_basic, at_upper, max_iter - it1)
     if status == OPTIMAL:
-        _refactor(A1, b, x, basis, is_basic)
+        Binv, ok = _refactor(A1, b, x, basis, is_basic)
+        if ok:
+            _refine(A1, b, x, basis, Binv)
     return x[:N].copy(), status, it1 + it2

@@ -19,7 +19,10 @@ whose inverse has a negative component) the answer is ``u = 0`` as in the
 dissertation (projected into the box if 0 lies outside it) with status
 ``"no_scale"``; its direction error is 1.  ``nu_d = 0`` gives ``u = 0``.
 
-The LP is solved by the two-phase bounded simplex method of
+Actuators with collapsed bounds (failed, held at a value) are constants: the
+LP is ``B_free u_free - a nu_d = -B_fixed u_fixed``, and a zero demand asks the
+free actuators to cancel the held ones (``u = 0`` as before when nothing is
+held away from 0).  The LP is solved by the two-phase bounded simplex method of
 :mod:`allocenvs.allocation._simplex`, with actuators scaled by
 ``max(|u_min|, |u_max|)``, the rows of ``B`` by their largest entry after
 that, and the demand by its norm.  For an overactuated
@@ -40,6 +43,7 @@ import numpy as np
 
 from . import _simplex
 from ._base import (
+    FAILED,
     NO_SCALE,
     OPTIMAL,
     Allocator,
@@ -48,7 +52,7 @@ from ._base import (
     positive_option,
 )
 from ._finish import scaled_norm
-from ._lp_common import column_scale, row_scale, status_name
+from ._lp_common import column_scale, row_scale, split_fixed, status_name
 
 __all__ = ["DCA"]
 
@@ -75,38 +79,68 @@ class DCA(Allocator):
 
     name: ClassVar[str] = "dca"
     a_max = positive_option(1e4, "Upper bound on the scale a (QCAT: 1e4).")
+    # The scale LP carries the demand in its basis: on near-parallel actuators
+    # (cond(B) ~ 1e10) its B u = a nu_d holds to ~2e-8 of the range, not to rounding.
+    attain_rtol: ClassVar[float] = 1e-7
     max_iter = count_option(500, "Simplex iteration limit (both phases).")
 
     def _setup(self) -> None:
-        m = self.m
-        self._s = column_scale(self.u_min, self.u_max)
+        self._free, self._nu_fix = split_fixed(self.B, self.u_min, self.u_max)
+        m = self._free.size
+        lo, hi = self.u_min[self._free], self.u_max[self._free]
+        self._s = column_scale(lo, hi)
         self._A = np.zeros((self.n, m + 1))
-        BS = self.B * self._s
+        BS = self.B[:, self._free] * self._s
         self._rho = row_scale(BS)  # B u = a nu_d row by row over rho: same solutions
         self._A[:, :m] = BS / self._rho[:, None]
-        self._lo = np.concatenate([self.u_min / self._s, [0.0]])
-        self._hi = np.concatenate([self.u_max / self._s, [0.0]])
+        self._lo = np.concatenate([lo / self._s, [0.0]])
+        self._hi = np.concatenate([hi / self._s, [0.0]])
         self._c = np.zeros(m + 1)
         self._c[m] = -1.0
-        self._b = np.zeros(self.n)
-        self._zero_in_box = bool(np.all(self.u_min <= 0.0) and np.all(self.u_max >= 0.0))
+        # B_free u_free - a nu_d = -B_fixed u_fixed, row-scaled
+        self._b = -self._nu_fix / self._rho
+        # u / a stays feasible (and keeps B u = nu_d) only if 0 is in the free box and
+        # the held actuators contribute nothing
+        self._zero_in_box = bool(np.all(lo <= 0.0) and np.all(hi >= 0.0)) and not np.any(
+            self._nu_fix
+        )
 
     def _zero(self) -> FloatArray:
         return np.clip(np.zeros(self.m), self.u_min, self.u_max)
+
+    def _full(self, x: FloatArray) -> FloatArray:
+        u = self.u_min.copy()
+        u[self._free] = x[: self._free.size] * self._s
+        return u
 
     def _rescale_extras(self, extras: Mapping[str, Any], factor: float) -> Mapping[str, Any]:
         # solved at factor * nu_d: B u = a' factor nu_d, so the scale of nu_d is a' factor
         return {"scale": float(extras["scale"]) * factor}
 
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
-        m = self.m
-        d = nu_d / self._rho  # in units of the attainable range (rows of B S)
+        m = self._free.size
+        with np.errstate(over="ignore"):
+            d = nu_d / self._rho  # in units of the attainable range (rows of B S)
         norm = scaled_norm(d)  # no overflow of the squares
+        if not math.isfinite(norm):
+            # rows of B whose scales differ by more than floating point spans (1e300):
+            # the LP cannot be written down; the safe command, said so
+            return self._zero(), FAILED, 0, {"scale": math.nan}
+        A, hi = self._A, self._hi
         if norm < _ZERO:  # no direction to keep: the demand is zero on this scale
-            return self._zero(), OPTIMAL, 0, {"scale": 1.0}
+            if not np.any(self._nu_fix):
+                return self._zero(), OPTIMAL, 0, {"scale": 1.0}
+            # held actuators push: can the free ones cancel them (B u = 0)?
+            A[:, m] = 0.0
+            hi[m] = 0.0
+            x, code, it = _simplex.lp_with_artificials(
+                A, self._b, np.zeros(m + 1), self._lo, hi, self.max_iter
+            )
+            if code == _simplex.OPTIMAL:
+                return self._full(x), OPTIMAL, it, {"scale": 1.0}
+            return self._zero(), OPTIMAL, it, {"scale": 1.0}
         # column of the (row-scaled) demand, a' = a ||d||, so that a' is O(|B u|)
         # (the demand's column is scratch space, overwritten by every call)
-        A, hi = self._A, self._hi
         A[:, m] = -d / norm
         hi[m] = self.a_max * norm
         x, code, it = _simplex.lp_with_artificials(A, self._b, self._c, self._lo, hi, self.max_iter)
@@ -116,7 +150,7 @@ class DCA(Allocator):
             return self._zero(), NO_SCALE, it, {"scale": 0.0}
         if status != OPTIMAL:
             return self._zero(), status, it, {"scale": math.nan}
-        u = x[:m] * self._s
+        u = self._full(x)
         if a > 1.0:
             if self._zero_in_box:
                 u = u / a
@@ -133,7 +167,7 @@ class DCA(Allocator):
         infeasible (the attainable scales start above 1, e.g. an actuator stuck
         away from 0) the smallest attainable ``a``.  The direction is kept.
         """
-        m = self.m
+        m = self._free.size
         hi, c = self._hi.copy(), self._c.copy()
         hi[m] = norm
         x, code, it = _simplex.lp_with_artificials(A, self._b, c, self._lo, hi, self.max_iter)
@@ -144,4 +178,4 @@ class DCA(Allocator):
             it += more
         if code != _simplex.OPTIMAL:  # cannot happen for a > 1 attainable; stay safe
             return self._zero(), it
-        return x[:m] * self._s, it
+        return self._full(x), it

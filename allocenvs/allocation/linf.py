@@ -17,6 +17,8 @@ can be, which is what load balancing between redundant actuators asks for
 (for example, to share heat or wear).  Both stages are linear programs solved
 by the bounded simplex method of :mod:`allocenvs.allocation._simplex`
 (stage 2 with ``|e| = e+ + e-`` and slack columns for the inequalities).
+Actuators with collapsed bounds are held: they are constants in both stages
+and the peak is balanced over the free actuators only.
 """
 
 from __future__ import annotations
@@ -66,10 +68,13 @@ class LInf(Allocator):
     max_iter = count_option(1000, "Simplex iteration limit per stage.")
 
     def _setup(self) -> None:
-        n, m = self.n, self.m
+        n = self.n
         self._stage1 = Simplex(self.B, self.u_min, self.u_max, Wv=self.Wv, max_iter=self.max_iter)
-        s = column_scale(self.u_min, self.u_max)
-        self._s = s
+        # the free actuators and stage 1's scales (held actuators are constants)
+        free, self._rho = self._stage1._free, self._stage1._rho
+        self._free, self._nu_fix = free, self._stage1._nu_fix
+        m = free.size
+        s = self._s = column_scale(self.u_min[free], self.u_max[free])
         # columns: x (m) | e+ (n) | e- (n) | t | s+ (m) | s- (m) | s_E
         N = m + 2 * n + 1 + 2 * m + 1
         r = n + 2 * m + 1
@@ -77,13 +82,12 @@ class LInf(Allocator):
         ie, it, isp, ism, isE = m, m + 2 * n, m + 2 * n + 1, m + 2 * n + 1 + m, N - 1
         # stage 1's row scale (rows of B S by their largest entry), with e' = e / rho,
         # so the l1 budget weighs Wv rho
-        rho = self._rho = self._stage1._rho
-        A[:n, :m] = self.B * s / rho[:, None]
+        A[:n, :m] = self.B[:, free] * s / self._rho[:, None]
         A[:n, ie : ie + n] = np.eye(n)
         A[:n, ie + n : ie + 2 * n] = -np.eye(n)
         # peak rows in units of the largest weighted span, so that t is O(1) too
-        ws = self.Wu * s
-        self._tscale = float(np.max(ws))
+        ws = self.Wu[free] * s
+        self._tscale = float(np.max(ws)) if m else 1.0
         ws = ws / self._tscale
         A[n : n + m, :m] = np.diag(ws)
         A[n : n + m, it] = -1.0
@@ -91,7 +95,7 @@ class LInf(Allocator):
         A[n + m : n + 2 * m, :m] = -np.diag(ws)
         A[n + m : n + 2 * m, it] = -1.0
         A[n + m : n + 2 * m, ism : ism + m] = np.eye(m)
-        wr = self.Wv * rho
+        wr = self.Wv * self._rho
         self._wmax = float(np.max(wr))  # the budget row is divided by it too
         A[-1, ie : ie + n] = wr / self._wmax
         A[-1, ie + n : ie + 2 * n] = wr / self._wmax
@@ -99,28 +103,30 @@ class LInf(Allocator):
         self._A = A
         self._lo = np.zeros(N)
         self._hi = np.full(N, np.inf)
-        self._lo[:m] = self.u_min / s
-        self._hi[:m] = self.u_max / s
+        self._lo[:m] = self.u_min[free] / s
+        self._hi[:m] = self.u_max[free] / s
         self._c = np.zeros(N)
         self._c[it] = 1.0
         # the l1 budget's rounding slack: 1e-12 of the attainable range in the
         # budget's own (row-scaled) units, sum_i Wv_i rho_i / wmax * (span of row i)
         span_rows = np.abs(A[:n, :m]) @ (self._hi[:m] - self._lo[:m])
         self._slack = 1e-12 * float((wr / self._wmax) @ span_rows) + 1e-300
-        wup = self.Wu * self.u_pref / self._tscale
+        wup = self.Wu[free] * self.u_pref[free] / self._tscale
         self._b = np.concatenate([np.zeros(n), wup, -wup, [0.0]])
 
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
         first = self._stage1.solve(nu_d)
-        if first.status not in ("optimal", "saturated"):
-            return first.u, first.status, first.iterations, NO_EXTRAS
+        m = self._free.size
+        if first.status not in ("optimal", "saturated") or m == 0:
+            return first.u, OPTIMAL if m == 0 else first.status, first.iterations, NO_EXTRAS
         b = self._b.copy()
-        b[: self.n] = nu_d / self._rho
+        b[: self.n] = (nu_d - self._nu_fix) / self._rho
         # stage 1's l1 error in the budget's units; slack for rounding only, relative
         # to the attainable range, not to e_star (a far-out demand has a huge e_star,
         # and a slack relative to it would let stage 2 trade away l1 optimality)
-        wr = self._A[-1, self.m : self.m + self.n]
-        e_star = float(wr @ np.abs(b[: self.n] - self._A[: self.n, : self.m] @ (first.u / self._s)))
+        wr = self._A[-1, m : m + self.n]
+        x1 = first.u[self._free] / self._s
+        e_star = float(wr @ np.abs(b[: self.n] - self._A[: self.n, :m] @ x1))
         b[-1] = e_star * (1.0 + 1e-14) + self._slack
         x, code, it = _simplex.lp_with_artificials(
             self._A, b, self._c, self._lo, self._hi, self.max_iter
@@ -128,4 +134,6 @@ class LInf(Allocator):
         if code != _simplex.OPTIMAL:
             # stage 1's answer is feasible and l1-optimal: a safe fallback
             return first.u, status_name(code), first.iterations + it, NO_EXTRAS
-        return x[: self.m] * self._s, OPTIMAL, first.iterations + it, NO_EXTRAS
+        u = self.u_min.copy()
+        u[self._free] = x[:m] * self._s
+        return u, OPTIMAL, first.iterations + it, NO_EXTRAS

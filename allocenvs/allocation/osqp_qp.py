@@ -8,7 +8,9 @@ Solves the same problem as :mod:`~allocenvs.allocation.wls`,
 in OSQP's form ``min 1/2 x^T P x + q^T x  s.t.  l <= A x <= u``, with the
 actuators scaled by their range, ``u = S y`` (``S = diag(max(|u_min|, |u_max|))``
 at set-up), ``M = Wv B S``, ``H = 2 S Wu^T Wu S`` and ``q_u = -2 S Wu^T Wu u_pref``,
-in one of two forms:
+in one of two forms (written for the free actuators: one with collapsed bounds
+is a constant whose ``B u`` joins the demand and whose ``Wu u`` joins ``q_u``,
+so that a failed actuator's weight does not set the scale of the live ones):
 
 * **condensed** (``m`` variables): ``x = y``,
   ``P = H + 2 gamma M^T M``, ``q = q_u - 2 gamma M^T Wv nu_d``, ``A = I``,
@@ -59,13 +61,17 @@ OSQP is an ADMM method: its answer is accurate to ``eps_abs``/``eps_rel``
 with each other), not exact like :class:`~allocenvs.allocation.wls.WLS`, and in
 directions where the cost is nearly flat two answers of the same cost may
 differ.  An iteration or time limit is ``"max_iter"`` (with the last iterate,
-clipped to the box); OSQP's infeasibility detection is set to 1e-12 because
-the problem is always feasible, and any other OSQP status gives the safe
-command with ``"failed"``.  The solver talks to OSQP's compiled solver object
-(``OSQP()._solver``) for the per-call update and solve: the Python wrapper's
-``update``/``solve`` cost about 25 us more per call and drop update's return
-code.  A pickled or copied allocator rebuilds its OSQP solver and restores the
-warm start (primal-dual pair and ``rho``), so it answers as the original does.
+clipped to the box); when a warm-started solve reaches the iteration limit it
+is repeated once from a fresh solver, because after a very different demand
+(one far out of reach, say) the previous primal-dual pair and OSQP's adapted
+``rho`` can stall ADMM where a cold start converges.  OSQP's infeasibility
+detection is set to 1e-12 because the problem is always feasible, and any
+other OSQP status gives the safe command with ``"failed"``.  The solver talks
+to OSQP's compiled solver object (``OSQP()._solver``) for the per-call update
+and solve: the Python wrapper's ``update``/``solve`` cost about 25 us more per
+call and drop update's return code.  A pickled or copied allocator rebuilds
+its OSQP solver and restores the warm start (primal-dual pair and ``rho``), so
+it answers as the original does.
 """
 
 from __future__ import annotations
@@ -133,7 +139,7 @@ def condensed_error(P_condensed: FloatArray, H: FloatArray, eps: float) -> float
     lo, top, hmin = float(ev[0]), float(ev[-1]), float(hv[0])
     if not (lo > 0.0 and hmin > 0.0):
         return np.inf
-    return eps * eps * top * top / (lo * hmin)
+    return eps * eps * (top / lo) * (top / hmin)  # ratios first: no underflow
 
 
 def _check_settings(_alloc: Any, _name: str, value: Any) -> dict[str, Any]:
@@ -200,11 +206,11 @@ class OSQPAllocator(Allocator):
     settings = Option(None, _check_settings, "Further OSQP settings.", "dict | None")
     requires_finite_bounds: ClassVar[bool] = False
     attain_rtol: ClassVar[float] = 1e-6  # ADMM accuracy at eps 1e-8
+    _osqp: Any  # the osqp.OSQP object (None when every actuator is held)
+    _ext: Any  # its compiled solver object
 
     # ------------------------------------------------------------------ data
     def _setup(self) -> None:
-        s = np.maximum(np.abs(self.u_min), np.abs(self.u_max))
-        self._s = np.where(np.isfinite(s) & (s > 0), s, 1.0)
         self._settings: dict[str, Any] = {
             "eps_abs": self.eps_abs,
             "eps_rel": self.eps_rel,
@@ -219,50 +225,78 @@ class OSQPAllocator(Allocator):
             "eps_dual_inf": 1e-12,
             **self.settings,
         }
+        self._variables()
         self._data()
+
+    def _variables(self) -> None:
+        """The QP's variables: the free actuators, scaled by their range at this moment.
+
+        Actuators with collapsed bounds are constants (their ``B u`` moves to the
+        demand), so that a failed actuator's weight does not set the
+        normalisation of the live ones.
+        """
+        free = self.u_max > self.u_min
+        self._free_set = free
+        self._free = np.flatnonzero(free)
+        s = np.maximum(np.abs(self.u_min), np.abs(self.u_max))[self._free]
+        self._s = np.where(np.isfinite(s) & (s > 0), s, 1.0)
 
     def _data(self) -> None:
         """The QP's matrices for the current B, in the form the rule picks."""
-        n, m = self.n, self.m
-        S = self._s
+        n = self.n
+        free, S = self._free, self._s
+        m = free.size
+        fixed = ~self._free_set
+        u_fix = self.u_min[fixed]
         with np.errstate(over="ignore", invalid="ignore"):  # checked just below
-            WuS = self.Wu * S
+            WuS = self.Wu[:, free] * S
             H = 2.0 * WuS.T @ WuS
-            q_u = -2.0 * WuS.T @ (self.Wu @ self.u_pref)
-            M = self.Wv @ self.B * S
+            # the control term's offset: Wu_fixed u_fixed - Wu u_pref
+            off = self.Wu[:, fixed] @ u_fix - self.Wu @ self.u_pref
+            q_u = 2.0 * WuS.T @ off
+            M = self.Wv @ self.B[:, free] * S
             Pc = H + 2.0 * self.gamma * M.T @ M
-        if not (np.isfinite(H).all() and np.isfinite(q_u).all() and np.isfinite(Pc).all()):
+            nu_fix = self.B[:, fixed] @ u_fix
+        data = (H, q_u, Pc, nu_fix)
+        if not all(np.isfinite(x).all() for x in data):
             raise ValueError(
                 "OSQP could not set up the problem: the QP's data overflow (max |u_min|, "
-                f"|u_max| = {float(np.max(S)):.3g}, gamma = {self.gamma:g}); check that the "
-                "magnitudes of B, u_min, u_max, Wu and gamma are within floating-point reason"
+                f"|u_max| = {float(np.max(S, initial=0.0)):.3g}, gamma = {self.gamma:g}); check "
+                "that the magnitudes of B, u_min, u_max, Wu and gamma are within floating-point "
+                "reason"
             )
         eps = max(self.eps_abs, self.eps_rel)
         form = self.form
         if form == "auto":
-            err = condensed_error(Pc, H, eps)
+            err = condensed_error(Pc, H, eps) if m else 0.0
             form = "condensed" if err <= CONDENSED_ERROR_FACTOR * eps else "lifted"
-        rho = float(np.max(np.abs(M)))
+        rho = float(np.max(np.abs(M), initial=0.0))
         rho = rho if rho > 0.0 else 1.0
         if form == "condensed":
-            c = float(np.max(np.diag(Pc)))
+            c = float(np.max(np.diag(Pc), initial=0.0))
+            c = c if c > 0.0 else 1.0  # nothing but zeros (B and Wu S underflowed)
             self._P = self._upper(Pc / c, 0)
             self._q0 = q_u / c
             self._G = np.ascontiguousarray(-2.0 * self.gamma * (M.T @ self.Wv) / c)
             self._A = sp.identity(m, format="csc")
             self._rows = 0
+            # q = q0 + G (nu_d - nu_fix)
+            self._base = self._q0 - self._G @ nu_fix
         else:
             ge = 2.0 * self.gamma * rho * rho
-            c = float(np.max(np.diag(H)))  # the control term O(1), as for unit weights
+            c = float(np.max(np.diag(H), initial=0.0))  # the control term O(1)
+            c = c if c > 0.0 else 1.0
             self._P = self._upper(H / c, n, ge / c)
             self._q0 = np.concatenate([q_u, np.zeros(n)]) / c
             self._G = np.ascontiguousarray(self.Wv / rho)
             self._A = self._lifted_A(M / rho)
             self._rows = n
+            # equality rows: Wv (nu_d - nu_fix) / rho
+            self._base = -self._G @ nu_fix
         self.qp_form = form
+        self._held = u_fix
         self._rho, self._c = rho, c
         self._qbuf = self._q0.copy()  # the condensed form's q, refilled by every call
-        self._zero = np.zeros(self._rows)
         if not (np.isfinite(self._P.data).all() and np.isfinite(self._A.data).all()):
             raise ValueError("OSQP could not set up the problem: its scaled data are not finite")
 
@@ -284,7 +318,7 @@ class OSQPAllocator(Allocator):
 
     def _lifted_A(self, Ms: FloatArray) -> sp.csc_matrix:
         # the whole M block's pattern, zeros included, so that update(B=...) can fill any entry
-        n, m = self.n, self.m
+        n, m = Ms.shape
         rows = np.concatenate([np.repeat(np.arange(n), m), np.arange(n), n + np.arange(m)])
         cols = np.concatenate([np.tile(np.arange(m), n), m + np.arange(n), np.arange(m)])
         vals = np.concatenate([Ms.ravel(), -np.ones(n), np.ones(m)])
@@ -294,18 +328,22 @@ class OSQPAllocator(Allocator):
 
     def _bounds_vectors(self) -> None:
         k = self._rows
-        lo = np.maximum(self.u_min / self._s, -_INFTY)
-        hi = np.minimum(self.u_max / self._s, _INFTY)
+        lo = np.maximum(self.u_min[self._free] / self._s, -_INFTY)
+        hi = np.minimum(self.u_max[self._free] / self._s, _INFTY)
         self._l = np.concatenate([np.zeros(k), lo])
         self._u = np.concatenate([np.zeros(k), hi])
 
     def _attain_rtol(self) -> float:
         rtol = max(self.attain_rtol, 100.0 * max(self.eps_abs, self.eps_rel))
-        return qp_attain_rtol(self.B, self.Wv, self.Wu, self.gamma, rtol)
+        return qp_attain_rtol(self, self.Wu, rtol)
 
     # ---------------------------------------------------------------- solver
     def _build(self, warm: tuple[FloatArray, FloatArray, float] | None = None) -> None:
         self._bounds_vectors()
+        if self._free.size == 0:  # nothing to solve for (OSQP needs a variable)
+            self._osqp = self._ext = None
+            self._cold = True
+            return
         solver = osqp.OSQP()
         try:
             solver.setup(self._P, self._q0.copy(), self._A, self._l, self._u, **self._settings)
@@ -316,6 +354,7 @@ class OSQPAllocator(Allocator):
             ) from exc
         self._osqp = solver
         self._ext = solver._solver  # the compiled solver (see the module docstring)
+        self._cold = True  # no solve since set-up: nothing to warm-start from
         if warm is not None:
             x, y, rho = warm
             self._ext.update_rho(rho)
@@ -325,12 +364,23 @@ class OSQPAllocator(Allocator):
         self._build()
 
     def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
-        if B_changed:
-            form, n = self.qp_form, self._rows
+        if bounds_changed and not np.array_equal(self.u_max > self.u_min, self._free_set):
+            # an actuator failed or recovered: other variables, a new solver
+            self._variables()
             self._data()
-            if self.qp_form != form or self._rows != n:
+            self._build()
+            return
+        held = self.u_min[~self._free_set]
+        if B_changed or not np.array_equal(held, self._held):
+            form, rows = self.qp_form, self._rows
+            self._data()  # the held actuators' offset moves with B and with their values
+            if self.qp_form != form or self._rows != rows or self._ext is None:
                 self._build()
                 return
+        if self._ext is None:  # every actuator held: no solver to update
+            self._bounds_vectors()
+            return
+        if B_changed:
             code = self._ext.update_data_mat(P_x=self._P.data, P_i=None, A_x=self._A.data, A_i=None)
             if self._rows and code == 0:  # lifted: q is constant but for the normalisation
                 code = self._ext.update_data_vec(q=self._q0, l=None, u=None)
@@ -345,21 +395,36 @@ class OSQPAllocator(Allocator):
 
     # ------------------------------------------------------------------ solve
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
+        u, status, it = self._admm(nu_d)
+        if status == MAX_ITER and not self._cold:
+            # A warm start must never cost the answer: after a very different demand
+            # (e.g. one far out of reach) the previous pair and OSQP's adapted rho
+            # can stall ADMM; start once more from a fresh solver.
+            self._build()
+            u, status, more = self._admm(nu_d)
+            it += more
+        return u, status, it, NO_EXTRAS
+
+    def _admm(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
+        """Update the demand, solve; ``(u, status, iterations)``."""
         ext = self._ext
+        if self._free.size == 0:  # every actuator held: nothing to choose
+            return self.u_min.copy(), OPTIMAL, 0
         if self._rows:  # lifted: the equality rows carry the demand, l = u there
-            top = _demand_rows(self._G, nu_d, self._zero, self._l)
+            top = _demand_rows(self._G, nu_d, self._base, self._l)
             if not top < _LIMIT:
-                return self._fallback(), FAILED, 0, NO_EXTRAS
+                return self._fallback(), FAILED, 0
             self._u[: self._rows] = self._l[: self._rows]
             code = ext.update_data_vec(q=None, l=self._l, u=self._u)
         else:  # condensed: the linear term carries the demand
-            top = _demand_rows(self._G, nu_d, self._q0, self._qbuf)
+            top = _demand_rows(self._G, nu_d, self._base, self._qbuf)
             if not top < _LIMIT:
-                return self._fallback(), FAILED, 0, NO_EXTRAS
+                return self._fallback(), FAILED, 0
             code = ext.update_data_vec(q=self._qbuf, l=None, u=None)
         if code != 0:  # rejected: never return the previous demand's answer
-            return self._fallback(), FAILED, 0, NO_EXTRAS
+            return self._fallback(), FAILED, 0
         ext.solve()
+        self._cold = not self.warm_start
         info = ext.info
         val = info.status_val
         it = int(info.iter)
@@ -368,15 +433,20 @@ class OSQPAllocator(Allocator):
         elif val in _ITERATE:
             status = MAX_ITER
         else:  # a certificate or an error instead of an iterate: the safe command
-            return self._fallback(), FAILED, it, NO_EXTRAS
+            return self._fallback(), FAILED, it
         # non-finite entries are caught by the base class, which falls back safely
-        return ext.solution.x[: self.m] * self._s, status, it, NO_EXTRAS
+        u = self.u_min.copy()
+        u[self._free] = ext.solution.x[: self._free.size] * self._s
+        return u, status, it
 
     # ------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         ext = state.pop("_ext")
         state.pop("_osqp")
+        if ext is None:
+            state["_warm"] = None
+            return state
         sol = ext.solution
         state["_warm"] = (
             np.array(sol.x, dtype=np.float64), np.array(sol.y, dtype=np.float64),

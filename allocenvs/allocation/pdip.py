@@ -230,7 +230,7 @@ class PDIP(Allocator):
         self._nu_fixed = self.B @ self.u_min  # contribution of every actuator at u_min
 
     def _attain_rtol(self) -> float:
-        return qp_attain_rtol(self.B, self.Wv, np.diag(self.Wu), self.gamma, self.attain_rtol)
+        return qp_attain_rtol(self, np.diag(self.Wu), self.attain_rtol)
 
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
         u = self.u_min.copy()

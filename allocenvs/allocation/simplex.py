@@ -16,7 +16,8 @@ start (the error slacks), so a single phase of the bounded-variable primal
 simplex method (:mod:`allocenvs.allocation._simplex`) solves it.  Actuators are
 scaled by ``max(|u_min|, |u_max|)`` inside and the rows of ``B`` by their
 largest entry after that, so the pivot tolerances do not depend on the units
-of either (``u = Omega^2`` of a quadrotor ranges up to 5e4).
+of either (``u = Omega^2`` of a quadrotor ranges up to 5e4); actuators with
+collapsed bounds are constants on the right-hand side, not LP variables.
 
 There is no secondary objective (the dissertation: it "does not satisfy any
 secondary control objective"): when ``nu_d`` is attainable every ``u`` with
@@ -33,8 +34,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from . import _simplex
-from ._base import NO_EXTRAS, Allocator, FloatArray, count_option, weight_option
-from ._lp_common import column_scale, row_scale, status_name
+from ._base import NO_EXTRAS, OPTIMAL, Allocator, FloatArray, count_option, weight_option
+from ._lp_common import column_scale, row_scale, split_fixed, status_name
 
 __all__ = ["Simplex"]
 
@@ -57,16 +58,18 @@ class Simplex(Allocator):
     max_iter = count_option(500, "Simplex iteration limit.")
 
     def _setup(self) -> None:
-        n, m = self.n, self.m
-        self._s = column_scale(self.u_min, self.u_max)
-        BS = self.B * self._s
+        self._free, self._nu_fix = split_fixed(self.B, self.u_min, self.u_max)
+        n, m = self.n, self._free.size
+        lo, hi = self.u_min[self._free], self.u_max[self._free]
+        self._s = column_scale(lo, hi)
+        BS = self.B[:, self._free] * self._s
         # rows scaled too: e' = e / rho, so the l1 cost weight becomes Wv rho
         # (normalised; neither scaling changes the minimiser)
         self._rho = row_scale(BS)
         eye = np.eye(n)
         self._A = np.ascontiguousarray(np.hstack([BS / self._rho[:, None], eye, -eye]))
-        self._lo = np.concatenate([self.u_min / self._s, np.zeros(2 * n)])
-        self._hi = np.concatenate([self.u_max / self._s, np.full(2 * n, np.inf)])
+        self._lo = np.concatenate([lo / self._s, np.zeros(2 * n)])
+        self._hi = np.concatenate([hi / self._s, np.full(2 * n, np.inf)])
         w = self.Wv * self._rho
         w = w / np.max(w)
         self._c = np.concatenate([np.zeros(m), w, w])
@@ -75,11 +78,15 @@ class Simplex(Allocator):
         self._nu0 = self._A[:, :m] @ x0[:m]
 
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
-        n, m = self.n, self.m
-        b = nu_d / self._rho
+        n, m = self.n, self._free.size
+        u = self.u_min.copy()
+        if m == 0:  # every actuator held: nothing to choose
+            return u, OPTIMAL, 0, NO_EXTRAS
+        b = (nu_d - self._nu_fix) / self._rho
         res = b - self._nu0
         basis = np.where(res >= 0.0, m + np.arange(n), m + n + np.arange(n))
         x, code, it = _simplex.lp_from_basis(
             self._A, b, self._c, self._lo, self._hi, self._x0, basis, self._up0, self.max_iter
         )
-        return x[:m] * self._s, status_name(code), it, NO_EXTRAS
+        u[self._free] = x[:m] * self._s
+        return u, status_name(code), it, NO_EXTRAS

@@ -248,7 +248,7 @@ class WLS(Allocator):
         self._stack()
 
     def _attain_rtol(self) -> float:
-        return qp_attain_rtol(self.B, self.Wv, self.Wu, self.gamma, self.attain_rtol)
+        return qp_attain_rtol(self, self.Wu, self.attain_rtol)
 
     def _stack(self) -> None:
         self._A = np.ascontiguousarray(np.vstack([self._Wv_s @ self.B, self.Wu]))

@@ -1,0 +1,279 @@
+"""Soak test: many calls over random and degenerate problems, the contract checked on each.
+
+Sections (``--section``): ``alloc``, the allocators (this file); ``all`` runs every
+section (the env layer adds its own ``soak_env`` later).  The allocator section
+draws problems with zero rows and columns, near-parallel and rank-one columns,
+``m < n``, ``m = 1``, scales 1e-12..1e12 on ``B`` and on the bounds, collapsed
+bounds, rate limits and ``update`` in mid-sequence, and runs every registered
+allocator (SLA on grasp matrices) through a sequence of demands: inside the
+attainable set (``B u*``), on its corners, beyond it, and up to 1e300.  Each
+call is checked against numpy (the metrics' formulas):
+
+* ``u`` finite and inside the call's bounds; ``nu == B u`` to rounding;
+* ``vce == ||nu_d - B u||`` and ``de`` by eq. (2.57);
+* ``attained`` is the documented test and the status agrees with it;
+* a demand ``B u*`` with ``u*`` in the box is met by the exact methods (simplex,
+  dca, linf) where no two actuators are near-parallel, and, for ``u*`` inside
+  the box, by the QP methods when their tolerance is below its cap and the
+  problem is in their documented range (docs/allocation.md).
+
+It prints a table per method (calls, statuses, violations, slowest call) and
+the process' resident memory at the start and the end, and exits 1 on any
+violation.
+
+Usage::
+
+    python scripts/soak.py                 # 10^5+ allocator calls (a few minutes)
+    python scripts/soak.py --quick         # a few seconds (CI)
+    python scripts/soak.py --section alloc --calls 300000 --seed 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from allocenvs.allocation import ALLOCATORS, STATUSES, direction_error, make_allocator
+from allocenvs.allocation._qp_common import QP_RTOL_CAP
+from allocenvs.core.spatial import grasp_matrix
+
+EXACT = ("simplex", "dca", "linf")
+QP = ("wls", "pdip", "osqp")
+
+
+def rss_mib() -> float:
+    """Resident set size of this process in MiB (Linux /proc; peak RSS elsewhere)."""
+    try:
+        with open("/proc/self/statm") as fh:
+            pages = int(fh.read().split()[1])
+        return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError, AttributeError):
+        import resource
+
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+@dataclass
+class Tally:
+    calls: int = 0
+    statuses: Counter[str] = field(default_factory=Counter)
+    violations: list[str] = field(default_factory=list)
+    slowest_us: float = 0.0
+    seconds: float = 0.0
+
+
+def random_problem(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A random, often degenerate, unit-scale problem (B, u_min, u_max)."""
+    n, m = int(rng.integers(1, 7)), int(rng.integers(1, 9))
+    B = rng.normal(size=(n, m))
+    kind = rng.choice(["none", "zero_row", "zero_col", "parallel", "rank1"])
+    if kind == "zero_row":
+        B[rng.integers(n)] = 0.0
+    elif kind == "zero_col":
+        B[:, rng.integers(m)] = 0.0
+    elif kind == "parallel" and m > 1:
+        i, j = rng.choice(m, 2, replace=False)
+        B[:, j] = B[:, i] * (1 + 1e-9) + 1e-10
+    elif kind == "rank1":
+        B = np.outer(B[:, 0], rng.uniform(0.5, 2.0, m))
+    lo = np.zeros(m) if rng.random() < 0.3 else -rng.uniform(0.1, 2.0, m)
+    hi = lo + rng.uniform(0.1, 3.0, m)
+    stuck = rng.random(m) < 0.15
+    hi = np.where(stuck, lo, hi)
+    return B, lo, hi
+
+
+def well_separated(alloc: Any) -> bool:
+    """No two actuators' columns of B within 1e-6 rad of parallel.(LP accuracy)."""
+    C = alloc.B  # held ones too: their B u moves to the demand, along their column
+    norms = np.linalg.norm(C, axis=0)
+    C = C[:, norms > 0] / norms[norms > 0]
+    cos = np.abs(C.T @ C) - np.eye(C.shape[1])
+    return bool(np.all(cos < 1.0 - 5e-13))
+
+
+def _resolvable(alloc: Any) -> bool:
+    """PDIP's and OSQP's range: free actuators' weighted ranges within 1e4 of each other."""
+    free = alloc.u_max > alloc.u_min
+    if not free.any():
+        return True
+    Wu = alloc.Wu if alloc.Wu.ndim == 1 else np.diag(alloc.Wu)
+    w = np.abs(Wu)[free] * (alloc.u_max - alloc.u_min)[free]
+    return bool(w.max() <= 1e4 * w.min())
+
+
+def check(method: str, alloc: Any, res: Any, nu_d: np.ndarray, in_box: str) -> list[str]:
+    """The contract of one call (``alloc``: the allocator whose data the call used)."""
+    bad = []
+    B, lo, hi, u = alloc.B, alloc.u_min, alloc.u_max, res.u
+    if res.status not in STATUSES:
+        bad.append(f"unknown status {res.status!r}")
+    if not (np.all(np.isfinite(u)) and np.all(u >= lo) and np.all(u <= hi)):
+        bad.append(f"u outside the box or not finite: {u}")
+        return bad
+    if np.any(np.abs(res.nu - B @ u) > 1e-12 * (np.abs(B) @ np.abs(u))):
+        bad.append("nu != B u")
+    s = max(float(np.abs(nu_d).max()), float(np.abs(res.nu).max()), 1e-300)
+    vce = s * float(np.linalg.norm(nu_d / s - res.nu / s))
+    if abs(res.vce - vce) > 1e-12 * vce + 1e-300:
+        bad.append(f"vce {res.vce} != {vce}")
+    if 1e-100 < s < 1e100 and abs(res.de - float(direction_error(nu_d, res.nu))) > 1e-9:
+        bad.append("de off the formula")
+    tol_abs, tol_rel = alloc.attain_tolerance
+    if res.attained != (res.vce <= tol_abs + tol_rel * s * float(np.linalg.norm(nu_d / s))):
+        bad.append("attained disagrees with the tolerance")
+    if (res.status == "optimal") != res.attained and res.success:
+        bad.append(f"status {res.status} with attained={res.attained}")
+    if in_box and method in EXACT and res.status != "optimal" and well_separated(alloc):
+        bad.append(f"attainable demand not met: {res.status}, vce {res.vce:.3g}")
+    if (in_box == "interior" and method in QP and res.success and alloc._rtol < QP_RTOL_CAP
+            and (method == "wls" or _resolvable(alloc)) and not res.attained):  # fmt: skip
+        bad.append(f"attainable demand not met by a QP: vce {res.vce:.3g}")
+    return bad
+
+
+def _run(method: str, make: Callable[[], Any], demands: list[tuple[str, np.ndarray]],
+         updates: dict[int, dict[str, np.ndarray]], tally: Tally) -> None:  # fmt: skip
+    try:
+        alloc = make()
+    except ValueError as exc:  # OSQP beyond floating point: said so at set-up
+        if method != "osqp":
+            tally.violations.append(f"set-up failed: {exc}")
+        return
+    clock = time.perf_counter
+    for k, (in_box, nu_d) in enumerate(demands):
+        if k in updates:
+            alloc.update(**updates[k])
+        t0 = clock()
+        res = alloc(nu_d)
+        dt = clock() - t0
+        tally.seconds += dt
+        tally.slowest_us = max(tally.slowest_us, dt * 1e6)
+        tally.calls += 1
+        tally.statuses[res.status] += 1
+        inner = getattr(alloc, "inner", alloc)
+        # demands built from u* are attainable only while the box they came from holds
+        fresh = not hasattr(alloc, "inner") and not any(j <= k for j in updates)
+        box_ok = in_box if fresh else ""
+        for v in check(method, inner, res, nu_d, box_ok):
+            tally.violations.append(f"{v} (B {inner.B.shape}, call {k})")
+
+
+def soak_alloc(calls: int, seed: int = 0) -> dict[str, Tally]:
+    """The allocator section: about ``calls`` allocations over all registered methods."""
+    rng = np.random.default_rng(seed)
+    methods = sorted(ALLOCATORS)
+    tallies = {m: Tally() for m in methods}
+    per_problem = 20
+    while sum(t.calls for t in tallies.values()) < calls:
+        B, lo, hi = random_problem(rng)
+        kB, ku = 10.0 ** rng.integers(-12, 13), 10.0 ** rng.integers(-12, 13)
+        m = B.shape[1]
+        demands: list[tuple[str, np.ndarray]] = []
+        for _ in range(per_problem):
+            kind = rng.choice(["interior", "corner", "far", "huge"], p=[0.4, 0.2, 0.3, 0.1])
+            t = rng.uniform(0.05, 0.95, m)
+            u_star = lo + t * (hi - lo) if kind != "corner" else np.where(t > 0.5, hi, lo)
+            nu = B @ u_star
+            if kind == "far":
+                nu = nu * rng.uniform(1.5, 10) + rng.normal(size=B.shape[0])
+            nu = nu * kB * ku
+            if kind == "huge":  # 1e10 x the range up to 1e300 (what the env passes for inf)
+                size = max(float(np.abs(nu).max()), 1e-300)
+                gain = min(10.0 ** rng.uniform(10, 300), 1e300 / size)
+                nu = (nu + size * rng.normal(size=nu.size)) * gain
+            demands.append((kind if kind in ("interior", "corner") else "", nu))
+        updates: dict[int, dict[str, np.ndarray]] = {}
+        if rng.random() < 0.5:
+            k = int(rng.integers(1, per_problem))
+            B2 = B.copy()
+            B2[:, rng.integers(m)] *= rng.choice([0.0, 0.5, 2.0])
+            lo2, hi2 = lo.copy(), hi.copy()
+            j = rng.integers(m)
+            lo2[j] = hi2[j] = float(np.clip(0.0, lo[j], hi[j]))  # an actuator stuck
+            updates[k] = {"B": B2 * kB, "u_min": lo2 * ku, "u_max": hi2 * ku}
+        rate = rng.random() < 0.3
+        for method in methods:
+            if method == "sla":
+                continue
+            opts = {"rate_min": -0.5 * ku, "rate_max": 0.5 * ku, "dt": 1.0} if rate else {}
+
+            def make(
+                method: str = method, opts: dict[str, Any] = opts,
+                args: tuple[np.ndarray, ...] = (B * kB, lo * ku, hi * ku),
+            ) -> Any:  # fmt: skip
+                return make_allocator(method, *args, **opts)
+
+            _run(method, make, demands, updates, tallies[method])
+        # SLA on a grasp matrix of 1-4 agents
+        count = int(rng.integers(1, 5))
+        G = grasp_matrix(rng.uniform(-0.5, 0.5, (count, 3)))
+        shares = rng.dirichlet(np.ones(count))
+        bound = rng.choice([np.inf, 5.0, 50.0]) * ku
+        wrenches = [("", rng.normal(size=6) * 20 * ku) for _ in range(per_problem)]
+
+        def make_sla(G: np.ndarray = G, shares: np.ndarray = shares, bound: float = bound) -> Any:
+            return make_allocator("sla", G, -bound, bound, shares=shares)
+
+        _run("sla", make_sla, wrenches, {}, tallies["sla"])
+    return tallies
+
+
+def table(tallies: dict[str, Tally]) -> str:
+    lines = [
+        "| method | calls | " + " | ".join(STATUSES) + " | violations | mean µs | slowest µs |",
+        "|" + "---|" * (len(STATUSES) + 5),
+    ]
+    for name, t in tallies.items():
+        counts = " | ".join(str(t.statuses.get(s, 0)) for s in STATUSES)
+        mean = 1e6 * t.seconds / max(t.calls, 1)
+        lines.append(
+            f"| {name} | {t.calls} | {counts} | {len(t.violations)} | {mean:.1f} | "
+            f"{t.slowest_us:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+SECTIONS: dict[str, Callable[[int, int], dict[str, Tally]]] = {"alloc": soak_alloc}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--section", choices=[*SECTIONS, "all"], default="all")
+    parser.add_argument("--quick", action="store_true", help="a short run for CI")
+    parser.add_argument("--calls", type=int, default=None, help="allocator calls (default 1e5)")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    calls = args.calls if args.calls is not None else (3000 if args.quick else 100_000)
+    if calls < 1:
+        parser.error("--calls must be positive")
+    failed = False
+    for name, run in SECTIONS.items():
+        if args.section not in (name, "all"):
+            continue
+        rss0 = rss_mib()
+        t0 = time.perf_counter()
+        tallies = run(calls, args.seed)
+        wall = time.perf_counter() - t0
+        rss1 = rss_mib()
+        total = sum(t.calls for t in tallies.values())
+        print(f"## soak: {name} ({total} calls, {wall:.1f} s, seed {args.seed})\n")
+        print(table(tallies))
+        print(f"\nresident memory: {rss0:.1f} MiB at the start, {rss1:.1f} MiB at the end")
+        for method, t in tallies.items():
+            for v in t.violations[:5]:
+                print(f"VIOLATION {method}: {v}", file=sys.stderr)
+            failed = failed or bool(t.violations)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
