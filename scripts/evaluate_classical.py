@@ -19,7 +19,7 @@ from typing import Any
 
 from agents.evaluation import EpisodeResult, evaluate_grid
 from agents.reporting import write_results
-from allocenvs.allocation import ALLOCATORS
+from allocenvs.allocation import ALLOCATOR_ALIASES, ALLOCATORS
 from allocenvs.envs import ENV_IDS
 
 DEFAULT_ALLOCATORS = ["none", "dca", "simplex", "wls", "pdip", "osqp"]
@@ -38,7 +38,12 @@ def markdown(rows: list[dict[str, Any]]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", action="append", choices=sorted(ENV_IDS), default=None)
-    parser.add_argument("--allocator", action="append", choices=sorted(ALLOCATORS), default=None)
+    parser.add_argument(
+        "--allocator",
+        action="append",
+        choices=sorted([*ALLOCATORS, *ALLOCATOR_ALIASES]),
+        default=None,
+    )
     parser.add_argument("--trajectory", action="append", type=int, choices=[1, 2, 3],
                         default=None)  # fmt: skip
     parser.add_argument("--preset", default="default", help="allocator preset (default/thesis)")

@@ -167,13 +167,21 @@ def _run(method: str, make: Callable[[], Any], demands: list[tuple[str, np.ndarr
             tally.violations.append(f"{v} (B {inner.B.shape}, call {k})")
 
 
+#: resident memory after each section's warm-up (its first problems: kernels compiled)
+WARM_RSS: dict[str, float] = {}
+
+
 def soak_alloc(calls: int, seed: int = 0) -> dict[str, Tally]:
     """The allocator section: about ``calls`` allocations over all registered methods."""
     rng = np.random.default_rng(seed)
     methods = sorted(ALLOCATORS)
     tallies = {m: Tally() for m in methods}
     per_problem = 20
+    problems = 0
     while sum(t.calls for t in tallies.values()) < calls:
+        problems += 1
+        if problems == 11:
+            WARM_RSS["alloc"] = rss_mib()
         B, lo, hi = random_problem(rng)
         kB, ku = 10.0 ** rng.integers(-12, 13), 10.0 ** rng.integers(-12, 13)
         m = B.shape[1]
@@ -267,7 +275,9 @@ def main(argv: list[str] | None = None) -> int:
         total = sum(t.calls for t in tallies.values())
         print(f"## soak: {name} ({total} calls, {wall:.1f} s, seed {args.seed})\n")
         print(table(tallies))
-        print(f"\nresident memory: {rss0:.1f} MiB at the start, {rss1:.1f} MiB at the end")
+        warm = WARM_RSS.get(name)
+        after = f", {warm:.1f} MiB after the warm-up (10 problems)" if warm is not None else ""
+        print(f"\nresident memory: {rss0:.1f} MiB at the start{after}, {rss1:.1f} MiB at the end")
         for method, t in tallies.items():
             for v in t.violations[:5]:
                 print(f"VIOLATION {method}: {v}", file=sys.stderr)

@@ -56,6 +56,15 @@ Solution polishing is off by default because OSQP 1.x prints a line to
 stdout on every polished solve with no active bound, whatever ``verbose``
 says (osqp/osqp issue #785); ``polish=True`` turns it on.
 
+Conditioning range, measured against BVLS with ``kappa = gamma max_j ||Wv B_j||^2
+/ min_j Wu_j^2``: the error term within 5e-8 of the attainable range and the
+whole answer within ~2e-5 of the actuator span for ``kappa <= 1e12``, the
+error term still for ``kappa <= 1e16``; beyond, half the solves end at
+``max_iter`` or ``failed``.  Its tolerances are absolute on data normalised by
+the largest control curvature, so an actuator whose weighted range
+``Wu_j (u_max_j - u_min_j)`` is below ~1e-4 of the largest one's is not
+resolved (normalise ``Wu`` by the ranges).
+
 OSQP is an ADMM method: its answer is accurate to ``eps_abs``/``eps_rel``
 (defaults 1e-8, tighter than OSQP's own 1e-3 because allocations are compared
 with each other), not exact like :class:`~allocenvs.allocation.wls.WLS`, and in

@@ -36,10 +36,17 @@ the answer).  What it cannot resolve is a control term below ~1e-9 of the error
 term's curvature (``gamma ||Wv B||^2`` against ``||Wu||^2`` in box units, e.g.
 gamma = 1e6 with ``B`` times the span ~1e3): the error is minimised, but the
 split among redundant actuators is then only approximate, and the normal
-equations' conditioning stops a tighter ``tol`` from helping.  There is no
-warm start: every call starts at the centre, so the answer never depends on
-the history.  Actuators with collapsed bounds (``u_min = u_max``) are removed
-from the problem and held at their bound.
+equations' conditioning stops a tighter ``tol`` from helping.  Measured
+against BVLS with ``kappa = gamma max_j ||Wv B_j||^2 / min_j Wu_j^2`` (the error
+term's curvature over the control term's): the error term is within 1e-8 of
+the attainable range for ``kappa <= 1e16``; the whole answer (the split among
+redundant actuators too) within ~1e-7 of the span for ``kappa <= 1e8``, 4e-3 at
+1e12, and unreliable beyond 1e16.  The stopping rule is relative to the
+problem's largest terms, so an actuator whose weighted range
+``Wu_j (u_max_j - u_min_j)`` is below ~1e-4 of the largest one's is resolved
+only roughly.  There is no warm start: every call starts at the centre, so the
+answer never depends on the history.  Actuators with collapsed bounds
+(``u_min = u_max``) are removed from the problem and held at their bound.
 """
 
 from __future__ import annotations

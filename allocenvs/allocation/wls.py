@@ -24,13 +24,22 @@ all multipliers are non-negative the iterate is optimal (KKT).  Because the
 problem is strictly convex (``Wu`` nonsingular) the optimum is unique, so the
 warm start from the previous solution and working set (Härkegård; the
 dissertation's "last optimal solution") changes only the iteration count.
-The limit is floating point: the multiplier test cannot see a control term
-below the rounding of the error term, about ``1e-12`` of it.  When
-``gamma ||Wv B||^2 (u span)^2`` exceeds ``||Wu||^2 (u span)^2`` by ~1e12 or more
-(e.g. gamma = 1e6 with ``B`` times the actuator span ~1e4 and ``Wu = 1/span``),
-the error term is still minimised exactly, but how the actuators it leaves
-free share the load may differ between a warm and a cold start.  Scale the
-actuators (or lower gamma) so both terms are visible.
+Conditioning range.  With ``kappa = gamma max_j ||Wv B_j||^2 / min_j Wu_jj^2``
+(the error term's curvature over the control term's, per actuator, in the
+actuators' own units; the span cancels), measured against BVLS on random
+problems (scripts in the test suite, tests/test_allocation_reliability.py):
+
+* the error term is minimised to rounding at every ``kappa`` tested, up to
+  1e24 (columns of ``B`` 1e15 apart included: before the per-column
+  dependence test of ``core.linalg.lstsq_columns`` a unit column next to one
+  of norm 1e13 was dropped, and the answer missed attainable demands);
+* the whole answer, the split of the load among redundant actuators included,
+  equals BVLS's to ~1e-14 for ``kappa <= 1e16``; beyond, the control term is
+  below the rounding of the error term (``1e-16`` of it), the multiplier test
+  cannot see it, and the split may differ between a warm and a cold start (the
+  error term still exact).  Scale the actuators (``Wu = 1 / span``) or lower
+  ``gamma`` to stay inside.
+
 Termination is finite; ``max_iter`` bounds it, and on the limit the last
 iterate (always feasible) is returned with status ``"max_iter"``.
 """
