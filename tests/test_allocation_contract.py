@@ -76,7 +76,10 @@ def cases(draw: Any, unbounded: bool = False) -> Case:
         B[:, draw(st.integers(0, m - 1))] = 0.0
     elif degenerate == "parallel" and m > 1:
         i, j = draw(st.integers(0, m - 1)), draw(st.integers(0, m - 1))
-        B[:, j] = B[:, i] * (1.0 + 1e-9) + 1e-10 * np.sign(B[:, i] + 0.5)
+        # a near copy of a column (of a nonzero one: a copy of a zero column would be
+        # a column of 1e-10, below the LP methods' pivot tolerance, docs/allocation.md)
+        if np.any(B[:, i]):
+            B[:, j] = B[:, i] * (1.0 + 1e-9) + 1e-10 * np.sign(B[:, i] + 0.5)
     elif degenerate == "rank1":
         B = np.outer(B[:, 0], np.r_[1.0, np.linspace(0.5, 2.0, m - 1)])
     lo = -np.array(draw(st.lists(_floats(0, 2), min_size=m, max_size=m)))
@@ -154,6 +157,20 @@ def well_separated(alloc: Any) -> bool:
     C = C[:, norms > 0] / norms[norms > 0]
     cos = np.abs(C.T @ C) - np.eye(C.shape[1])
     return bool(np.all(cos < 1.0 - 5e-13))
+
+
+def _kappa(alloc: Any) -> float:
+    """gamma max_j ||Wv B_j||^2 / min_j Wu_jj^2 over the free actuators (docs/allocation.md).
+
+    Beyond 1e12 the control term approaches the rounding of the error term
+    (1e-16 of it), and the QP methods' answers are documented as approximate.
+    """
+    free = alloc.u_max > alloc.u_min
+    if not free.any():
+        return 0.0
+    Wu = alloc.Wu if alloc.Wu.ndim == 1 else np.diag(alloc.Wu)
+    cols = np.sum((alloc.Wv @ alloc.B[:, free]) ** 2, axis=0)
+    return float(alloc.gamma * cols.max() / np.min(np.abs(Wu[free]) ** 2))
 
 
 def _iterative_resolves(alloc: Any) -> bool:
@@ -236,7 +253,7 @@ def run_case(case: Case, method: str) -> None:
                 assert res.status == "optimal", (method, kind, res)
             # the QP trade-off estimate holds without the box: interior u* only
             if method in QP and kind == "interior" and inner._rtol < QP_RTOL_CAP and res.success:
-                if method == "wls" or _iterative_resolves(inner):
+                if _kappa(inner) <= 1e12 and (method == "wls" or _iterative_resolves(inner)):
                     assert res.attained, (method, kind, res, inner._rtol)
         if kind in ("far", "random") and finite:
             unit_dist = _l1_distance(unit_B, *window, nu_unit)

@@ -34,10 +34,11 @@ problems (scripts in the test suite, tests/test_allocation_reliability.py):
   dependence test of ``core.linalg.lstsq_columns`` a unit column next to one
   of norm 1e13 was dropped, and the answer missed attainable demands);
 * the whole answer, the split of the load among redundant actuators included,
-  equals BVLS's to ~1e-14 for ``kappa <= 1e16``; beyond, the control term is
-  below the rounding of the error term (``1e-16`` of it), the multiplier test
-  cannot see it, and the split may differ between a warm and a cold start (the
-  error term still exact).  Scale the actuators (``Wu = 1 / span``) or lower
+  equals BVLS's to ~1e-14 for ``kappa <= 1e12``; towards 1e16 the control term
+  reaches the rounding of the error term (``1e-16`` of it), the multiplier test
+  cannot see it, and the split may differ between a warm and a cold start
+  (after a warm start from a far-out demand the error term was seen off by
+  3e-7 of the demand at ``kappa = 1e16``).  Scale the actuators (``Wu = 1 / span``) or lower
   ``gamma`` to stay inside.
 
 Termination is finite; ``max_iter`` bounds it, and on the limit the last
