@@ -70,6 +70,19 @@ def vce_de(nu_d: np.ndarray, nu: np.ndarray) -> tuple[float, float]:
 
 
 @njit_cached
+def affine(P: np.ndarray, x: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """``P @ x + offset`` in one compiled call (two numpy operations cost ~1 us more)."""
+    k, n = P.shape
+    out = np.empty(k)
+    for i in range(k):
+        s = offset[i]
+        for j in range(n):
+            s += P[i, j] * x[j]
+        out[i] = s
+    return out
+
+
+@njit_cached
 def max_abs(x: np.ndarray) -> float:
     """``max |x_i|`` of a 1-D array, or ``inf`` if an entry is not finite."""
     out = 0.0

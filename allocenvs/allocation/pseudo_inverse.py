@@ -41,6 +41,7 @@ from ._base import (
     weight_matrix,
     weight_option,
 )
+from ._finish import affine
 
 __all__ = ["PseudoInverse", "weighted_pseudo_inverse"]
 
@@ -94,4 +95,4 @@ class PseudoInverse(Allocator):
             self._factor()
 
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
-        return self.P @ nu_d + self._offset, OPTIMAL, 0, NO_EXTRAS
+        return affine(self.P, nu_d, self._offset), OPTIMAL, 0, NO_EXTRAS

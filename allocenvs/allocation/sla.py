@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike
 from ..core import checks
 from ..core.spatial import grasp_matrix, skew
 from ._base import NO_EXTRAS, OPTIMAL, Allocator, FloatArray, Option
+from ._finish import affine
 from .pseudo_inverse import _pinv_weighted
 
 __all__ = [
@@ -161,9 +162,10 @@ class SLA(Allocator):
     def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
         if B_changed:
             self.P = _pinv_weighted(self.B, self._Wu_inv, 1e-10)
+            self._zero_offset = np.zeros(self.m)
 
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
-        return self.P @ nu_d, OPTIMAL, 0, NO_EXTRAS
+        return affine(self.P, nu_d, self._zero_offset), OPTIMAL, 0, NO_EXTRAS
 
     def internal_wrench(self, h: ArrayLike) -> FloatArray:
         """Internal part of the agents' wrenches ``h`` for the current ``B``."""
