@@ -17,7 +17,7 @@ from pathlib import Path
 
 from agents.evaluation import evaluate_grid
 from agents.reporting import markdown_table, write_results
-from allocenvs.allocation import ALLOCATORS
+from allocenvs.allocation import ALLOCATOR_ALIASES, ALLOCATORS
 from allocenvs.envs import ENV_IDS
 
 DEFAULT_ALLOCATORS = ["pinv", "dca", "simplex", "wls", "pdip", "osqp"]
@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", action="append", choices=sorted(ENV_IDS), default=None)
     parser.add_argument("--allocator", action="append", default=None,
-                        choices=sorted({*ALLOCATORS, "pinv", "none"}))  # fmt: skip
+                        choices=sorted({*ALLOCATORS, *ALLOCATOR_ALIASES}))  # fmt: skip
     parser.add_argument("--trajectory", action="append", type=int, choices=[1, 2, 3],
                         default=None)  # fmt: skip
     parser.add_argument("--preset", default="default", choices=["default", "thesis"])
