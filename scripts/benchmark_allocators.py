@@ -58,7 +58,7 @@ class Case:
 def cases() -> list[Case]:
     qp = quadrotor.QuadrotorParams()
     q_hi = qp.u_max
-    wu_q = 1.0 / q_hi  # SPEC I-33: normalised actuators so the QP is well posed
+    wu_q = 1.0 / q_hi  # I-33: normalised actuators so the QP is well posed
     rp = rov.ROVParams()
     rng = np.random.default_rng(2019)
     B12 = rng.normal(size=(6, 12))

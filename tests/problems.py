@@ -1,7 +1,7 @@
 """The shared set of allocation problems the allocator tests run on.
 
 The robots' effectiveness matrices and limits are written out from the
-dissertation / SPEC.md here, independently of the plant modules, so that the
+dissertation (docs/departures.md) here, independently of the plant modules, so that the
 allocation tests do not depend on the plants.
 """
 
@@ -50,7 +50,7 @@ class Problem:
 
 
 def _qp_weights(u_min: np.ndarray, u_max: np.ndarray) -> dict[str, dict[str, Any]]:
-    # SPEC I-33: weight actuators by their range so the control term is O(1)
+    # I-33: weight actuators by their range so the control term is O(1)
     wu = 1.0 / np.maximum(np.abs(u_min), np.abs(u_max))
     return {"wls": {"Wu": wu}, "pdip": {"Wu": wu}, "osqp": {"Wu": wu}}
 
@@ -62,7 +62,7 @@ def roomba() -> Problem:
 
 
 def rov() -> Problem:
-    # B from the thruster geometry of Table 4.7 with R_p2,y = 0.2917 (SPEC §4.3, I-16)
+    # B from the thruster geometry of Table 4.7 with R_p2,y = 0.2917 (I-15, I-16)
     c = np.cos(np.pi / 4)
     B = np.array(
         [
@@ -76,7 +76,7 @@ def rov() -> Problem:
 
 
 def quadrotor() -> Problem:
-    kt, kd, arm = 8.704e-5, 1.399e-5, 0.152  # SPEC §5.2 (I-25, I-26)
+    kt, kd, arm = 8.704e-5, 1.399e-5, 0.152  # Table 4.13 corrected (I-25, I-26)
     B = np.array(
         [
             [kt, kt, kt, kt],

@@ -222,7 +222,7 @@ def test_metrics_analytic_cases() -> None:
     assert direction_error([1.0, 0.0], [2.0, 0.0]) == pytest.approx(0.0)
     assert direction_error([1.0, 0.0], [-3.0, 0.0]) == pytest.approx(2.0)
     assert direction_error([1.0, 0.0], [0.0, 5.0]) == pytest.approx(np.sqrt(2.0))
-    # SPEC §1.3 zero cases
+    # U-06 zero cases
     assert direction_error([1.0, 2.0], [0.0, 0.0]) == pytest.approx(1.0)
     assert direction_error([0.0, 0.0], [1.0, 0.0]) == 0.0
     assert direction_error([0.0, 0.0], [0.0, 0.0]) == 0.0
@@ -237,7 +237,7 @@ R = np.array([[-0.1, 0.0, 0.0], [0.1, 0.0, 0.0]])
 
 
 def test_sla_weight_support_example() -> None:
-    """SPEC §6.8: h_c = (0, 0, 68.67, 0, 0, 0) with shares 0.6/0.4."""
+    """Eq. (3.119): h_c = (0, 0, 68.67, 0, 0, 0) with shares 0.6/0.4."""
     G = grasp_matrix(R)
     alloc = make_allocator("sla", G, -np.inf, np.inf, shares=(0.6, 0.4))
     h = alloc(np.array([0, 0, 68.67, 0, 0, 0])).u.reshape(2, 6)

@@ -337,7 +337,7 @@ def test_lp_methods_do_not_depend_on_units(k_B: float, k_u: float) -> None:
 
 
 def test_dca_closed_form_for_square_b() -> None:
-    """SPEC §2.1: for invertible B, a* = min_i u_lim,i / u_d,i over the sign-matched limits."""
+    """Closed form for invertible B, a* = min_i u_lim,i / u_d,i over the sign-matched limits."""
     rng = np.random.default_rng(8)
     from problems import roomba
 
@@ -358,7 +358,7 @@ def test_dca_closed_form_for_square_b() -> None:
 
 
 def test_dca_quadrotor_negative_inverse_gives_zero_and_de_one() -> None:
-    """SPEC T-06: u_d = B^-1 nu_d with a negative component -> u = 0, DE = 1."""
+    """U-05: u_d = B^-1 nu_d with a negative component -> u = 0, DE = 1."""
     p = quadrotor()
     nu_d = np.array([1.0, 0.0, 0.0, 0.5])  # small thrust, large yaw: some rotor negative
     assert np.any(np.linalg.solve(p.B, nu_d) < 0)

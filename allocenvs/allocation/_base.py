@@ -89,7 +89,7 @@ class AllocationResult:
     vce : float
         Virtual control error ``||nu_d - B u||_2`` (eq. 2.56).
     de : float
-        Direction error (eq. 2.57, zero cases of SPEC §1.3).
+        Direction error (eq. 2.57, zero cases of U-06).
     status : str
         ``"optimal"`` (problem solved, demand met), ``"saturated"`` (problem
         solved, demand not met), ``"max_iter"``, ``"no_scale"`` or ``"failed"``.

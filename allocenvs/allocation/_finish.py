@@ -15,7 +15,7 @@ import numpy as np
 
 from ..core.jit import njit_cached
 
-ZERO_NORM = 1e-12  # SPEC §1.3: a norm below this counts as zero
+ZERO_NORM = 1e-12  # U-06: a norm below this counts as zero
 
 
 @njit_cached
@@ -34,7 +34,7 @@ def scaled_norm(x: np.ndarray) -> float:
 
 @njit_cached
 def vce_de(nu_d: np.ndarray, nu: np.ndarray) -> tuple[float, float]:
-    """VCE (eq. 2.56) and DE (eq. 2.57) with the zero cases of SPEC §1.3, overflow-free.
+    """VCE (eq. 2.56) and DE (eq. 2.57) with the zero cases of U-06, overflow-free.
 
     Each norm is taken of the vector divided by its own largest entry, so that
     neither overflows nor underflows (``nu_d`` of 1e300 beside ``nu`` of 10).

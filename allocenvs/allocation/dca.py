@@ -1,4 +1,4 @@
-"""Direct control allocation in its linear-programming form (Durham 1993; Bodson 2002; SPEC §2.1).
+"""Direct control allocation in its linear-programming form (Durham 1993; Bodson 2002; I-07).
 
 Finds the largest scale ``a`` of the demand that the actuators can produce,
 
@@ -11,7 +11,7 @@ attainable set, keeping its direction).  ``u / a`` stays in the box only if 0
 does; when it does not (an actuator failed away from 0, or ``u_min > 0``) a
 second LP bounds the scale to ``a <= 1`` instead, and if the attainable
 scales all exceed 1 a third takes the smallest of them.  This replaces eq. (2.41), whose scale
-``||nu_d|| / ||nu||`` is inverted (SPEC I-07), by the LP of QCAT's
+``||nu_d|| / ||nu||`` is inverted (I-07), by the LP of QCAT's
 ``dir_alloc``; ``a_max = 1e4`` as there.
 
 When no positive scale is attainable (for rotors with ``u_min = 0`` any demand

@@ -3,7 +3,7 @@
 Both accept single vectors of shape ``(n,)`` or stacks of samples of shape
 ``(..., n)`` and return a float or an array over the leading axes.
 
-Zero cases (SPEC §1.3): a vector whose norm is below ``1e-12`` normalises to
+Zero cases (U-06): a vector whose norm is below ``1e-12`` normalises to
 the zero vector, and DE is 0 when the demand itself is zero.  So direct
 allocation's zero answer to a nonzero demand has DE = 1.
 """

@@ -1,4 +1,4 @@
-"""Primal-dual interior-point allocation (Petersen & Bodson 2006; SPEC §2.4).
+"""Primal-dual interior-point allocation (Petersen & Bodson 2006; eq. 2.49-2.55).
 
 Solves the same box-constrained QP as :mod:`~allocenvs.allocation.wls`,
 
@@ -14,7 +14,7 @@ the dissertation, ``x = u' - u_min'``, ``x_max = u_max' - u_min'``,
     min_x  (B' x - nu_0)^T (B' x - nu_0) + h (x - x_0)^T (x - x_0)
     s.t.   x + w = x_max,  x >= 0,  w >= 0.
 
-Corrections (SPEC I-12..I-14): the weight gamma multiplies the *error* term
+Corrections (I-12, I-13, I-14): the weight gamma multiplies the *error* term
 (eq. 2.51 puts it on the control term, against eq. 2.26, Table 4.1 and the ROV
 results), complementarity reads ``W lambda - mu 1 = 0`` (eq. 2.54), and the
 duality measure sums over the m actuators.

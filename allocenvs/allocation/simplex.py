@@ -1,11 +1,11 @@
-"""l1 error minimisation by linear programming, simplex method (eq. 2.27/2.28; SPEC §2.2).
+"""l1 error minimisation by linear programming, simplex method (eq. 2.27/2.28).
 
 Solves
 
     min_u  sum_i Wv_i |(B u - nu_d)_i|
     s.t.   u_min <= u <= u_max
 
-as the linear program (Oppenheimer et al. 2006, corrected as SPEC I-08: the
+as the linear program (Oppenheimer et al. 2006, corrected as I-08: the
 error slack has the size n of the virtual control, not m)
 
     min_{u, e+, e-}  Wv^T (e+ + e-)

@@ -1,4 +1,4 @@
-"""Static load allocation among N cooperating agents (Bais et al. 2015; SPEC §2.5, §6.8).
+"""Static load allocation among N cooperating agents (Bais et al. 2015; eq. 3.116-3.121).
 
 Distributes a desired object wrench ``h_c`` (the demand ``nu_d``, size ``n``,
 usually 6) into per-agent wrenches ``h = [h_1; ...; h_N]`` (the command ``u``,
@@ -13,12 +13,12 @@ pseudo-inverse
 
 which equals the dissertation's closed form (eq. 3.119, implemented separately
 as :func:`load_sharing_closed_form`): with the virtual-centre offset
-``Delta = sum beta_i r_i`` (SPEC I-49: -0.02 m for shares 0.6/0.4, not the
+``Delta = sum beta_i r_i`` (I-49: -0.02 m for shares 0.6/0.4, not the
 printed 0.2), ``S_i = Delta^ - r_i^`` and ``K = (I + M_Delta)^-1``,
 
     h_i = beta_i [[I - S_i K Delta^, S_i K], [-K Delta^, K]] h_c.
 
-Table 4.1 writes the cost as ``h^T G(beta) h`` (SPEC I-46); the weighted-norm
+Table 4.1 writes the cost as ``h^T G(beta) h`` (I-46); the weighted-norm
 form above is what eq. 3.119 minimises.  ``G h = h_c`` holds for every demand,
 so the loads always sum to the demand; shares are not exact force fractions
 when ``Delta != 0`` because the agents' torques absorb the moment

@@ -1,4 +1,4 @@
-"""Weighted least squares allocation, active-set method (Härkegård 2002; SPEC §2.3).
+"""Weighted least squares allocation, active-set method (Härkegård 2002; eq. 2.44-2.48).
 
 Solves
 
@@ -9,7 +9,7 @@ written as the bounded least-squares problem
 
     min_u ||A u - b||^2,   A = [sqrt(gamma) Wv B ; Wu],   b = [sqrt(gamma) Wv nu_d ; Wu u_pref].
 
-Corrections to the dissertation (eq. 2.44-2.47, SPEC I-09..I-11): the norms are
+Corrections to the dissertation (eq. 2.44-2.47, I-09, I-10, I-11): the norms are
 squared, the stacked matrix carries sqrt(gamma) (not gamma), the box reads
 ``C u >= U``, and there is no ``B p = 0`` constraint (that belongs to the
 sequential/minimal least-squares variants).

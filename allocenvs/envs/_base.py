@@ -61,7 +61,7 @@ import numpy as np
 from gymnasium import Env, spaces
 from numpy.typing import ArrayLike, NDArray
 
-from ..allocation import Allocator, make_allocator
+from ..allocation import ALLOCATOR_ALIASES, Allocator, make_allocator
 from ..core.checks import positive, real_array
 from ._fast import actuate, all_finite32, at_limit_mask, clip_demand, finite_command
 from .faults import FaultSchedule
@@ -315,6 +315,7 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
     def allocator_options(self, name: str) -> dict[str, Any]:
         """This env's preset options for the allocator ``name`` (a copy)."""
         opts = self.PRESETS[self.preset].allocator_options
+        name = ALLOCATOR_ALIASES.get(name, name)
         return {k: (list(v) if isinstance(v, tuple | list) else v)
                 for k, v in opts.get(name, {}).items()}  # fmt: skip
 
