@@ -19,3 +19,33 @@ def test_soak_quick_runs_clean() -> None:
     assert "resident memory" in out.stdout
     for name in ("pinv", "wls", "osqp", "sla", "dca"):
         assert f"| {name} |" in out.stdout
+
+
+def test_soak_env_quick_runs_clean() -> None:
+    """Every id x allocator x preset under random and extreme actions, faults and resets."""
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "soak.py"), "--section", "env", "--calls", "1500"],
+        capture_output=True, text=True, timeout=600, cwd=ROOT,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert "## soak: env" in out.stdout
+    for label in ("ROV/wls/thesis", "Quadrotor/raw/default", "CoopManipulators/sla/default"):
+        assert f"| {label} |" in out.stdout
+
+
+def test_an_unbounded_action_space_never_raises_on_what_it_contains() -> None:
+    """Reliability: with the thesis preset (unbounded demand) 1e300 and inf are answered."""
+    import gymnasium as gym
+    import numpy as np
+
+    for env_id in ("DiffDrive-Alloc-v0", "ROV-Alloc-v0", "Quadrotor-Alloc-v0"):
+        for name in ("linf", "wls", "dca", "simplex", "pdip", "osqp", "pinv"):
+            env = gym.make(f"allocenvs:{env_id}", allocator=name, preset="thesis")
+            env.reset(seed=0)
+            n = env.action_space.shape[0]
+            assert np.all(np.isinf(env.action_space.high))  # the space contains all of these
+            for demand in (np.full(n, 1e300), np.full(n, -np.inf), np.full(n, 3e10)):
+                info = env.step(demand)[4]
+                lo, hi = env.unwrapped.plant_limits
+                assert np.all(info["u"] >= lo) and np.all(info["u"] <= hi)
+                assert np.isfinite(info["vce"]) and info["alloc_status"] != "optimal"
