@@ -25,6 +25,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..core.jit import njit_cached
 from ._base import (
     NO_EXTRAS,
     OPTIMAL,
@@ -60,24 +61,57 @@ class CGI(Allocator):
     requires_finite_bounds: ClassVar[bool] = False
 
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
-        u = np.clip(self.u_pref, self.u_min, self.u_max)
-        free = np.ones(self.m, dtype=bool)
-        nu_r = nu_d.copy()
-        passes = 0
-        while free.any():
-            passes += 1
-            idx = np.flatnonzero(free)
-            Bf = self.B[:, idx]
-            winv = 1.0 / self.Wu[idx]
-            up = self.u_pref[idx]
-            uf = up + winv * (np.linalg.pinv(Bf * winv, rcond=self.rcond) @ (nu_r - Bf @ up))
-            lo, hi = self.u_min[idx], self.u_max[idx]
-            viol = (uf < lo) | (uf > hi)
-            u[idx] = np.clip(uf, lo, hi)
-            if not viol.any():
-                break
-            sat = idx[viol]
-            nu_r = nu_r - self.B[:, sat] @ u[sat]
-            free[sat] = False
+        u, passes = cgi_passes(self.B, 1.0 / self.Wu, self.u_pref, self.u_min, self.u_max,
+                               nu_d, self.rcond)  # fmt: skip
         # the heuristic always finishes; whether it met the demand is the base class's call
         return u, OPTIMAL, passes, NO_EXTRAS
+
+
+@njit_cached
+def cgi_passes(
+    B: np.ndarray,
+    winv: np.ndarray,
+    u_pref: np.ndarray,
+    u_min: np.ndarray,
+    u_max: np.ndarray,
+    nu_d: np.ndarray,
+    rcond: float,
+) -> tuple[np.ndarray, int]:
+    """The passes of the module docstring, compiled: ``(u, passes)``."""
+    n, m = B.shape
+    u = np.empty(m)
+    for j in range(m):
+        u[j] = min(max(u_pref[j], u_min[j]), u_max[j])
+    free = np.ones(m, dtype=np.bool_)
+    nu_r = nu_d.copy()
+    passes = 0
+    while True:
+        idx = np.flatnonzero(free)
+        k = idx.shape[0]
+        if k == 0:
+            break
+        passes += 1
+        Bw = np.empty((n, k))
+        rhs = nu_r.copy()
+        for c in range(k):
+            j = idx[c]
+            for i in range(n):
+                Bw[i, c] = B[i, j] * winv[j]
+                rhs[i] -= B[i, j] * u_pref[j]
+        step = np.linalg.pinv(Bw, rcond) @ rhs
+        violated = False
+        for c in range(k):
+            j = idx[c]
+            v = u_pref[j] + winv[j] * step[c]
+            if v < u_min[j] or v > u_max[j]:
+                violated = True
+                free[j] = False
+            u[j] = min(max(v, u_min[j]), u_max[j])
+        if not violated:
+            break
+        nu_r = nu_d.copy()  # what the actuators taken out of the loop still owe
+        for j in range(m):
+            if not free[j]:
+                for i in range(n):
+                    nu_r[i] -= B[i, j] * u[j]
+    return u, passes
