@@ -41,7 +41,7 @@ import osqp
 import scipy.sparse as sp
 from scipy.optimize import linprog, lsq_linear
 
-from agents.reporting import write_results
+from agents.reporting import markdown_table, write_results
 from allocenvs.allocation import ALLOCATORS, DCA, make_allocator
 from allocenvs.plants import quadrotor, rov
 
@@ -360,60 +360,49 @@ def run(samples: int) -> tuple[list[dict[str, Any]], dict[str, float]]:
 
 
 def markdown(rows: list[dict[str, Any]], fractions: dict[str, float], samples: int) -> str:
+    """The timing table (solvers x problems) and the OSQP ratio/cost-error table."""
     problems = list(dict.fromkeys(r["problem"] for r in rows))
     timed = [r for r in rows if r["kind"] != "ratio"]
     solvers = list(dict.fromkeys(r["solver"] for r in timed))
     lookup = {(r["problem"], r["solver"]): r for r in rows}
-    head = "| solver | " + " | ".join(f"{p} µs (ratio)" for p in problems) + " | target |"
-    lines = [
-        f"Median µs per solve over {samples} smooth demands per problem "
-        + "(unattainable: "
-        + ", ".join(f"{p} {100 * f:.0f} %" for p, f in fractions.items())
-        + "). Ratio = allocenvs / its reference in the same run; targets apply to the "
-        "quadrotor and ROV. An osqp row is measured against raw OSQP on the form it chose "
-        "(c = condensed, l = lifted).",
-        "",
-        head,
-        "|" + "---|" * (len(problems) + 2),
-    ]
+    pivot = []
     for s in solvers:
-        cells = []
-        target = ""
+        cells: dict[str, Any] = {"solver": s, "target": ""}
         for p in problems:
             r = lookup.get((p, s))
             if r is None:
-                cells.append("—")
+                cells[p] = "—"
                 continue
             cell = f"{r['median_us']:.1f}"
             if r["ratio"] != "":
                 form = f"{r['form'][0]}, " if r["form"] else ""
                 cell += f" ({form}{r['ratio']:.3f}{' ✗' if r['met'] == 'NO' else ''})"
-                target = r["target"]
-            cells.append(cell)
-        lines.append(f"| {s} | " + " | ".join(cells) + f" | {target} |")
-    ratio_rows = list(dict.fromkeys(r["solver"] for r in rows if r["kind"] == "ratio"))
-    lines += [
-        "",
-        "OSQP: the allocator's time over raw OSQP on each form, and each row's largest relative "
-        "cost error against BVLS (on 100 of the demands).",
-        "",
-        "| row | " + " | ".join(problems) + " |",
-        "|" + "---|" * (len(problems) + 1),
-    ]
-    for s in ratio_rows:
-        cells = [
-            f"{lookup[(p, s)]['median_us']:.3f}" if (p, s) in lookup else "—" for p in problems
-        ]
-        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+                cells["target"] = r["target"]
+            cells[p] = cell
+        pivot.append(cells)
+    columns = {"solver": "solver", **{p: f"{p} µs (ratio)" for p in problems}, "target": "target"}
+    intro = (
+        f"Median µs per solve over {samples} smooth demands per problem (unattainable: "
+        + ", ".join(f"{p} {100 * f:.0f} %" for p, f in fractions.items())
+        + "). Ratio = allocenvs / its reference in the same run; targets apply to the "
+        "quadrotor and ROV. An osqp row is measured against raw OSQP on the form it chose "
+        "(c = condensed, l = lifted)."
+    )
+    extra = []
+    for s in dict.fromkeys(r["solver"] for r in rows if r["kind"] == "ratio"):
+        extra.append({"row": s, **{p: f"{lookup[(p, s)]['median_us']:.3f}" if (p, s) in lookup
+                                   else "—" for p in problems}})  # fmt: skip
     for s in solvers:
-        if not any(lookup.get((p, s), {}).get("cost_error", "") != "" for p in problems):
-            continue
-        cells = []
-        for p in problems:
-            err = lookup.get((p, s), {}).get("cost_error", "")
-            cells.append("—" if err == "" else f"cost err {err:.1e}")
-        lines.append(f"| {s} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        errs = {p: lookup.get((p, s), {}).get("cost_error", "") for p in problems}
+        if any(e != "" for e in errs.values()):
+            extra.append({"row": s, **{p: "—" if e == "" else f"cost err {e:.1e}"
+                                       for p, e in errs.items()}})  # fmt: skip
+    osqp_intro = (
+        "OSQP: the allocator's time over raw OSQP on each form, and each row's largest relative "
+        "cost error against BVLS (on 100 of the demands)."
+    )
+    second = markdown_table(extra, {"row": "row", **{p: p for p in problems}})
+    return "\n".join([intro, "", markdown_table(pivot, columns), "", osqp_intro, "", second])
 
 
 def main(argv: list[str] | None = None) -> int:
