@@ -72,6 +72,7 @@ class _State:
 
     filters: ReferenceModel | None = None
     ebar: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    r: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
 
 
 class QuadrotorController(ClassicalPolicy):
@@ -177,9 +178,11 @@ class QuadrotorController(ClassicalPolicy):
         if self.tilt_limit is not None:
             lim = self.tilt_limit
             phi_raw, theta_raw = min(max(phi_raw, -lim), lim), min(max(theta_raw, -lim), lim)
-        r = np.array([phi_raw, theta_raw])
-        att, att_dot, att_ddot = state.filters.outputs(r)
-        state.filters.advance(r)
+        r = state.r
+        r[0], r[1] = phi_raw, theta_raw
+        phi_d, theta_d, phi_d_dot, theta_d_dot, phi_d_ddot, theta_d_ddot = state.filters.step(
+            r
+        ).tolist()
 
         # altitude (I-35), or (3.60) as printed
         m = self.params.mass
@@ -199,15 +202,16 @@ class QuadrotorController(ClassicalPolicy):
         w_r = o1 - o2 + o3 - o4
         k = self.gains
         ebar = state.ebar
-        tau_phi = ixx * self._alpha(att[0] - phi, att_dot[0], att_ddot[0], wx, ebar[0], k[0:3])
-        tau_theta = iyy * self._alpha(att[1] - theta, att_dot[1], att_ddot[1], wy, ebar[1], k[3:6])
+        tau_phi = ixx * self._alpha(phi_d - phi, phi_d_dot, phi_d_ddot, wx, ebar[0], k[0:3])
+        tau_theta = iyy * self._alpha(theta_d - theta, theta_d_dot, theta_d_ddot, wy, ebar[1],
+                                      k[3:6])  # fmt: skip
         tau_psi = izz * self._alpha(psid - psi, wpsid, apsid, wz, ebar[2], k[6:9])
         tau_phi -= (iyy - izz) * wy * wz + self._gyro[0] * wy * w_r
         tau_theta -= (izz - ixx) * wz * wx + self._gyro[1] * wx * w_r
         tau_psi -= (ixx - iyy) * wx * wy  # yaw rotor term I_r w_R_dot not compensated (U-18)
         # forward Euler for the integrals, after their use in this step's law
-        ebar[0] += self.dt * (att[0] - phi)
-        ebar[1] += self.dt * (att[1] - theta)
+        ebar[0] += self.dt * (phi_d - phi)
+        ebar[1] += self.dt * (theta_d - theta)
         ebar[2] += self.dt * (psid - psi)
         return np.array([thrust, tau_phi, tau_theta, tau_psi])
 

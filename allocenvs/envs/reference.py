@@ -73,6 +73,21 @@ def filter_advance(x: np.ndarray, phi: np.ndarray, gam: np.ndarray, r: np.ndarra
 
 
 @njit_cached
+def filter_step(
+    x: np.ndarray,
+    r: np.ndarray,
+    phi: np.ndarray,
+    gam: np.ndarray,
+    ksum: np.ndarray,
+    kprod: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`filter_outputs` then :func:`filter_advance` (one step), in one compiled call."""
+    filter_outputs(x, r, ksum, kprod, out)
+    filter_advance(x, phi, gam, r)
+
+
+@njit_cached
 def filter_sequence(
     phi: np.ndarray,
     gam: np.ndarray,
@@ -129,6 +144,12 @@ class ReferenceModel:
         filter_outputs(self.x, rr, self._ksum, self._kprod, self._out)
         d = self.size
         return self._out[:d].copy(), self._out[d : 2 * d].copy(), self._out[2 * d :].copy()
+
+    def step(self, r: FloatArray) -> FloatArray:
+        """:meth:`outputs` then :meth:`advance` for a float64 ``r`` of shape ``(d,)``: the
+        outputs ``[chi_d, chi_d', chi_d'']`` (3 d,) in a buffer the next call reuses."""
+        filter_step(self.x, r, self._phi, self._gam, self._ksum, self._kprod, self._out)
+        return self._out
 
     def advance(self, r: ArrayLike) -> None:
         """Advance one step ``dt`` with ``r`` held."""
