@@ -99,6 +99,12 @@ class Preset:
     demand_bounds: Literal["attainable"] | None = "attainable"
     terminate_on_divergence: bool = True
 
+    @classmethod
+    def literal(cls, description: str, allocator_options: Mapping[str, Any]) -> Preset:
+        """A ``"thesis"`` preset: the raw demand, and diverged runs that finish (D-07)."""
+        return cls(description, allocator_options, demand_bounds=None,
+                   terminate_on_divergence=False)  # fmt: skip
+
 
 def attainable_box(
     B: ArrayLike, u_min: ArrayLike, u_max: ArrayLike

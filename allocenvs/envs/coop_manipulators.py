@@ -268,11 +268,9 @@ class CoopManipulatorsEnv(RobotEnv):
             "UR5 joint torque limits, the attainable demand box, termination when the box is lost",
             allocator_options=_ALLOC,
         ),
-        "thesis": Preset(
+        "thesis": Preset.literal(
             "no joint torque limits (§4.5 has none), raw demand, runs to the end",
             allocator_options=_ALLOC,
-            demand_bounds=None,
-            terminate_on_divergence=False,
         ),
     }
 

@@ -134,7 +134,7 @@ class DiffDriveEnv(RobotEnv):
                 "simplex": {"Wv": [1.0, 1.0]},
             },
         ),
-        "thesis": Preset(
+        "thesis": Preset.literal(
             "the dissertation's settings (Table 4.3): raw demand, runs to the end",
             allocator_options={
                 "wls": {"gamma": 1e6, "Wv": [1.0, 1.0], "Wu": [1.0, 1.0]},
@@ -142,8 +142,6 @@ class DiffDriveEnv(RobotEnv):
                 "osqp": {"gamma": 1e6},
                 "simplex": {"Wv": [1.0, 1.0]},
             },
-            demand_bounds=None,
-            terminate_on_divergence=False,
         ),
     }
 

@@ -178,7 +178,7 @@ class QuadrotorEnv(RobotEnv):
                 "simplex": {"Wv": [1.0] * 4},
             },
         ),
-        "thesis": Preset(
+        "thesis": Preset.literal(
             "Table 4.13's inertia, the printed gyroscopic signs, raw Omega^2 allocation",
             allocator_options={
                 "wls": {"gamma": 1e6, "Wv": [1.0] * 4, "Wu": [1.0] * 4},
@@ -186,8 +186,6 @@ class QuadrotorEnv(RobotEnv):
                 "osqp": {"gamma": 1e6, "Wu": [1.0] * 4},
                 "simplex": {"Wv": [1.0] * 4},
             },
-            demand_bounds=None,
-            terminate_on_divergence=False,
         ),
     }
 

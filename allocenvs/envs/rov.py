@@ -181,7 +181,7 @@ class ROVEnv(RobotEnv):
                 "simplex": {"Wv": [1.0, 1.0, 1.0]},
             },
         ),
-        "thesis": Preset(
+        "thesis": Preset.literal(
             "the literal inertial plant (I-17) and Table 4.9's allocators, raw demand",
             allocator_options={
                 "wls": {
@@ -200,8 +200,6 @@ class ROVEnv(RobotEnv):
                 },
                 "simplex": {"Wv": [1.0, 1.0, 1.0]},
             },
-            demand_bounds=None,
-            terminate_on_divergence=False,
         ),
     }
 
