@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .reporting import format_cell, markdown_table
+from .reporting import markdown_table
 from .thesis import ALGORITHMS, TABLES
 
 __all__ = ["Claim", "check_claims", "write_report"]
@@ -407,7 +407,3 @@ def write_report(out: Path, rows: Sequence[Row], timings: dict[str, Any], quick:
     path = out / "report.md"
     path.write_text("\n".join(lines))
     return path
-
-
-def _fmt(x: Any) -> str:
-    return format_cell(x)

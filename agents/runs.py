@@ -198,8 +198,3 @@ def run(spec: RunSpec) -> RunResult:
     if log:
         log["t"] = log["t"].astype(np.float64)
     return RunResult(row=row, log=log)
-
-
-def finite_or_nan(x: float) -> float:
-    """``x`` if finite, else NaN (for tables)."""
-    return x if math.isfinite(x) else math.nan

@@ -71,10 +71,6 @@ __all__ = ["DemandBounds", "FloatArray", "Preset", "RobotEnv", "StepRecord", "at
 FloatArray = NDArray[np.float64]
 DemandBounds = Literal["attainable"] | tuple[ArrayLike, ArrayLike] | None
 
-#: a demand this large is treated as "as large as floating point allows": an unbounded
-#: action space admits +-inf, which the env turns into this before allocating
-DEMAND_CLIP = 1e300
-
 
 @dataclass(frozen=True)
 class Preset:

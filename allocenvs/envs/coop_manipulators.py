@@ -350,11 +350,11 @@ class CoopManipulatorsEnv(RobotEnv):
         self._q0 = _ik(CHI_C0, np.eye(3), self.arm_params, self.object_params)
         self.current_trajectory: int | str = trajectory
         self._traj: dict[str, FloatArray] = _thesis_trajectory(OMEGA_N[1])
-        self._set_state(arm_stack.initial_state(self._q0, CHI_C0, np.eye(3)))
+        self._set_state(arm_stack.initial_state(self._q0, CHI_C0, np.eye(3)), 0.0)
         self._last_h = np.zeros(12)
 
     # -------------------------------------------------------------- helpers
-    def _set_state(self, s: arm_stack.StackState) -> None:
+    def _set_state(self, s: arm_stack.StackState, t: float) -> None:
         """Adopt a stack state and compute what the step needs of it, once.
 
         End-effector positions, grasp stretches, ``G(R_c)``, ``log R_c``, the
@@ -381,7 +381,7 @@ class CoopManipulatorsEnv(RobotEnv):
                 self._rot_c = np.full(3, np.nan)
                 self._h_int = np.full(12, np.nan)
             self._G.setflags(write=False)
-            self._des = self.desired(self.time)
+            self._des = self.desired(t)
             # R_d = I: log(R_d R_c^T) = -log(R_c)
             self._err = np.concatenate([self._des[0] - s.p_c, -self._rot_c])
 
@@ -418,7 +418,7 @@ class CoopManipulatorsEnv(RobotEnv):
             self._traj = _thesis_trajectory(OMEGA_N[int(traj)])
             p0, q0 = CHI_C0, self._q0
         self._last_h = np.zeros(12)
-        self._set_state(arm_stack.initial_state(q0, p0, np.eye(3)))
+        self._set_state(arm_stack.initial_state(q0, p0, np.eye(3)), 0.0)
 
     def _random_task(self) -> tuple[dict[str, FloatArray], FloatArray, FloatArray]:
         """A random task inside the thesis envelope whose start both arms reach (redrawn if not)."""
@@ -458,9 +458,7 @@ class CoopManipulatorsEnv(RobotEnv):
         acc[:, :3] = a_d
         with np.errstate(all="ignore"):
             new = arm_stack.step(self.stack, self.s, u.reshape(2, 6), p_d + self._r, tw, acc)
-        self._k += 1  # the caches below belong to the step's end
-        self._set_state(new)
-        self._k -= 1
+        self._set_state(new, self.time + self.control_dt)  # the caches: the step's end
 
     def _observation(self) -> NDArray[np.float32]:
         s = self.s
