@@ -147,7 +147,8 @@ def run(spec: RunSpec) -> RunResult:
             effort = float(np.max(np.abs(r.u) / reach))
             effort_max = max(effort_max, effort)
             effort_sum += effort
-            diverged = diverged or base.diverged()
+        if k % log_every == 0:
+            diverged = diverged or base.diverged()  # (lost is checked at the log's rate)
         if spec.log and k % log_every == 0:
             info = base.current_info()
             if "impedance_deviation" in info:  # the arms: each end effector's lift (Fig. 4.31)
