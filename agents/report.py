@@ -29,6 +29,25 @@ FAIL_RMSE = {"DiffDrive": 1.0, "ROV": 2.0, "Quadrotor": 1.0, "CoopManipulators":
 _NAME = {v: k for k, v in ALGORITHMS.items()}
 
 
+def typed(rows: Sequence[Row]) -> list[Row]:
+    """Rows with numbers as floats and booleans as bools (``results.csv`` read back)."""
+    out = []
+    for r in rows:
+        t: Row = {}
+        for k, v in r.items():
+            if isinstance(v, str):
+                if v in ("True", "False"):
+                    v = v == "True"
+                elif k not in ("trajectory", "robot", "preset", "allocator", "scenario"):
+                    try:
+                        v = float(v)
+                    except ValueError:
+                        pass
+            t[k] = v
+        out.append(t)
+    return out
+
+
 def _num(x: Any) -> float:
     try:
         return float(x)
@@ -263,33 +282,35 @@ def _open_questions(rows: Sequence[Row]) -> list[str]:
                   "de_mean": "DE mean after", "diverged": "diverged"}  # fmt: skip
 
     # l-infinity
-    lin = [r for r in rows if r["allocator"] == "linf"]
+    lin = [r for r in rows if r["allocator"] == "linf" and r["preset"] == "thesis"
+           and r["scenario"] in ("grid", "linf")]  # fmt: skip
     if lin:
         out += ["### l-infinity allocation on the four robots (§5.1)", "",
-                "Peak actuator effort (`effort_max`, the largest |u_j| over its range max(|u_min|,"
-                " |u_max|)) and VCE mean, thesis preset, against the l1 LP and WLS on the same "
-                "runs.", ""]  # fmt: skip
+                "Actuator effort per sample = the largest |u_j| over its range max(|u_min|, "
+                "|u_max|); its mean over the run (`effort_mean`) and the VCE mean, thesis "
+                "preset, against the l1 LP and the QP/SLA on the same tasks.", ""]  # fmt: skip
         table = []
         for r in lin:
             robot, k = r["robot"], r["trajectory"]
-            peers = {a: _one(rows, robot=robot, preset="thesis", allocator=a, trajectory=k)
-                     for a in ("simplex", "wls", "sla")}  # fmt: skip
-            if r["preset"] != "thesis":
-                continue
-            row = {"robot": robot, "trajectory": k, "linf peak": _num(r["effort_max"]),
-                   "linf VCE mean": _num(r["vce_mean"])}  # fmt: skip
-            for a, p in peers.items():
+            row: Row = {"robot": robot, "trajectory": k, "linf effort": _num(r["effort_mean"]),
+                        "linf VCE mean": _num(r["vce_mean"])}  # fmt: skip
+            for a in ("simplex", "wls", "sla"):
+                p = _one(rows, robot=robot, preset="thesis", allocator=a, trajectory=k)
                 if p is not None:
-                    row[f"{a} peak"] = _num(p["effort_max"])
+                    row[f"{a} effort"] = _num(p["effort_mean"])
                     row[f"{a} VCE mean"] = _num(p["vce_mean"])
             table.append(row)
         keys = list(dict.fromkeys(k for t in table for k in t))
         out += [markdown_table(table, keys), ""]
-        lower = [t for t in table if "simplex peak" in t and t["linf peak"] < t["simplex peak"]]
-        with_peer = [t for t in table if "simplex peak" in t]
-        out += [f"On {len(lower)} of {len(with_peer)} runs with an l1 peer, l-infinity lowers "
-                "the peak effort below the l1 LP's, at the same l1 error by construction: it "
-                "spreads the load rather than changing what is achieved.", ""]  # fmt: skip
+        peers = [t for t in table if "simplex effort" in t]
+        lower = [t for t in peers if t["linf effort"] < t["simplex effort"] - 1e-9]
+        same_vce = [t for t in peers if abs(t["linf VCE mean"] - t["simplex VCE mean"])
+                    <= 1e-6 * (1 + abs(t["simplex VCE mean"]))]  # fmt: skip
+        out += [f"l-infinity's mean effort is below the l1 LP's on {len(lower)} of {len(peers)} "
+                f"runs, with the same VCE mean on {len(same_vce)} of them: among the l1-optimal "
+                "commands it takes the one with the smallest peak, so where the demand is "
+                "attainable it spreads the load at no cost in error; in closed loop the two "
+                "can part ways (another command, another trajectory).", ""]  # fmt: skip
 
     # faults
     for robot, what in (("ROV", "thruster 1 dead from t = 20 s, chi_d1 (thesis preset)"),
@@ -359,6 +380,7 @@ def _open_questions(rows: Sequence[Row]) -> list[str]:
 # ----------------------------------------------------------------------- all
 def write_report(out: Path, rows: Sequence[Row], timings: dict[str, Any], quick: bool) -> Path:
     """Write ``out/report.md``; return its path."""
+    rows = typed(rows)
     lines = ["# Chapters 4 and 5 of the dissertation, regenerated", ""]
     if quick:
         lines += ["**Quick run** (`--quick`): short horizons, so the numbers are not the "

@@ -259,6 +259,8 @@ class CoopManipulatorsEnv(RobotEnv):
     TASKS: ClassVar[tuple[Any, ...]] = (1, 2, 3, "random", "hold")
     _ALLOC: ClassVar[dict[str, dict[str, Any]]] = {
         "sla": {"shares": (0.6, 0.4)},
+        # balance the effort in units of each limit (forces and torques differ 10x, D-04)
+        "linf": {"Wu": (1.0 / np.tile(payload_wrench_bounds(), 2)).tolist()},
         "wls": {"gamma": 1e6, "Wu": _QP_SHARES},
         "osqp": {"gamma": 1e6, "Wu": _QP_SHARES},
         "pdip": {"gamma": 1e6, "Wu": _QP_SHARES, "tol": 1e-8},
