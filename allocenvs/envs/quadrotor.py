@@ -70,6 +70,21 @@ def _observe(s: np.ndarray, row: np.ndarray, buf: np.ndarray) -> float:
     return ex * ex + ey * ey + ez * ez
 
 
+@njit_cached
+def _advance_and_observe(
+    s: np.ndarray,
+    u: np.ndarray,
+    dt: float,
+    p: np.ndarray,
+    n_sub: int,
+    row: np.ndarray,
+    buf: np.ndarray,
+) -> tuple[np.ndarray, float]:
+    """The plant's step and the new observation in one compiled call (the 1 kHz hot path)."""
+    s_new = plant.step_unchecked(s, u, dt, p, n_sub)
+    return s_new, _observe(s_new, row, buf)
+
+
 class QuadrotorEnv(RobotEnv):
     """
     ## Description
@@ -296,9 +311,11 @@ class QuadrotorEnv(RobotEnv):
         return const, amp, freq, phase
 
     def _advance(self, u: FloatArray) -> None:
-        self.state = plant.step_unchecked(self.state, u, self.dt, self._p, self.n_substeps)
         assert self._table is not None
-        self._err2 = _observe(self.state, self._table.row(self._k + 1), self._buf)
+        self.state, self._err2 = _advance_and_observe(
+            self.state, u, self.dt, self._p, self.n_substeps, self._table.row(self._k + 1),
+            self._buf,
+        )  # fmt: skip
 
     def _observation(self) -> NDArray[np.float32]:
         return self._buf.astype(np.float32)

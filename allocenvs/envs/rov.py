@@ -77,6 +77,23 @@ def _observe(x: np.ndarray, inertial: bool, row: np.ndarray, obs: np.ndarray) ->
     obs[20] = _wrap(obs[20])
 
 
+@njit_cached
+def _advance_and_observe(
+    x: np.ndarray,
+    u: np.ndarray,
+    dt: float,
+    p: np.ndarray,
+    n_sub: int,
+    inertial: bool,
+    row: np.ndarray,
+    obs: np.ndarray,
+) -> np.ndarray:
+    """The plant's step and the new observation in one compiled call (the 1 kHz hot path)."""
+    x_new = plant.step_unchecked(x, u, dt, p, n_sub)
+    _observe(x_new, inertial, row, obs)
+    return x_new
+
+
 class ROVEnv(RobotEnv):
     r"""
     ## Description
@@ -286,9 +303,10 @@ class ROVEnv(RobotEnv):
         _observe(self._x, self._inertial, self._table.row(0), self._obs)
 
     def _advance(self, u: FloatArray) -> None:
-        self._x = plant.step_unchecked(self._x, u, self.dt, self._p, self.n_substeps)
         assert self._table is not None
-        _observe(self._x, self._inertial, self._table.row(self._k + 1), self._obs)
+        self._x = _advance_and_observe(self._x, u, self.dt, self._p, self.n_substeps,
+                                       self._inertial, self._table.row(self._k + 1),
+                                       self._obs)  # fmt: skip
 
     def _observation(self) -> NDArray[np.float32]:
         return self._obs.astype(np.float32)
