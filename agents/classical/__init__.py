@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
@@ -35,11 +36,24 @@ __all__ = [
 def check_demand_space(env: Any) -> RobotEnv:
     """The env's :class:`RobotEnv`, if its action is the physical demand ``nu_d``; else an error.
 
-    A classical controller outputs ``nu_d`` in physical units.  On the raw plant
-    (``allocator=None``) the same numbers would be read as actuator commands,
-    and behind ``RescaleAction`` as normalised ones; both run without an error
-    and give a silently wrong score, so both are refused here.
+    A classical controller outputs ``nu_d`` in physical units and reads the
+    env's physical observation.  On the raw plant (``allocator=None``) the same
+    numbers would be read as actuator commands, behind ``RescaleAction`` as
+    normalised ones, and under an observation wrapper or SB3's ``VecNormalize``
+    the controller would read rescaled states; all of these run without an
+    error and give a silently wrong score, so all are refused here.  A vector
+    env (SB3's ``DummyVecEnv``, possibly wrapped) is checked env by env.
     """
+    if hasattr(env, "num_envs") and hasattr(env, "step_async"):  # an SB3 VecEnv
+        return _check_vec_env(env)
+    layer = env
+    while isinstance(layer, gym.Wrapper):
+        if isinstance(layer, gym.ObservationWrapper):
+            raise ValueError(
+                f"the env has an observation wrapper ({type(layer).__name__}): a classical "
+                "controller reads the physical observation; drive the env without it"
+            )
+        layer = layer.env
     base = getattr(env, "unwrapped", None)
     if not isinstance(base, RobotEnv):
         raise TypeError(f"env must be an allocenvs environment, got {type(env).__name__}")
@@ -64,6 +78,33 @@ def check_demand_space(env: Any) -> RobotEnv:
             "a classical controller's nu_d would be misread; drive the env without it"
         )
     return base
+
+
+def _check_vec_env(venv: Any) -> RobotEnv:
+    layer = venv
+    while hasattr(layer, "venv"):  # VecEnvWrapper layers, outermost first
+        if getattr(layer, "norm_obs", False) and hasattr(layer, "obs_rms"):
+            raise ValueError(
+                f"the vector env normalises observations ({type(layer).__name__} with "
+                "norm_obs=True): a classical controller reads the physical observation, so "
+                "its demands would be computed from rescaled states; evaluate it without "
+                "VecNormalize (normalised rewards alone, norm_obs=False, are fine)"
+            )
+        if layer.observation_space != layer.venv.observation_space:
+            raise ValueError(
+                f"{type(layer).__name__} changes the observation space "
+                f"({layer.venv.observation_space} -> {layer.observation_space}); a classical "
+                "controller reads the physical observation"
+            )
+        layer = layer.venv
+    envs = getattr(layer, "envs", None)
+    if envs is None:
+        raise TypeError(
+            f"a classical controller can check a DummyVecEnv's envs, not a "
+            f"{type(layer).__name__}'s (in other processes); use DummyVecEnv"
+        )
+    bases = [check_demand_space(e) for e in envs]
+    return bases[0]
 
 
 def controller_for(env: Any, **gains: Any) -> ClassicalPolicy:

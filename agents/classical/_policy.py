@@ -50,11 +50,14 @@ class ClassicalPolicy:
         state: tuple[NDArray[Any], ...] | None = None,
         episode_start: NDArray[Any] | None = None,
         deterministic: bool = True,
-    ) -> tuple[NDArray[np.float32], tuple[NDArray[Any], ...] | None]:
+    ) -> tuple[NDArray[np.float64], tuple[NDArray[Any], ...] | None]:
         """The demand ``nu_d`` for ``observation``, shape ``(obs_dim,)`` or ``(n_envs, obs_dim)``.
 
         Returns ``(action, None)`` as SB3 does for non-recurrent policies; the
-        controller's own internal states are kept inside the object.
+        controller's own internal states are kept inside the object.  The demand
+        stays float64, as :meth:`act_single` gives it: a float32 cast would make
+        a vectorised evaluation differ from the reproduction runner's run in the
+        last digits (SB3 and the envs take any float array).
         """
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
@@ -72,4 +75,4 @@ class ClassicalPolicy:
                 self._states[i] = self.initial_state()
         actions = np.stack([self.act(batch[i], self._states[i]) for i in range(n)])
         out = actions[0] if single else actions
-        return out.astype(np.float32), None
+        return out, None
