@@ -1,0 +1,16 @@
+"""Reinforcement learning through allocation: SB3 / RL Zoo training and one evaluation.
+
+* :mod:`agents.rl.envs`: the RL task of an env id (:func:`rl_task`, RL Zoo's
+  ``env_wrapper``), the episode scores (:class:`EpisodeMetrics`);
+* :mod:`agents.rl.config`: hyperparameters in RL Zoo's YAML format
+  (``agents/rl/hyperparams/<algo>.yml``) and the run config saved beside a model;
+* :mod:`agents.rl.training`: the vectorised env of an entry, one run, a sweep;
+* :mod:`agents.rl.callbacks`: VCE, DE and the saturation rate in TensorBoard;
+* :mod:`agents.rl.evaluation`: classical controllers and policies scored on one task.
+
+Stable-Baselines3 and RL Zoo are the ``rl`` extra: ``pip install -e ".[rl]"``.
+"""
+
+from .envs import ALLOCATOR_CHOICES, EPISODE_METRICS, RAW, EpisodeMetrics, rl_task
+
+__all__ = ["ALLOCATOR_CHOICES", "EPISODE_METRICS", "RAW", "EpisodeMetrics", "rl_task"]

@@ -1,0 +1,234 @@
+"""The RL task of an allocenvs id and the vectorised env SB3 and RL Zoo train on.
+
+One env stack, built the same way by :func:`make_vec_env` (``scripts/train.py``,
+the evaluation) and by RL Zoo (``python -m rl_zoo3.train ... -conf
+agents/rl/hyperparams/ppo.yml``), innermost first:
+
+1. ``gym.make("allocenvs:<id>", allocator=...)``: the robot with the allocator
+   in its step (the action is the demand ``nu_d``), or the raw plant
+   (``allocator=None``, :data:`RAW`: the action is the actuator command ``u``);
+2. :class:`EpisodeMetrics`: the dissertation's scores of the episode (VCE, DE,
+   tracking RMSE, saturation rate, divergence; :mod:`agents.metrics`, the
+   reproduction runner's sampling) added to the info of its last step;
+3. SB3's ``Monitor`` (episode return and length; the scores as
+   ``info_keywords``, so they land in ``monitor.csv`` and ``info["episode"]``);
+4. ``RescaleAction`` to ``[-1, 1]``: SB3's Gaussian policies see a normalised
+   box, the actuator box for the raw plant and the demand box otherwise;
+5. (vectorised) ``DummyVecEnv`` and, if the hyperparameters say so,
+   ``VecNormalize``.
+
+Steps 2 and 4 are :func:`rl_task`, which the hyperparameter files name as
+the ``env_wrapper`` (RL Zoo's key), with the task's settings as its keyword
+arguments: training on the ``"random"`` tasks (D-11) and, for the 1 kHz
+robots, a coarser control period with the same physics step.  RL Zoo gives
+``--env-kwargs`` in place of a file's ``env_kwargs``, so the task's settings
+sit in the wrapper, where ``--env-kwargs allocator:"'dca'"`` leaves them be.
+A constructor argument cannot change on a made env, so :func:`rl_task`
+remakes the robot beneath the ``Monitor`` when a setting differs; any
+keyword given to ``gym.make`` itself (``--env-kwargs``) wins over the wrapper's.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.wrappers import RescaleAction
+
+from allocenvs.allocation import ALLOCATORS
+from allocenvs.envs import ENV_IDS, RobotEnv
+
+from ..metrics import MetricAccumulator
+
+__all__ = [
+    "ALLOCATOR_CHOICES",
+    "EPISODE_METRICS",
+    "RAW",
+    "EpisodeMetrics",
+    "allocator_kwarg",
+    "check_env_id",
+    "rl_task",
+    "robot_env",
+]
+
+#: the allocator name of the raw plant (``allocator=None``: the action is ``u``)
+RAW = "raw"
+#: what ``--allocator`` accepts: the registry's names, the alias ``pinv`` and ``raw``
+ALLOCATOR_CHOICES: tuple[str, ...] = (RAW, *sorted({*ALLOCATORS, "none", "pinv"}))
+#: the scores :class:`EpisodeMetrics` adds to the last info of an episode
+EPISODE_METRICS: tuple[str, ...] = (
+    "tracking_rmse",
+    "vce_mean",
+    "vce_max",
+    "de_mean",
+    "de_max",
+    "saturation_rate",
+    "diverged",
+    "final_error",
+)
+
+
+def check_env_id(env_id: str) -> str:
+    """``env_id`` without an ``allocenvs:`` prefix, or a ValueError naming the ids."""
+    name = env_id.split(":", 1)[1] if env_id.startswith("allocenvs:") else env_id
+    if name not in ENV_IDS:
+        close = difflib.get_close_matches(name, list(ENV_IDS), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ValueError(f"env must be one of {', '.join(ENV_IDS)}, got {env_id!r}{hint}")
+    return name
+
+
+def allocator_kwarg(allocator: str) -> str | None:
+    """The ``gym.make`` keyword for an ``--allocator`` name: None for :data:`RAW`."""
+    if not isinstance(allocator, str) or allocator not in ALLOCATOR_CHOICES:
+        close = difflib.get_close_matches(str(allocator), ALLOCATOR_CHOICES, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ValueError(
+            f"allocator must be one of {', '.join(ALLOCATOR_CHOICES)}, got {allocator!r}{hint}"
+        )
+    return None if allocator == RAW else allocator
+
+
+def robot_env(env: Any) -> RobotEnv:
+    """``env.unwrapped`` if it is an allocenvs robot, else a TypeError."""
+    base = getattr(env, "unwrapped", None)
+    if not isinstance(base, RobotEnv):
+        raise TypeError(f"env must be an allocenvs environment, got {type(base).__name__}")
+    return base
+
+
+class EpisodeMetrics(gym.Wrapper[Any, Any, Any, Any]):
+    """Adds the episode's scores (:data:`EPISODE_METRICS`) to the info of its last step.
+
+    The same numbers as the reproduction runner's row (:func:`agents.runs.run`):
+    VCE and DE maxima and means, the RMS tracking error and the fraction of
+    samples with an actuator at a limit, over the env's samples
+    (``METRIC_START``, ``METRIC_INTERVAL``), and ``diverged`` (the robot was lost
+    at a sample or at the end, or the state blew up).  Put it inside SB3's
+    ``Monitor``, which reads ``info_keywords`` only at the end of an episode.
+    """
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        super().__init__(env)
+        self._base = robot_env(env)
+        self._acc = MetricAccumulator.for_env(env)
+        self._k = 0
+        self._diverged = False
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        self._acc = MetricAccumulator.for_env(self.env)
+        self._k = 0
+        self._diverged = False
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if self._acc.is_sample(self._k):
+            sat = bool(np.any(info["saturated"]))
+            self._acc.add(info["vce"], info["de"], info["tracking_error"], sat)
+            self._diverged = self._diverged or self._base.diverged()
+        self._k += 1
+        if terminated or truncated:
+            scores = self._acc.result()
+            for key in EPISODE_METRICS[:-2]:
+                info[key] = scores[key]
+            info["diverged"] = bool(
+                self._diverged or self._base.diverged() or "termination" in info
+            )
+            info["final_error"] = float(info["tracking_error"])
+            info["samples"] = scores["samples"]
+        return obs, reward, terminated, truncated, info
+
+
+def _same(a: Any, b: Any) -> bool:
+    try:
+        return bool(np.all(a == b)) and type(a) is type(b)
+    except (TypeError, ValueError):
+        return a is b
+
+
+def _monitor_below(env: gym.Env[Any, Any]) -> Any:
+    from stable_baselines3.common.monitor import Monitor
+
+    return env if isinstance(env, Monitor) else None
+
+
+def rl_task(
+    env: gym.Env[Any, Any],
+    trajectory: int | str = "random",
+    rescale: bool = True,
+    **env_kwargs: Any,
+) -> gym.Env[Any, Any]:
+    """RL Zoo ``env_wrapper``: turn a made allocenvs env into its RL task (module docstring).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        What ``gym.make`` returned, optionally inside SB3's ``Monitor`` (as RL Zoo
+        and ``make_vec_env`` hand it over).
+    trajectory : int or str
+        The task, ``"random"`` to train (D-11); a keyword of ``gym.make`` wins.
+    rescale : bool
+        Rescale the action space to ``[-1, 1]`` (``RescaleAction``).
+    **env_kwargs
+        Constructor arguments of the robot (``control_dt``, ``physics_dt``, ...),
+        used where ``gym.make`` was not given them.
+
+    Returns
+    -------
+    gymnasium.Env
+        ``RescaleAction(Monitor(EpisodeMetrics(robot)))``, the ``Monitor`` being
+        the one passed in (if any), so its log file keeps working.
+    """
+    if "allocator" in env_kwargs:
+        raise TypeError(
+            "rl_task takes no allocator: give it to gym.make (RL Zoo: --env-kwargs "
+            "allocator:\"'wls'\"), so that one setting names the allocator"
+        )
+    monitor = _monitor_below(env)
+    inner = monitor.env if monitor is not None else env
+    base = robot_env(inner)
+    if isinstance(inner, EpisodeMetrics):
+        raise ValueError("rl_task was applied twice to the same env")
+    spec = base.spec
+    if spec is None:
+        raise ValueError("rl_task needs an env made by gym.make (env.unwrapped.spec is None)")
+    made_with = {k: v for k, v in spec.kwargs.items() if k != "env_cls"}
+    wanted = {"trajectory": trajectory, **env_kwargs, **made_with}
+    if any(k not in made_with or not _same(made_with[k], v) for k, v in wanted.items()):
+        inner.close()
+        inner = gym.make(spec.id, **wanted)
+    wrapped: gym.Env[Any, Any] = EpisodeMetrics(inner)
+    if monitor is not None:
+        monitor.env = wrapped  # remade beneath the Monitor: its file and counters stay
+        wrapped = monitor
+    if rescale:
+        n = int(np.prod(wrapped.action_space.shape or ()))
+        ones = np.ones(n, dtype=np.float32)
+        wrapped = RescaleAction(wrapped, -ones, ones)
+    return wrapped
+
+
+def env_factory(env_id: str, **kwargs: Any) -> Callable[[], gym.Env[Any, Any]]:
+    """A picklable-enough maker for SB3's ``make_vec_env``: ``gym.make(env_id, **kwargs)``."""
+    spec_id = f"allocenvs:{check_env_id(env_id)}"
+
+    def make() -> gym.Env[Any, Any]:
+        return gym.make(spec_id, **kwargs)
+
+    return make
+
+
+def task_kwargs(hyperparams: Mapping[str, Any]) -> dict[str, Any]:
+    """The keyword arguments of the :func:`rl_task` entry of ``env_wrapper`` ({} if none)."""
+    wrappers = hyperparams.get("env_wrapper")
+    if wrappers is None:
+        return {}
+    for entry in wrappers if isinstance(wrappers, list) else [wrappers]:
+        name, kwargs = next(iter(entry.items())) if isinstance(entry, Mapping) else (entry, {})
+        if isinstance(name, str) and name.rsplit(".", 1)[-1] == "rl_task":
+            return dict(kwargs or {})
+    return {}

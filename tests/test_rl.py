@@ -1,0 +1,562 @@
+"""RL through allocation: training, RL Zoo, one evaluation for controllers and policies, videos.
+
+The runs here are a few hundred steps (``tiny_hyperparams``: the shipped
+entries with 2 envs, 64-step rollouts and one epoch), enough to check that
+everything is wired and saved; real training is marked ``slow``.
+"""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+from test_scripts import load
+
+from agents.classical import controller_for
+from agents.evaluation import run_episode
+from agents.rl.config import (
+    ALGOS,
+    RunConfig,
+    hyperparams_file,
+    load_hyperparams,
+    model_kwargs,
+    parse_env_kwargs,
+)
+from agents.rl.envs import EPISODE_METRICS, EpisodeMetrics, rl_task, task_kwargs
+from agents.rl.evaluation import (
+    EVAL_COLUMNS,
+    ClassicalAgent,
+    PolicyAgent,
+    Task,
+    evaluate,
+    load_agent,
+)
+from agents.rl.training import build_model, make_vec_env, train
+from agents.runs import RunSpec, run
+from allocenvs.envs import ENV_IDS, RECOMMENDED_ALLOCATORS
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the shipped RL task of each id (its control period), as the hyperparameter files give it
+TASK_DT = {
+    "DiffDrive-Alloc-v0": 0.1,
+    "ROV-Alloc-v0": 0.05,
+    "Quadrotor-Alloc-v0": 0.02,
+    "CoopManipulators-Alloc-v0": 0.01,
+}
+TINY = {
+    "n_envs": 2,
+    "n_steps": 64,
+    "batch_size": 64,
+    "n_epochs": 1,
+    "learning_starts": 64,
+    "train_freq": 8,
+    "gradient_steps": 2,
+    "buffer_size": 2000,
+}
+
+
+def _tiny(algo: str, path: Path) -> Path:
+    table = yaml.safe_load(hyperparams_file(algo).read_text())
+    for key, entry in table.items():
+        if key.startswith("_"):
+            continue
+        entry.update({k: v for k, v in TINY.items() if k in entry or k == "n_envs"})
+    path.write_text(yaml.safe_dump(table))
+    return path
+
+
+@pytest.fixture(scope="module")
+def tiny_ppo(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _tiny("ppo", tmp_path_factory.mktemp("hp") / "ppo.yml")
+
+
+def _csv(path: Path) -> tuple[list[str], list[dict[str, str]]]:
+    with open(path) as fh:
+        if path.name.endswith(".monitor.csv"):
+            fh.readline()  # SB3's JSON header line
+        reader = csv.DictReader(fh)
+        rows = list(reader)
+        return list(reader.fieldnames or []), rows
+
+
+# ---------------------------------------------------------------- the task
+def test_hyperparameter_files_have_every_id_and_build_every_model() -> None:
+    for algo in ALGOS:
+        for env_id in ENV_IDS:
+            hp = load_hyperparams(algo, env_id)
+            assert task_kwargs(hp).get("control_dt", 0.1 if "Diff" in env_id else None) in (
+                TASK_DT[env_id],
+                None,
+            )
+            venv = make_vec_env(env_id, RECOMMENDED_ALLOCATORS[env_id], hp, n_envs=1)
+            assert venv.get_attr("control_dt") == [TASK_DT[env_id]]
+            assert venv.get_attr("current_trajectory") == ["random"]
+            config = RunConfig(env_id, RECOMMENDED_ALLOCATORS[env_id], algo)
+            model = build_model(config, venv, None)
+            assert type(model).__name__ == algo.upper()
+            venv.close()
+    with pytest.raises(ValueError, match="algo must be one of"):
+        load_hyperparams("a2c", "ROV-Alloc-v0")
+    with pytest.raises(ValueError, match="env must be one of"):
+        load_hyperparams("ppo", "ROV-v0")
+
+
+def test_zoo_preprocessing_of_an_entry() -> None:
+    hp = {
+        "learning_rate": "lin_1e-3",
+        "clip_range": 0.1,
+        "train_freq": [4, "step"],
+        "policy_kwargs": "dict(net_arch=[8], activation_fn=nn.ReLU)",
+        "noise_type": "normal",
+        "noise_std": 0.2,
+        "n_envs": 4,
+        "env_wrapper": "x",
+    }
+    kw = model_kwargs("td3", hp, n_actions=3)
+    assert kw["learning_rate"](1.0) == pytest.approx(1e-3)
+    assert kw["learning_rate"](0.5) == pytest.approx(5e-4)
+    assert kw["train_freq"] == (4, "step")
+    assert kw["policy_kwargs"]["net_arch"] == [8]
+    np.testing.assert_allclose(kw["action_noise"]._sigma, [0.2, 0.2, 0.2])
+    assert "n_envs" not in kw and "env_wrapper" not in kw and kw["policy"] == "MlpPolicy"
+    with pytest.raises(ValueError, match="learning_rate must be"):
+        model_kwargs("ppo", {"learning_rate": "exp_1e-3"}, 2)
+    assert parse_env_kwargs(["allocator:'dca'", "control_dt:0.01", "trajectory:random"]) == {
+        "allocator": "dca",
+        "control_dt": 0.01,
+        "trajectory": "random",
+    }
+    with pytest.raises(ValueError, match="key:value"):
+        parse_env_kwargs(["control_dt=0.01"])
+
+
+def test_rl_task_remakes_the_robot_beneath_the_monitor(tmp_path: Path) -> None:
+    from stable_baselines3.common.monitor import Monitor
+
+    made = gym.make("allocenvs:Quadrotor-Alloc-v0", allocator="dca")
+    monitor = Monitor(made, str(tmp_path / "m"), info_keywords=EPISODE_METRICS)
+    env = rl_task(monitor, control_dt=0.02, physics_dt=0.001)
+    base = env.unwrapped
+    assert env.env is monitor and isinstance(monitor.env, EpisodeMetrics)
+    assert base.control_dt == 0.02 and base.n_substeps == 20 and base.allocator.name == "dca"
+    assert env.action_space.low.tolist() == [-1.0] * 4 and env.action_space.dtype == np.float32
+    env.reset(seed=0)
+    assert base.current_trajectory == "random"
+    done = False
+    while not done:
+        *_, term, trunc, info = env.step(np.zeros(4, dtype=np.float32))
+        done = term or trunc
+    assert set(EPISODE_METRICS) <= set(info["episode"])
+    header, rows = _csv(tmp_path / "m.monitor.csv")
+    assert len(rows) == 1 and {"tracking_rmse", "vce_mean", "diverged"} <= set(header)
+    # what gym.make was given wins over the wrapper's settings
+    kept = rl_task(
+        gym.make("allocenvs:Quadrotor-Alloc-v0", control_dt=0.005, trajectory=2), control_dt=0.02
+    )
+    assert kept.unwrapped.control_dt == 0.005 and kept.unwrapped.trajectory == 2
+    with pytest.raises(TypeError, match="takes no allocator"):
+        rl_task(gym.make("allocenvs:ROV-Alloc-v0"), allocator="wls")
+    with pytest.raises(TypeError, match="allocenvs environment"):
+        rl_task(gym.make("CartPole-v1"))
+
+
+def test_raw_is_the_actuator_box_rescaled() -> None:
+    hp = load_hyperparams("ppo", "Quadrotor-Alloc-v0")
+    venv = make_vec_env("Quadrotor-Alloc-v0", "raw", hp, n_envs=1, seed=0)
+    base = venv.envs[0].unwrapped
+    assert base.allocator is None and venv.action_space.shape == (4,)
+    venv.reset()
+    venv.step(np.array([[-1.0, 1.0, 0.0, 0.5]], dtype=np.float32))
+    u_min, u_max = base.actuator_limits
+    np.testing.assert_allclose(
+        base.last_step.u,
+        [u_min[0], u_max[1], 0.5 * (u_min[2] + u_max[2]), u_min[3] + 0.75 * (u_max[3] - u_min[3])],
+        rtol=1e-6,
+    )
+    with pytest.raises(ValueError, match="allocator must be one of"):
+        make_vec_env("Quadrotor-Alloc-v0", "wsl", hp)
+
+
+# --------------------------------------------------------- train and evaluate
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_train_save_load_evaluate_every_env(env_id: str, tmp_path: Path, tiny_ppo: Path) -> None:
+    out = tmp_path / "run"
+    alloc = RECOMMENDED_ALLOCATORS[env_id]
+    argv = [
+        "--env",
+        env_id,
+        "--allocator",
+        alloc,
+        "--timesteps",
+        "256",
+        "--seed",
+        "3",
+        "--out",
+        str(out),
+        "--hyperparams",
+        str(tiny_ppo),
+        "--no-progress",
+    ]
+    assert load("train").main(argv) == 0
+    for name in ("model.zip", "config.yaml", "vecnormalize.pkl", "train.csv"):
+        assert (out / name).is_file(), name
+    assert list((out / "tb").glob("events.out.tfevents.*"))
+    header, progress = _csv(out / "tb" / "progress.csv")
+    assert {
+        "alloc/step_vce_mean",
+        "alloc/step_de_mean",
+        "alloc/step_saturation_rate",
+        "time/total_timesteps",
+    } <= set(header) and progress
+    config = RunConfig.load(out / "config.yaml")
+    assert (config.env_id, config.allocator, config.seed) == (env_id, alloc, 3)
+    saved = yaml.safe_load((out / "config.yaml").read_text())
+    assert saved["result"]["timesteps"] >= 256 and saved["result"]["steps_per_s"] > 0
+    assert saved["versions"]["stable_baselines3"]
+    ev_out = tmp_path / "eval"
+    argv = [
+        "--env",
+        env_id,
+        "--agent",
+        str(out / "model.zip"),
+        "--trajectory",
+        "2",
+        "--out",
+        str(ev_out),
+    ]
+    assert load("evaluate").main(argv) == 0
+    header, rows = _csv(ev_out / "eval.csv")
+    assert tuple(header[: len(EVAL_COLUMNS)]) == EVAL_COLUMNS
+    assert len(rows) == 1 and rows[0]["agent"] == "ppo" and rows[0]["allocator"] == alloc
+    assert rows[0]["trajectory"] == "2" and float(rows[0]["control_dt"]) == TASK_DT[env_id]
+    assert int(rows[0]["steps"]) > 0 and float(rows[0]["return"]) >= 0.0
+    assert (ev_out / "eval.md").read_text().startswith("| agent |")
+
+
+def test_same_seed_same_parameters(tmp_path: Path, tiny_ppo: Path) -> None:
+    def params(seed: int, name: str) -> dict[str, Any]:
+        cfg = RunConfig(
+            "Quadrotor-Alloc-v0",
+            "wls",
+            seed=seed,
+            n_timesteps=256,
+            hyperparams=load_hyperparams("ppo", "Quadrotor-Alloc-v0", tiny_ppo),
+        )
+        res = train(cfg, tmp_path / name, progress_bar=False)
+        agent = load_agent(str(Path(res.out) / "model.zip"))
+        assert isinstance(agent, PolicyAgent)
+        return {k: v.numpy() for k, v in agent.model.policy.state_dict().items()}
+
+    a, b, c = params(5, "a"), params(5, "b"), params(6, "c")
+    assert a.keys() == b.keys()
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    assert any(not np.array_equal(a[k], c[k]) for k in a)
+
+
+def test_sweep_over_seeds_and_allocators(tmp_path: Path, tiny_ppo: Path) -> None:
+    argv = [
+        "--env",
+        "DiffDrive-Alloc-v0",
+        "--allocator",
+        "raw",
+        "none",
+        "--seed",
+        "0",
+        "1",
+        "--timesteps",
+        "128",
+        "--out",
+        str(tmp_path),
+        "--hyperparams",
+        str(tiny_ppo),
+        "--no-progress",
+    ]
+    assert load("train").main(argv) == 0
+    _, rows = _csv(tmp_path / "train.csv")
+    labels = sorted(Path(r["out"]).name for r in rows)
+    assert labels == [
+        "DiffDrive_none_ppo_s0",
+        "DiffDrive_none_ppo_s1",
+        "DiffDrive_raw_ppo_s0",
+        "DiffDrive_raw_ppo_s1",
+    ]
+    raw = load_agent(str(tmp_path / "DiffDrive_raw_ppo_s0"))
+    assert isinstance(raw, PolicyAgent) and raw.config.allocator == "raw"
+    with pytest.raises(ValueError, match="acts on the actuators"):
+        evaluate(raw, Task("DiffDrive-Alloc-v0", "wls"))
+    rows_raw = evaluate(raw, Task("DiffDrive-Alloc-v0", "raw", 1, {"duration": 2.0}))
+    assert rows_raw[0]["steps"] == 20 and rows_raw[0]["allocator"] == "raw"
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_off_policy_entries_train_and_load(algo: str, tmp_path: Path) -> None:
+    hp = load_hyperparams(algo, "DiffDrive-Alloc-v0", _tiny(algo, tmp_path / f"{algo}.yml"))
+    cfg = RunConfig("DiffDrive-Alloc-v0", "wls", algo, seed=0, n_timesteps=200, hyperparams=hp)
+    res = train(cfg, tmp_path / "run", progress_bar=False)
+    agent = load_agent(res.out)
+    assert type(agent.model).__name__ == algo.upper()
+    row = evaluate(agent, agent.default_task(1))[0]
+    assert row["agent"] == algo and row["steps"] == 500
+
+
+# ------------------------------------------------------------------ RL Zoo
+def test_rl_zoo_trains_with_our_file_and_enjoys_the_result(tmp_path: Path) -> None:
+    """``rl_zoo3.train`` with the shipped ppo.yml (only made tiny), then ``rl_zoo3.enjoy``."""
+    logs = tmp_path / "logs"
+    train_cmd = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.train",
+        "--algo",
+        "ppo",
+        "--env",
+        "Quadrotor-Alloc-v0",
+        "--gym-packages",
+        "allocenvs",
+        "-conf",
+        str(hyperparams_file("ppo")),
+        "--env-kwargs",
+        "allocator:'dca'",
+        "-params",
+        "n_envs:2",
+        "n_steps:64",
+        "batch_size:64",
+        "n_epochs:1",
+        "-n",
+        "256",
+        "--eval-freq",
+        "-1",
+        "--seed",
+        "0",
+        "-f",
+        str(logs),
+        "--verbose",
+        "0",
+    ]
+    subprocess.run(train_cmd, check=True, cwd=ROOT, capture_output=True, timeout=300)
+    model = logs / "ppo" / "Quadrotor-Alloc-v0_1" / "Quadrotor-Alloc-v0.zip"
+    assert model.is_file()
+    enjoy_cmd = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.enjoy",
+        "--algo",
+        "ppo",
+        "--env",
+        "Quadrotor-Alloc-v0",
+        "--gym-packages",
+        "allocenvs",
+        "-f",
+        str(logs),
+        "--exp-id",
+        "1",
+        "-n",
+        "300",
+        "--no-render",
+        "--deterministic",
+    ]
+    done = subprocess.run(
+        enjoy_cmd, check=True, cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
+    assert "Episode Reward" in done.stdout
+    # the zoo's run has the task of the file (50 Hz) and the allocator of --env-kwargs
+    agent = load_agent(str(model))
+    assert isinstance(agent, PolicyAgent) and agent.config.allocator == "dca"
+    row = evaluate(agent, agent.default_task(1))[0]
+    assert row["control_dt"] == 0.02 and row["allocator"] == "dca"
+
+
+# ------------------------------------------- classical controllers, the same rows
+@pytest.mark.parametrize(
+    ("env_id", "allocator", "trajectory"),
+    [
+        ("DiffDrive-Alloc-v0", "wls", 2),
+        ("Quadrotor-Alloc-v0", "dca", 1),
+        ("ROV-Alloc-v0", "wls", 3),
+    ],
+)
+def test_evaluate_classical_row_is_the_reproduction_runners(
+    env_id: str, allocator: str, trajectory: int, tmp_path: Path
+) -> None:
+    argv = [
+        "--env",
+        env_id,
+        "--allocator",
+        allocator,
+        "--agent",
+        "classical",
+        "--trajectory",
+        str(trajectory),
+        "--out",
+        str(tmp_path),
+    ]
+    assert load("evaluate").main(argv) == 0
+    _, rows = _csv(tmp_path / "eval.csv")
+    ours = rows[0]
+    theirs = run(RunSpec(env_id, "default", allocator, trajectory, log=False)).row
+    for key in (
+        "tracking_rmse",
+        "vce_mean",
+        "vce_max",
+        "de_mean",
+        "de_max",
+        "saturation_rate",
+        "final_error",
+    ):
+        assert float(ours[key]) == theirs[key], key
+    assert ours["diverged"] == str(theirs["diverged"]) and int(ours["steps"]) == theirs["steps"]
+    assert ours["agent"] == "classical"
+
+
+def test_sb3_evaluate_policy_scores_a_classical_controller() -> None:
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    def make() -> Any:
+        return Monitor(gym.make("allocenvs:DiffDrive-Alloc-v0", allocator="wls", trajectory=3))
+
+    ctrl = controller_for(make())
+    alone = run_episode(ctrl, make(), trajectory=3).episode_return
+    mean, _ = evaluate_policy(ctrl, make(), n_eval_episodes=1)
+    assert mean == pytest.approx(alone, abs=1e-5)
+    returns, _ = evaluate_policy(
+        ctrl, DummyVecEnv([make, make]), n_eval_episodes=2, return_episode_rewards=True
+    )
+    assert returns == pytest.approx([alone, alone], abs=1e-5)  # one state per env, batched
+
+
+def test_classical_misuse_is_an_error(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from gymnasium.wrappers import NormalizeObservation
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    with pytest.raises(ValueError, match="raw plant"):
+        evaluate(ClassicalAgent(), Task("Quadrotor-Alloc-v0", "raw"))
+    argv = [
+        "--env",
+        "DiffDrive-Alloc-v0",
+        "--allocator",
+        "raw",
+        "--agent",
+        "classical",
+        "--out",
+        str(tmp_path),
+    ]
+    assert load("evaluate").main(argv) == 2
+    assert "raw plant" in capsys.readouterr().err
+
+    def make() -> Any:
+        return gym.make("allocenvs:DiffDrive-Alloc-v0")
+
+    with pytest.raises(ValueError, match="normalises observations"):
+        controller_for(VecNormalize(DummyVecEnv([make])))
+    controller_for(VecNormalize(DummyVecEnv([make]), norm_obs=False))  # rewards only: fine
+    with pytest.raises(ValueError, match="observation wrapper"):
+        controller_for(NormalizeObservation(make()))
+    hp = load_hyperparams("ppo", "DiffDrive-Alloc-v0")
+    with pytest.raises(ValueError, match="RescaleAction"):
+        controller_for(make_vec_env("DiffDrive-Alloc-v0", "wls", hp, n_envs=1, normalize=False))
+
+
+def test_same_task_as_scores_the_controller_at_the_policys_rate(
+    tmp_path: Path, tiny_ppo: Path
+) -> None:
+    cfg = RunConfig(
+        "Quadrotor-Alloc-v0",
+        "wls",
+        n_timesteps=64,
+        hyperparams=load_hyperparams("ppo", "Quadrotor-Alloc-v0", tiny_ppo),
+    )
+    res = train(cfg, tmp_path / "q", progress_bar=False)
+    argv = [
+        "--env",
+        "Quadrotor-Alloc-v0",
+        "--allocator",
+        "wls",
+        "--agent",
+        "classical",
+        "--same-task-as",
+        str(Path(res.out) / "model.zip"),
+        "--trajectory",
+        "1",
+        "--out",
+        str(tmp_path / "e"),
+    ]
+    assert load("evaluate").main(argv) == 0
+    _, rows = _csv(tmp_path / "e" / "eval.csv")
+    theirs = run(
+        RunSpec(
+            "Quadrotor-Alloc-v0",
+            "default",
+            "wls",
+            1,
+            log=False,
+            env_kwargs={"control_dt": 0.02, "physics_dt": 0.001},
+        )
+    ).row
+    assert float(rows[0]["control_dt"]) == 0.02 and int(rows[0]["steps"]) == 500
+    assert float(rows[0]["tracking_rmse"]) == theirs["tracking_rmse"]
+
+
+# -------------------------------------------------------------------- videos
+def test_record_writes_a_video(tmp_path: Path) -> None:
+    import imageio.v2 as imageio
+
+    script = load("record")
+    mp4 = tmp_path / "q.mp4"
+    argv = [
+        "--env",
+        "Quadrotor-Alloc-v0",
+        "--allocator",
+        "wls",
+        "--agent",
+        "classical",
+        "--seconds",
+        "2",
+        "--out",
+        str(mp4),
+    ]
+    assert script.main(argv) == 0
+    frames = imageio.mimread(mp4)
+    assert len(frames) == 51 and frames[0].ndim == 3  # t = 0, 0.04, ..., 2 s
+    assert imageio.get_reader(mp4).get_meta_data()["fps"] == 25
+    assert not np.array_equal(frames[0], frames[-1])  # it moved
+    # a control step longer than a frame: one frame per step, and the rate says so
+    gif = tmp_path / "d.gif"
+    argv = [
+        "--env",
+        "DiffDrive-Alloc-v0",
+        "--allocator",
+        "wls",
+        "--agent",
+        "classical",
+        "--seconds",
+        "2",
+        "--out",
+        str(gif),
+    ]
+    assert script.main(argv) == 0
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        assert im.n_frames == 21 and im.info["duration"] == 100  # t = 0, 0.1, ..., 2 s
+
+
+# ------------------------------------------------------------------- learning
+@pytest.mark.slow
+def test_ppo_learns_the_roomba_with_the_shipped_settings(tmp_path: Path) -> None:
+    """The shipped DiffDrive entry (400k steps): the policy reaches the thesis waypoints."""
+    cfg = RunConfig("DiffDrive-Alloc-v0", "wls", seed=0)
+    res = train(cfg, tmp_path / "d", progress_bar=False)
+    agent = load_agent(res.out)
+    row = evaluate(agent, agent.default_task(1))[0]
+    classical = evaluate(ClassicalAgent(), Task("DiffDrive-Alloc-v0", "wls", 1))[0]
+    assert not row["diverged"] and row["tracking_rmse"] < classical["tracking_rmse"]
