@@ -29,7 +29,13 @@ from agents.rl.config import (
     model_kwargs,
     parse_env_kwargs,
 )
-from agents.rl.envs import EPISODE_METRICS, EpisodeMetrics, rl_task, task_kwargs
+from agents.rl.envs import (
+    EPISODE_METRICS,
+    BodyFrameErrors,
+    EpisodeMetrics,
+    rl_task,
+    task_kwargs,
+)
 from agents.rl.evaluation import (
     EVAL_COLUMNS,
     ClassicalAgent,
@@ -165,6 +171,25 @@ def test_rl_task_remakes_the_robot_beneath_the_monitor(tmp_path: Path) -> None:
         rl_task(gym.make("allocenvs:ROV-Alloc-v0"), allocator="wls")
     with pytest.raises(TypeError, match="allocenvs environment"):
         rl_task(gym.make("CartPole-v1"))
+
+
+def test_rov_policy_sees_its_errors_in_the_body_frame() -> None:
+    from allocenvs.envs.rov import OBS_INDEX
+
+    env = BodyFrameErrors(gym.make("allocenvs:ROV-Alloc-v0", trajectory="random"))
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(20):
+            obs, *_ = env.step(env.action_space.sample())
+        psi = obs[OBS_INDEX["eta"]][2]
+        c, s = np.cos(psi), np.sin(psi)
+        R = np.array([[c, -s], [s, c]])  # body to inertial, J(psi) of the plane
+        np.testing.assert_allclose(obs[24:26], [c, s], rtol=1e-6)
+        np.testing.assert_allclose(R @ obs[26:28], obs[OBS_INDEX["error"]][:2], atol=1e-5)
+        np.testing.assert_allclose(R @ obs[28:30], obs[OBS_INDEX["error_rate"]][:2], atol=1e-5)
+    assert env.observation_space.shape == (30,)
+    with pytest.raises(TypeError, match="for the ROV"):
+        BodyFrameErrors(gym.make("allocenvs:DiffDrive-Alloc-v0"))
 
 
 def test_raw_is_the_actuator_box_rescaled() -> None:

@@ -47,6 +47,7 @@ __all__ = [
     "ALLOCATOR_CHOICES",
     "EPISODE_METRICS",
     "RAW",
+    "BodyFrameErrors",
     "EpisodeMetrics",
     "allocator_kwarg",
     "check_env_id",
@@ -141,6 +142,37 @@ class EpisodeMetrics(gym.Wrapper[Any, Any, Any, Any]):
             info["final_error"] = float(info["tracking_error"])
             info["samples"] = scores["samples"]
         return obs, reward, terminated, truncated, info
+
+
+class BodyFrameErrors(gym.ObservationWrapper[Any, Any, Any]):
+    """ROV observation plus ``[cos psi, sin psi, J(psi)^T e_xy, J(psi)^T e_xy_dot]`` (8 -> 30).
+
+    The ROV's action is a body-frame wrench while its errors are observed in
+    the inertial frame (:data:`allocenvs.envs.rov.OBS_INDEX`), so a policy must
+    rotate them by the heading, and the random tasks span every heading (D-11);
+    the wrapped ``psi`` also jumps at +-pi.  The classical PD does this
+    rotation itself (``J(psi)^T``); this gives a policy the same terms.
+    """
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        super().__init__(env)
+        from allocenvs.envs.rov import OBS_INDEX, ROVEnv
+
+        if not isinstance(env.unwrapped, ROVEnv):
+            raise TypeError(f"BodyFrameErrors is for the ROV, got {type(env.unwrapped).__name__}")
+        self._psi = OBS_INDEX["eta"].start + 2
+        self._e = OBS_INDEX["error"].start
+        self._ed = OBS_INDEX["error_rate"].start
+        n = int(np.prod(env.observation_space.shape or ()))
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n + 6,), np.float32)
+
+    def observation(self, observation: Any) -> Any:
+        o = np.asarray(observation, dtype=np.float64)
+        c, s = np.cos(o[self._psi]), np.sin(o[self._psi])
+        ex, ey = o[self._e], o[self._e + 1]
+        vx, vy = o[self._ed], o[self._ed + 1]
+        extra = [c, s, c * ex + s * ey, -s * ex + c * ey, c * vx + s * vy, -s * vx + c * vy]
+        return np.concatenate([o, extra]).astype(np.float32)
 
 
 def _same(a: Any, b: Any) -> bool:

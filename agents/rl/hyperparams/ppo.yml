@@ -45,10 +45,13 @@ DiffDrive-Alloc-v0:
 ROV-Alloc-v0:
   <<: *cpu
   n_timesteps: !!float 1e6
+  # no damping in the plant: the horizon is 10 s (200 steps of 0.05 s)
+  gamma: 0.995
   env_wrapper:
     - agents.rl.envs.rl_task:
         control_dt: 0.05
         physics_dt: 0.001
+    - agents.rl.envs.BodyFrameErrors
 
 Quadrotor-Alloc-v0:
   <<: *cpu
@@ -60,6 +63,6 @@ Quadrotor-Alloc-v0:
 
 CoopManipulators-Alloc-v0:
   <<: *cpu
-  n_timesteps: !!float 3e5
+  n_timesteps: !!float 2e5
   env_wrapper:
     - agents.rl.envs.rl_task

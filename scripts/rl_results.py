@@ -1,0 +1,73 @@
+"""The RL results: is allocation in the action path worth it for PPO?  (docs/rl_results.md)
+
+Stages, each resumable (finished runs are kept), into ``--out`` (default
+``results/rl``):
+
+* ``screen``: the "best other allocator" per robot: each candidate
+  (dca, simplex, sequential) trained once, seed 100, half the budget; the best
+  final return on the random training tasks wins (``screen.csv``, ``best_other.json``);
+* ``train``: per robot, PPO through ``raw``, ``none``, ``wls``, the screened
+  allocator (the arms: ``sla``) with seeds 0, 1, 2 and the shipped settings
+  (``runs/<Robot>_<allocator>_ppo_s<seed>/``);
+* ``evaluate``: every run on trajectories 1-3, and the classical controller
+  through the same allocators at the RL control period and at its own
+  (``eval.csv``);
+* ``report``: ``rl_results.md`` (tables) and ``curves_<Robot>.png``;
+* ``all``: the four in turn.
+
+Usage::
+
+    python scripts/rl_results.py all --workers 2
+    python scripts/rl_results.py train --envs Quadrotor-Alloc-v0 --workers 2
+    python scripts/rl_results.py report
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from agents.rl import results
+from allocenvs.envs import ENV_IDS
+
+STAGES = ("screen", "train", "evaluate", "report", "all")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("stage", choices=STAGES)
+    parser.add_argument("--out", type=Path, default=Path("results/rl"))
+    parser.add_argument("--envs", nargs="+", choices=sorted(ENV_IDS), default=list(results.GRID))
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--workers", type=int, default=1, help="local processes")
+    parser.add_argument("--ray", default=None, metavar="ADDRESS", help="or a Ray cluster")
+    args = parser.parse_args(argv)
+    if args.workers < 1:
+        parser.error("--workers must be at least 1")
+    stages = ("screen", "train", "evaluate", "report") if args.stage == "all" else (args.stage,)
+    par = {"workers": args.workers, "ray": args.ray}
+    try:
+        for stage in stages:
+            t0 = time.perf_counter()
+            if stage == "screen":
+                best = results.screen(
+                    args.out, envs=[e for e in args.envs if e in results.SCREENED], **par
+                )
+                print(f"best other allocator: {best}")
+            elif stage == "train":
+                results.train_grid(args.out, seeds=args.seeds, envs=args.envs, **par)
+            elif stage == "evaluate":
+                results.evaluate_grid(args.out, envs=args.envs, **par)
+            else:
+                print(results.report(args.out, envs=args.envs))
+            print(f"{stage}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
