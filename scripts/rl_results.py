@@ -13,7 +13,9 @@ Stages, each resumable (finished runs are kept), into ``--out`` (default
   through the same allocators at the RL control period and at its own
   (``eval.csv``);
 * ``report``: ``rl_results.md`` (tables) and ``curves_<Robot>.png``;
-* ``all``: the four in turn.
+* ``all``: the four in turn;
+* ``speed``: training steps/s, SB3's default PPO against the shipped settings
+  (``speed.csv``; not part of ``all``).
 
 Usage::
 
@@ -29,10 +31,11 @@ import sys
 import time
 from pathlib import Path
 
+from agents.reporting import markdown_table, write_results
 from agents.rl import results
 from allocenvs.envs import ENV_IDS
 
-STAGES = ("screen", "train", "evaluate", "report", "all")
+STAGES = ("screen", "train", "evaluate", "report", "all", "speed")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -43,11 +46,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--workers", type=int, default=1, help="local processes")
     parser.add_argument("--ray", default=None, metavar="ADDRESS", help="or a Ray cluster")
+    parser.add_argument(
+        "--random-episodes",
+        type=int,
+        default=10,
+        help="random tasks the classical controller is scored on (the curves' line)",
+    )
+    parser.add_argument(
+        "--hyperparams",
+        type=Path,
+        default=None,
+        help="a PPO file in RL Zoo's format (default: the shipped one)",
+    )
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error("--workers must be at least 1")
     stages = ("screen", "train", "evaluate", "report") if args.stage == "all" else (args.stage,)
-    par = {"workers": args.workers, "ray": args.ray}
+    par = {"workers": args.workers, "ray": args.ray, "hyperparams": args.hyperparams}
     try:
         for stage in stages:
             t0 = time.perf_counter()
@@ -59,9 +74,23 @@ def main(argv: list[str] | None = None) -> int:
             elif stage == "train":
                 results.train_grid(args.out, seeds=args.seeds, envs=args.envs, **par)
             elif stage == "evaluate":
-                results.evaluate_grid(args.out, envs=args.envs, **par)
+                results.evaluate_grid(
+                    args.out,
+                    envs=args.envs,
+                    seeds=args.seeds,
+                    random_episodes=args.random_episodes,
+                    **par,
+                )
+            elif stage == "speed":
+                rows = results.speed(args.envs, hyperparams=args.hyperparams)
+                table = markdown_table(rows, list(rows[0]))
+                write_results(rows, table, args.out / "speed")
+                print(table)
             else:
-                print(results.report(args.out, envs=args.envs))
+                md = results.report(
+                    args.out, envs=args.envs, seeds=args.seeds, hyperparams=args.hyperparams
+                )
+                print(md)
             print(f"{stage}: {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     except (ValueError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -44,6 +44,7 @@ from agents.rl.evaluation import (
     evaluate,
     load_agent,
 )
+from agents.rl.results import SCREEN_CANDIDATES, SCREENED
 from agents.rl.training import build_model, make_vec_env, train
 from agents.runs import RunSpec, run
 from allocenvs.envs import ENV_IDS, RECOMMENDED_ALLOCATORS
@@ -57,6 +58,7 @@ TASK_DT = {
     "CoopManipulators-Alloc-v0": 0.01,
 }
 TINY = {
+    "n_timesteps": 256,
     "n_envs": 2,
     "n_steps": 64,
     "batch_size": 64,
@@ -192,6 +194,26 @@ def test_rov_policy_sees_its_errors_in_the_body_frame() -> None:
         BodyFrameErrors(gym.make("allocenvs:DiffDrive-Alloc-v0"))
 
 
+@pytest.mark.parametrize("env_id", SCREENED)
+def test_every_screened_allocator_is_not_the_baseline_again(env_id: str) -> None:
+    """A candidate for "the best other allocator" must allocate differently from `none`
+    when the demand is out of reach (`sequential` without priorities did not)."""
+    none = gym.make(f"allocenvs:{env_id}", allocator="none")
+    box = none.action_space
+    rng = np.random.default_rng(0)
+    demands = rng.uniform(box.low, box.high, (200, box.shape[0]))
+    base = [none.unwrapped.allocator.solve(d).u for d in demands]
+    for name in SCREEN_CANDIDATES:
+        alloc = gym.make(f"allocenvs:{env_id}", allocator=name).unwrapped.allocator
+        differ = sum(
+            not np.allclose(alloc.solve(d).u, u) for d, u in zip(demands, base, strict=True)
+        )
+        assert differ > 20, name
+    seq = gym.make(f"allocenvs:{env_id}", allocator="sequential").unwrapped.allocator
+    same = all(np.allclose(seq.solve(d).u, u) for d, u in zip(demands, base, strict=True))
+    assert same, "sequential now differs from none: it can be a screening candidate again"
+
+
 def test_raw_is_the_actuator_box_rescaled() -> None:
     hp = load_hyperparams("ppo", "Quadrotor-Alloc-v0")
     venv = make_vec_env("Quadrotor-Alloc-v0", "raw", hp, n_envs=1, seed=0)
@@ -284,6 +306,19 @@ def test_same_seed_same_parameters(tmp_path: Path, tiny_ppo: Path) -> None:
     for k in a:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
     assert any(not np.array_equal(a[k], c[k]) for k in a)
+    # the saved config runs it again, to the same parameters
+    argv = [
+        "--config",
+        str(tmp_path / "a" / "config.yaml"),
+        "--out",
+        str(tmp_path / "again"),
+        "--no-progress",
+    ]
+    assert load("train").main(argv) == 0
+    again = load_agent(str(tmp_path / "again"))
+    assert isinstance(again, PolicyAgent)
+    for k, v in again.model.policy.state_dict().items():
+        np.testing.assert_array_equal(v.numpy(), a[k], err_msg=k)
 
 
 def test_sweep_over_seeds_and_allocators(tmp_path: Path, tiny_ppo: Path) -> None:
@@ -392,6 +427,26 @@ def test_rl_zoo_trains_with_our_file_and_enjoys_the_result(tmp_path: Path) -> No
         enjoy_cmd, check=True, cwd=ROOT, capture_output=True, text=True, timeout=300
     )
     assert "Episode Reward" in done.stdout
+    # record_video takes no --gym-packages; scripts/zoo.py registers the ids first
+    video_cmd = [
+        sys.executable,
+        str(ROOT / "scripts" / "zoo.py"),
+        "record_video",
+        "--algo",
+        "ppo",
+        "--env",
+        "Quadrotor-Alloc-v0",
+        "-f",
+        str(logs),
+        "--exp-id",
+        "1",
+        "-n",
+        "20",
+        "-o",
+        str(tmp_path / "videos"),
+    ]
+    subprocess.run(video_cmd, check=True, cwd=ROOT, capture_output=True, timeout=300)
+    assert [p.suffix for p in (tmp_path / "videos").iterdir()] == [".mp4"]
     # the zoo's run has the task of the file (50 Hz) and the allocator of --env-kwargs
     agent = load_agent(str(model))
     assert isinstance(agent, PolicyAgent) and agent.config.allocator == "dca"
@@ -573,6 +628,41 @@ def test_record_writes_a_video(tmp_path: Path) -> None:
 
     with Image.open(gif) as im:
         assert im.n_frames == 21 and im.info["duration"] == 100  # t = 0, 0.1, ..., 2 s
+
+
+def test_results_pipeline_end_to_end(tmp_path: Path, tiny_ppo: Path) -> None:
+    """scripts/rl_results.py: screen, train, evaluate, report (tiny runs, one robot)."""
+    script = load("rl_results")
+    common = [
+        "--out",
+        str(tmp_path),
+        "--envs",
+        "DiffDrive-Alloc-v0",
+        "--hyperparams",
+        str(tiny_ppo),
+        "--seeds",
+        "0",
+        "1",
+        "--random-episodes",
+        "2",
+    ]
+    for stage in ("screen", "train", "evaluate", "report"):
+        assert script.main([stage, *common]) == 0, stage
+    best = yaml.safe_load((tmp_path / "best_other.json").read_text())["DiffDrive-Alloc-v0"]
+    assert best in SCREEN_CANDIDATES
+    runs = sorted(p.name for p in (tmp_path / "runs").iterdir() if p.is_dir())
+    assert runs == sorted(
+        f"DiffDrive_{a}_ppo_s{s}" for a in ("raw", "none", "wls", best) for s in (0, 1)
+    )
+    _, rows = _csv(tmp_path / "eval.csv")
+    policy = [r for r in rows if r["kind"] == "policy"]
+    assert len(policy) == 8 * 3 and {r["trajectory"] for r in policy} == {"1", "2", "3"}
+    classical = [r for r in rows if r["kind"] == "classical"]
+    assert {r["allocator"] for r in classical} == {"none", "wls", best}
+    assert sum(r["trajectory"] == "random" for r in classical) == 2
+    md = (tmp_path / "rl_results.md").read_text()
+    assert "### DiffDrive" in md and "| PPO | raw |" in md and "| classical @ 0.1 s | wls |" in md
+    assert (tmp_path / "curves_DiffDrive.png").stat().st_size > 1000
 
 
 # ------------------------------------------------------------------- learning

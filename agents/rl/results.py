@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -154,9 +155,11 @@ GRID: dict[str, tuple[str, ...]] = {
     "Quadrotor-Alloc-v0": ("raw", "none", "wls"),
     "CoopManipulators-Alloc-v0": ("raw", "none", "wls", "sla"),
 }
-#: candidates for "the best other allocator" (per-step cost below ~25 us; pdip/osqp
-#: solve wls's problem, cgi/linf cost 3-10x more per step)
-SCREEN_CANDIDATES: tuple[str, ...] = ("dca", "simplex", "sequential")
+#: candidates for "the best other allocator": the other methods of the dissertation
+#: (pdip and osqp solve wls's problem; cgi and linf cost 3-10x more per step; sequential
+#: without priorities, which no preset gives it, is pinv-then-clip to the last bit: its
+#: runs were the `none` runs again)
+SCREEN_CANDIDATES: tuple[str, ...] = ("dca", "simplex")
 #: the robots screened (the arms' fourth allocator is their own, sla)
 SCREENED: tuple[str, ...] = ("DiffDrive-Alloc-v0", "ROV-Alloc-v0", "Quadrotor-Alloc-v0")
 #: the seed of the screening runs (not one of the table's seeds)
@@ -190,18 +193,20 @@ def plot_curves(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    top = max(float(s.max()) for runs in curves.values() for s, _ in runs if s.size)
+    # runs too short to finish an episode have no points (then an empty axis, not an error)
+    top = max((float(s.max()) for runs in curves.values() for s, _ in runs if s.size), default=1.0)
     edges = np.linspace(0.0, top, bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
     fig, ax = plt.subplots(figsize=(7.0, 4.2), dpi=100)
     out = {}
     for name, runs in curves.items():
         per_seed = np.array([binned_curve(s, r, edges) for s, r in runs])
-        with np.errstate(all="ignore"):
+        with warnings.catch_warnings():  # bins no seed reaches are NaN, as they should be
+            warnings.simplefilter("ignore", RuntimeWarning)
             mean = np.nanmean(per_seed, axis=0) if len(runs) > 1 else per_seed[0]
+            lo, hi = np.nanmin(per_seed, axis=0), np.nanmax(per_seed, axis=0)
         (line,) = ax.plot(centres, mean, label=f"{name} ({len(runs)} seeds)")
         if len(runs) > 1:
-            lo, hi = np.nanmin(per_seed, axis=0), np.nanmax(per_seed, axis=0)
             ax.fill_between(centres, lo, hi, color=line.get_color(), alpha=0.2)
         out[name] = (centres, mean)
     for name, value in (reference or {}).items():
@@ -223,10 +228,10 @@ def _robot(env_id: str) -> str:
     return env_id.split("-Alloc-")[0]
 
 
-def _entry_steps(env_id: str) -> int:
+def _entry_steps(env_id: str, hyperparams: str | Path | None = None) -> int:
     from .config import load_hyperparams
 
-    return int(float(load_hyperparams("ppo", env_id)["n_timesteps"]))
+    return int(float(load_hyperparams("ppo", env_id, hyperparams)["n_timesteps"]))
 
 
 def _done(run_dir: Path) -> bool:
@@ -244,11 +249,13 @@ def screen(
     workers: int = 1,
     ray: str | None = None,
     envs: Sequence[str] = SCREENED,
+    hyperparams: str | Path | None = None,
 ) -> dict[str, str]:
     """Train each candidate once (seed :data:`SCREEN_SEED`, ``fraction`` of the budget); the
     best per robot by its final training return (random tasks, never the thesis tasks).
 
     Writes ``out/screen/`` (the runs), ``out/screen.csv`` and ``out/best_other.json``.
+    ``hyperparams``: another PPO file than the shipped one (as everywhere below).
     """
     import json
 
@@ -258,7 +265,12 @@ def screen(
 
     configs = [
         RunConfig(
-            env, cand, "ppo", SCREEN_SEED, n_timesteps=max(1, int(fraction * _entry_steps(env)))
+            env,
+            cand,
+            "ppo",
+            SCREEN_SEED,
+            n_timesteps=max(1, int(fraction * _entry_steps(env, hyperparams))),
+            hyperparams_file=str(hyperparams or ""),
         )
         for env in envs
         for cand in SCREEN_CANDIDATES
@@ -286,7 +298,12 @@ def screen(
     return best
 
 
-def grid_configs(out: Path, seeds: Sequence[int], envs: Sequence[str]) -> list[Any]:
+def grid_configs(
+    out: Path,
+    seeds: Sequence[int],
+    envs: Sequence[str],
+    hyperparams: str | Path | None = None,
+) -> list[Any]:
     """The table's runs: per robot its :data:`GRID` allocators plus the screened one."""
     import json
 
@@ -303,9 +320,13 @@ def grid_configs(out: Path, seeds: Sequence[int], envs: Sequence[str]) -> list[A
                     f"{best_file} has no best other allocator for {env}: run the screen first"
                 )
             allocs.append(best[env])
-        configs += [RunConfig(env, a, "ppo", s) for a in allocs for s in seeds]
+        configs += [
+            RunConfig(env, a, "ppo", s, hyperparams_file=str(hyperparams or ""))
+            for a in allocs
+            for s in seeds
+        ]
     # the longest runs first, so that the last ones running in parallel are short
-    return sorted(configs, key=lambda c: -_entry_steps(c.env_id))
+    return sorted(configs, key=lambda c: -c.timesteps)
 
 
 def train_grid(
@@ -314,46 +335,67 @@ def train_grid(
     envs: Sequence[str] = tuple(GRID),
     workers: int = 1,
     ray: str | None = None,
+    hyperparams: str | Path | None = None,
 ) -> None:
     """Train :func:`grid_configs` into ``out/runs/`` (runs already finished are kept)."""
     from .training import train_sweep
 
-    configs = grid_configs(out, seeds, envs)
+    configs = grid_configs(out, seeds, envs, hyperparams)
     todo = [c for c in configs if not _done(out / "runs" / c.label)]
     if todo:
         train_sweep(todo, out / "runs", workers=workers, ray=ray, progress_bar=False)
 
 
-def rl_rate_kwargs(env_id: str) -> dict[str, Any]:
-    """The robot arguments of the shipped RL task (its control period), without the task."""
+def rl_rate_kwargs(env_id: str, hyperparams: str | Path | None = None) -> dict[str, Any]:
+    """The robot arguments of the RL task (its control period), without the task."""
     from .config import load_hyperparams
     from .envs import task_kwargs
 
-    kw = task_kwargs(load_hyperparams("ppo", env_id))
+    kw = task_kwargs(load_hyperparams("ppo", env_id, hyperparams))
     for key in ("trajectory", "rescale"):
         kw.pop(key, None)
     return kw
 
 
-def evaluation_jobs(out: Path, envs: Sequence[str], random_episodes: int = 10) -> list[EvalJob]:
-    """Every trained run on trajectories 1-3; the classical controller through each of the
-    runs' allocators on 1-3 at the RL task's control period and at the robot's own, and
-    on ``random_episodes`` random tasks at the RL period (the curves' reference)."""
+def grid_runs(
+    out: Path,
+    seeds: Sequence[int],
+    envs: Sequence[str],
+    hyperparams: str | Path | None = None,
+) -> list[tuple[Path, dict[str, Any]]]:
+    """``(folder, saved config)`` of every run of :func:`grid_configs`; an error if one is
+    missing (other folders under ``out/runs``, e.g. of an earlier grid, are not read)."""
     import yaml
 
+    found = []
+    for config in grid_configs(out, seeds, envs, hyperparams):
+        folder = out / "runs" / config.label
+        if not _done(folder):
+            raise FileNotFoundError(f"{folder} is not a finished run: run the train stage")
+        found.append((folder, yaml.safe_load((folder / "config.yaml").read_text())))
+    return found
+
+
+def evaluation_jobs(
+    out: Path,
+    envs: Sequence[str],
+    seeds: Sequence[int] = (0, 1, 2),
+    random_episodes: int = 10,
+    hyperparams: str | Path | None = None,
+) -> list[EvalJob]:
+    """Every run of the grid on trajectories 1-3; the classical controller through each of
+    the runs' allocators on 1-3 at the RL task's control period and at the robot's own,
+    and on ``random_episodes`` random tasks at the RL period (the curves' reference)."""
     from allocenvs.envs import RECOMMENDED_ALLOCATORS
 
     jobs: list[EvalJob] = []
     allocs: dict[str, set[str]] = {e: set() for e in envs}
-    for cfg_file in sorted((out / "runs").glob("*/config.yaml")):
-        cfg = yaml.safe_load(cfg_file.read_text())
-        if cfg["env_id"] not in envs or "result" not in cfg:
-            continue
+    for folder, cfg in grid_runs(out, seeds, envs, hyperparams):
         allocs[cfg["env_id"]].add(cfg["allocator"])
         for traj in (1, 2, 3):
             jobs.append(
                 EvalJob(
-                    str(cfg_file.parent / "model.zip"),
+                    str(folder / "model.zip"),
                     cfg["env_id"],
                     cfg["allocator"],
                     traj,
@@ -361,7 +403,7 @@ def evaluation_jobs(out: Path, envs: Sequence[str], random_episodes: int = 10) -
                 )
             )
     for env in envs:
-        rl_kw = tuple(sorted(rl_rate_kwargs(env).items()))
+        rl_kw = tuple(sorted(rl_rate_kwargs(env, hyperparams).items()))
         for alloc in sorted(allocs[env] - {"raw"}):
             for traj in (1, 2, 3):
                 jobs.append(EvalJob("classical", env, alloc, traj, rl_kw, label="classical,rl"))
@@ -387,13 +429,15 @@ def evaluate_grid(
     envs: Sequence[str] = tuple(GRID),
     workers: int = 1,
     ray: str | None = None,
+    seeds: Sequence[int] = (0, 1, 2),
     random_episodes: int = 10,
+    hyperparams: str | Path | None = None,
 ) -> list[dict[str, Any]]:
     """Run :func:`evaluation_jobs`; write ``out/eval.csv`` (one row per episode)."""
     from ..executor import make_executor
     from ..reporting import markdown_table, write_results
 
-    jobs = evaluation_jobs(out, envs, random_episodes)
+    jobs = evaluation_jobs(out, envs, seeds, random_episodes, hyperparams)
     executor = make_executor(workers, ray)
     rows: list[dict[str, Any]] = []
     try:
@@ -442,7 +486,13 @@ def _f(x: Any) -> float:
         return math.nan
 
 
-def report(out: Path, envs: Sequence[str] = tuple(GRID), level: float = 0.9) -> str:
+def report(
+    out: Path,
+    envs: Sequence[str] = tuple(GRID),
+    seeds: Sequence[int] = (0, 1, 2),
+    level: float = 0.9,
+    hyperparams: str | Path | None = None,
+) -> str:
     """The results in Markdown (``out/rl_results.md``) and the curves (``out/curves_*.png``).
 
     Per robot: training (final return on the random tasks, steps to reach
@@ -451,16 +501,11 @@ def report(out: Path, envs: Sequence[str] = tuple(GRID), level: float = 0.9) -> 
     (return, VCE, DE, saturation rate, divergences) over the three trajectories.
     Means over the seeds with [min, max].
     """
-    import yaml
-
     from ..reporting import markdown_table
+    from .envs import task_kwargs
 
     evals = _read_csv(out / "eval.csv")
-    runs = []
-    for cfg_file in sorted((out / "runs").glob("*/config.yaml")):
-        cfg = yaml.safe_load(cfg_file.read_text())
-        if "result" in cfg:
-            runs.append((cfg_file.parent, cfg))
+    runs = grid_runs(out, seeds, envs, hyperparams)
     text = []
     for env in envs:
         mine = [(d, c) for d, c in runs if c["env_id"] == env]
@@ -470,7 +515,11 @@ def report(out: Path, envs: Sequence[str] = tuple(GRID), level: float = 0.9) -> 
         allocs = sorted({c["allocator"] for _, c in mine}, key=lambda a: (a != "raw", a))
         steps = sorted({int(c["result"]["timesteps"]) for _, c in mine})
         seeds = sorted({int(c["seed"]) for _, c in mine})
-        rl_kw = rl_rate_kwargs(env)
+        rl_kw = {
+            k: v
+            for k, v in task_kwargs(mine[0][1]["hyperparams"]).items()
+            if k not in ("trajectory", "rescale")
+        }
         rl_dt = _f(
             next(
                 (r["control_dt"] for r in evals if r["env_id"] == env and r["kind"] == "policy"),
@@ -584,3 +633,46 @@ def report(out: Path, envs: Sequence[str] = tuple(GRID), level: float = 0.9) -> 
     md = "\n".join(text)
     (out / "rl_results.md").write_text(md)
     return md
+
+
+def speed(
+    envs: Sequence[str] = tuple(GRID),
+    steps: int = 16384,
+    hyperparams: str | Path | None = None,
+) -> list[dict[str, Any]]:
+    """Training steps/s of SB3's default PPO against the shipped CPU settings, same envs.
+
+    Both on the shipped RL task of each robot (8 envs, VecNormalize, one torch
+    thread), through its recommended allocator, for ``steps`` env steps (SB3's
+    defaults: 2048 steps per env and rollout, minibatches of 64, 10 epochs: one
+    rollout of 8 x 2048).  The ratio is what the CPU settings buy.
+    """
+    import time
+
+    import torch
+    from stable_baselines3 import PPO
+
+    from allocenvs.envs import RECOMMENDED_ALLOCATORS
+
+    from .config import RunConfig, load_hyperparams
+    from .training import build_model, make_vec_env
+
+    torch.set_num_threads(1)
+    rows = []
+    for env in envs:
+        hp = load_hyperparams("ppo", env, hyperparams)
+        alloc = RECOMMENDED_ALLOCATORS[env]
+        line: dict[str, Any] = {"env_id": env, "allocator": alloc}
+        for name in ("SB3 defaults", "shipped"):
+            venv = make_vec_env(env, alloc, hp, seed=0)
+            if name == "shipped":
+                model = build_model(RunConfig(env, alloc, hyperparams=hp), venv, None)
+            else:
+                model = PPO("MlpPolicy", venv, seed=0, device="cpu", verbose=0)
+            t0 = time.perf_counter()
+            model.learn(steps)
+            line[f"{name} steps/s"] = round(model.num_timesteps / (time.perf_counter() - t0))
+            venv.close()
+        line["ratio"] = round(line["shipped steps/s"] / line["SB3 defaults steps/s"], 2)
+        rows.append(line)
+    return rows
