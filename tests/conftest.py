@@ -10,7 +10,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 # Hypothesis budgets: "ci" (the default) keeps the suite fast; HYPOTHESIS_PROFILE=dev
 # or =long runs the same properties on more examples.  The slow-marked long
-# versions set their own budget and run with --runslow.
+# versions (more examples, real training) set their own budget and run with --run-slow.
 _common = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow]}
 settings.register_profile("ci", max_examples=20, **_common)
 settings.register_profile("dev", max_examples=100, **_common)
@@ -19,13 +19,18 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
-    parser.addoption("--runslow", action="store_true", help="run the slow-marked long tests")
+    parser.addoption(
+        "--run-slow",
+        action="store_true",
+        default=False,
+        help="also run the slow-marked tests (long property runs, real training; not in CI)",
+    )
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    if config.getoption("--runslow"):
+    if config.getoption("--run-slow"):
         return
-    skip = pytest.mark.skip(reason="slow: run with --runslow")
+    skip = pytest.mark.skip(reason="slow: run with --run-slow")
     for item in items:
         if "slow" in item.keywords:
             item.add_marker(skip)

@@ -20,7 +20,7 @@ infinite bounds, rate limits, and ``update`` in mid-sequence.  For every call:
   tolerance must not be reported met.
 
 The budget is Hypothesis' ``ci`` profile (see conftest.py); the slow-marked
-version runs 400 examples (``pytest --runslow``).
+version runs 400 examples (``pytest --run-slow``).
 """
 
 from __future__ import annotations
