@@ -34,3 +34,10 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if "slow" in item.keywords:
             item.add_marker(skip)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _sb3_logs_in_the_session_tmp(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """SB3 makes a folder in the system's temp dir for every model that has no log
+    folder; give it the session's own instead (pytest cleans it up)."""
+    os.environ.setdefault("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3")))

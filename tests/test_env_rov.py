@@ -270,6 +270,51 @@ def test_unallocated_run_on_chi_d1_tracks_but_saturates_where_the_circle_is_unat
     assert _rms(e[t > 20]) < 0.05
 
 
+def _unattainable_fraction(B: Any, lo: Any, hi: Any, radius: float, body: bool) -> float:
+    """The share of a steady lap of the thesis circle whose wrench no ``u`` in the box gives."""
+    from scipy.optimize import linprog
+
+    m11, m22, m33 = 46.0, 61.0, 30.5
+    w, psi = 0.4, 1.0
+    c, s = math.cos(psi), math.sin(psi)
+    J = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    out = 0
+    theta = np.linspace(0, 2 * np.pi, 120, endpoint=False)
+    for th in theta:
+        acc = -(w**2) * radius * np.array([math.cos(th), math.sin(th), 0.0])
+        vel = w * radius * np.array([-math.sin(th), math.cos(th), 0.0])
+        if body:  # heading held at psi_r, r = 0: M J^T a plus the Munk moment (m22 - m11) u v
+            u_s, v_s, _ = J.T @ vel
+            wrench = np.diag([m11, m22, m33]) @ (J.T @ acc)
+            wrench[2] += (m22 - m11) * u_s * v_s
+        else:
+            wrench = np.array([m11, m22, m33]) * acc
+        res = linprog(np.zeros(4), A_eq=B, b_eq=wrench, bounds=list(zip(lo, hi, strict=True)))
+        out += res.status == 2
+    return out / theta.size
+
+
+def test_the_larger_circles_are_out_of_reach_on_much_of_each_lap_more_so_in_the_body_frame() -> (
+    None
+):
+    """Why the classical controller loses chi_d2 and chi_d3 on the default (body-frame) plant
+    (docs/departures.md, D-01), checked with HiGHS apart from the simulation: the steady
+    wrench of the circle is unattainable on a large share of each lap, and the body frame's
+    Munk moment ((m22 - m11) u v, absent from the thesis' inertial plant) makes it worse."""
+    env = ROVEnv()
+    B, (lo, hi) = env.effectiveness_matrix(), env.actuator_limits
+    shares = {
+        (k, body): _unattainable_fraction(B, lo, hi, TRAJECTORIES[k], body)
+        for k in (1, 2, 3)
+        for body in (False, True)
+    }
+    for body in (False, True):
+        assert 0.0 < shares[1, body] < shares[2, body] < shares[3, body]
+    for k in (2, 3):
+        assert shares[k, True] > shares[k, False] + 0.1
+    assert shares[3, True] > 0.5
+
+
 @pytest.mark.parametrize("allocator", ["wls", "simplex", "pdip"])
 def test_allocators_track_chi_d1_with_real_limits(allocator: str) -> None:
     """The allocators the thesis reports tracking chi_d1 do, on the thesis plant at 1 ms.
