@@ -81,23 +81,32 @@ class ROVPDController(ClassicalPolicy):
         self.K_P = _gains("K_P", K_P)
         self.K_D = _gains("K_D", K_D)
         self._m = np.array([params.m11, params.m22, params.m33])
+        self._m_list = (params.m11, params.m22, params.m33)
 
     def act(self, obs: NDArray[np.float64], state: None) -> NDArray[np.float64]:
-        nu_bar = obs[_ACC] + self.K_P * obs[_ERR] + self.K_D * obs[_ERR_RATE]
+        # scalar float arithmetic: the same IEEE operations as the vector form, a few us
+        # cheaper per call on 3-vectors (this runs every 1 ms step of the reproduction)
+        o = obs.tolist()
+        kp0, kp1, kp2 = self.K_P.tolist()
+        kd0, kd1, kd2 = self.K_D.tolist()
+        acc, err, rate = o[_ACC], o[_ERR], o[_ERR_RATE]
+        n0 = acc[0] + kp0 * err[0] + kd0 * rate[0]
+        n1 = acc[1] + kp1 * err[1] + kd1 * rate[1]
+        n2 = acc[2] + kp2 * err[2] + kd2 * rate[2]
+        m11, m22, m33 = self._m_list
         if self.inertial:
-            return self._m * nu_bar
-        m11, m22, m33 = self._m
-        psi = obs[_ETA][2]
+            return np.array([m11 * n0, m22 * n1, m33 * n2])
+        psi = o[_ETA][2]
         c, s = math.cos(psi), math.sin(psi)
-        u_s, v_s, r = obs[_NU_B]
+        u_s, v_s, r = o[_NU_B]
         # body-frame acceleration J^T nu_bar + Jdot^T eta_dot, Jdot^T eta_dot = r [v_s, -u_s, 0]
-        a_u = c * nu_bar[0] + s * nu_bar[1] + r * v_s
-        a_v = -s * nu_bar[0] + c * nu_bar[1] - r * u_s
+        a_u = c * n0 + s * n1 + r * v_s
+        a_v = -s * n0 + c * n1 - r * u_s
         # plus C(nu_b) nu_b = [-m22 v_s r, m11 u_s r, (m22 - m11) u_s v_s] (allocenvs.plants.rov)
         return np.array(
             [
                 m11 * a_u - m22 * v_s * r,
                 m22 * a_v + m11 * u_s * r,
-                m33 * nu_bar[2] + (m22 - m11) * u_s * v_s,
+                m33 * n2 + (m22 - m11) * u_s * v_s,
             ]
         )
