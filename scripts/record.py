@@ -20,51 +20,25 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.rl.config import parse_env_kwargs
-from agents.rl.envs import ALLOCATOR_CHOICES
-from agents.rl.evaluation import PolicyAgent, Task, load_agent
+from agents.rl.cli import add_task_arguments, task_from_args
 from agents.rl.video import record_episode, write_video
-from allocenvs.envs import ENV_IDS
-
-
-def _trajectory(text: str) -> int | str:
-    return int(text) if text in ("1", "2", "3") else text
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", required=True, choices=sorted(ENV_IDS))
-    parser.add_argument(
-        "--allocator",
-        default=None,
-        choices=ALLOCATOR_CHOICES,
-        help="allocator in the action path (default: a policy's own)",
-    )
-    parser.add_argument("--agent", required=True, help="'classical' or PATH/model.zip")
-    parser.add_argument("--trajectory", type=_trajectory, default=1, choices=[1, 2, 3, "random"])
-    parser.add_argument("--seed", type=int, default=0)
+    add_task_arguments(parser)
     parser.add_argument(
         "--seconds",
         type=float,
         default=None,
         help="stop after this much simulated time (default: the episode)",
     )
-    parser.add_argument("--env-kwargs", nargs="+", default=None, metavar="KEY:VALUE")
     parser.add_argument("--out", type=Path, required=True, help="video file, .mp4 or .gif")
     args = parser.parse_args(argv)
     if args.out.suffix not in (".mp4", ".gif"):
         parser.error(f"--out must end in .mp4 or .gif, got {args.out}")
     try:
-        agent = load_agent(args.agent)
-        kwargs: dict[str, object] = {}
-        allocator = args.allocator
-        if isinstance(agent, PolicyAgent):
-            kwargs.update(agent.default_task().env_kwargs)
-            allocator = allocator or agent.config.allocator
-        if allocator is None:
-            raise ValueError("--allocator is required for a classical controller")
-        kwargs.update(parse_env_kwargs(args.env_kwargs))
-        task = Task(args.env, allocator, args.trajectory, kwargs)
+        agent, task = task_from_args(args)
         frames, fps = record_episode(agent, task, seed=args.seed, seconds=args.seconds)
         written = write_video(frames, args.out, fps)
     except (ValueError, TypeError, FileNotFoundError) as exc:
