@@ -114,6 +114,7 @@ STEP_COLUMNS = {
     "control_dt_s": "control_dt (s)",
     "steps_per_s": "steps/s",
     "us_per_step": "µs/step",
+    "vs_raw": "steps/s vs the raw plant",
     "real_time_factor": "real-time factor",
     "allocation_share": "allocation share",
 }
@@ -121,6 +122,7 @@ FORMATS = {
     "steps_per_s": lambda v: f"{v:.0f}",
     "us_per_step": lambda v: f"{v:.1f}",
     "real_time_factor": lambda v: f"{v:.1f}×",
+    "vs_raw": lambda v: f"{v:.2f}×",
     "allocation_share": lambda v: f"{100 * v:.0f} %",
     "frames_per_s": lambda v: f"{v:.1f}",
     "control_dt_s": lambda v: f"{v:g}",
@@ -144,6 +146,9 @@ def main(argv: list[str] | None = None) -> int:
         steps = max(10, args.steps // 10) if arms else args.steps
         cases += [(env_id, a, steps) for a in (ARM_ALLOCATORS if arms else VEHICLE_ALLOCATORS)]
     rows = [bench(e, a, n) for e, a, n in progress(cases, desc="env benchmark")]
+    raw = {r["env"]: r["steps_per_s"] for r in rows if r["allocator"] == "raw"}
+    for r in rows:  # the reference of the same id, measured in the same run
+        r["vs_raw"] = r["steps_per_s"] / raw[r["env"]]
     renders = [bench_render(e, max(2, args.frames)) for e in progress(ids, desc="render")]
     table = markdown_table(rows, STEP_COLUMNS, FORMATS)
     table += "\n\n" + markdown_table(renders, {"env": "env", "frames_per_s": "render frames/s"},

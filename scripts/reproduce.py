@@ -20,14 +20,20 @@ from pathlib import Path
 
 from agents.executor import default_workers, make_executor
 from agents.reproduce import GRID_ALLOCATORS, PRESETS, ROBOTS, reproduce
+from agents.runs import robot_name
+from allocenvs.allocation import ALLOCATOR_ALIASES
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
-    parser.add_argument("--robots", nargs="+", choices=ROBOTS, default=list(ROBOTS))
+    short = {robot_name(r): r for r in ROBOTS}  # "ROV" for "ROV-Alloc-v0"
+    parser.add_argument("--robots", nargs="+", choices=[*ROBOTS, *short], default=list(ROBOTS),
+                        help="ids or their short names (ROV, ...)")  # fmt: skip
     names = sorted({a for v in GRID_ALLOCATORS.values() for a in v})
-    parser.add_argument("--allocators", nargs="+", choices=names, default=None,
+    # the grid names the pseudo-inverse by the dissertation's "none"; its registry name is pinv
+    aliases = {canonical: alias for alias, canonical in ALLOCATOR_ALIASES.items()}
+    parser.add_argument("--allocators", nargs="+", choices=names + sorted(aliases), default=None,
                         help="only these (default: each robot's list)")  # fmt: skip
     parser.add_argument("--trajectories", nargs="+", type=int, choices=[1, 2, 3], default=[1, 2, 3])
     parser.add_argument("--preset", nargs="+", choices=PRESETS, default=list(PRESETS),
@@ -48,6 +54,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-questions", action="store_true", help="the grid only")
     parser.add_argument("--no-figures", action="store_true", help="no PNG figures")
     args = parser.parse_args(argv)
+    args.robots = [short.get(r, r) for r in args.robots]
+    if args.allocators is not None:
+        args.allocators = [aliases.get(a, a) for a in args.allocators]
     if args.workers is not None and args.workers < 1:
         parser.error("--workers must be at least 1")
     t0 = time.perf_counter()

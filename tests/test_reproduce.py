@@ -191,3 +191,16 @@ def test_quick_report_timings_are_recorded(quick: Path) -> None:
     timings = json.loads((quick / "timings.json").read_text())
     assert timings["workers"] == 2 and timings["grid_runs"] == 186
     assert all(math.isfinite(timings[k]) for k in ("grid_s", "all_runs_s", "total_s"))
+
+
+def test_short_robot_names_and_the_registry_name_pinv_select_runs(tmp_path: Path) -> None:
+    """`--robots ROV` is `ROV-Alloc-v0`; `--allocators pinv` is the grid's `none` (its alias)."""
+    argv = ["--quick", "--robots", "DiffDrive", "--allocators", "pinv", "dca",
+            "--trajectories", "1", "--no-questions", "--no-figures", "--workers", "1",
+            "--out", str(tmp_path)]  # fmt: skip
+    assert _script().main(argv) == 0
+    rows = _rows(tmp_path)
+    picked = {(r["robot"], r["allocator"]) for r in rows}
+    assert picked == {("DiffDrive", "none"), ("DiffDrive", "dca")}
+    with pytest.raises(SystemExit):
+        _script().main(["--robots", "Roomba", "--out", str(tmp_path)])
