@@ -21,6 +21,7 @@ import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from typing import Any, Protocol, TypeVar
 
 from .reporting import progress
@@ -49,10 +50,27 @@ class Executor(Protocol):
     def close(self) -> None: ...
 
 
-def _init_worker() -> None:
-    # one BLAS thread per process: the tasks are small and the processes are the parallelism
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
+#: one BLAS/OpenMP thread per worker process: the tasks are small and the processes are the
+#: parallelism.  Two workers whose OpenBLAS each keeps two threads on a 2-core machine made
+#: every run about 20 % slower (the grid: 79 s against 63 s with one thread each).
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextmanager
+def _single_threaded_children() -> Iterator[None]:
+    """Processes spawned inside inherit one BLAS thread (unless the user set the variables).
+
+    The variables must be in the environment the child starts with: BLAS reads
+    them when numpy loads, before any initializer of the pool runs.
+    """
+    added = [v for v in _THREAD_VARS if v not in os.environ]
+    for var in added:
+        os.environ[var] = "1"
+    try:
+        yield
+    finally:
+        for var in added:
+            os.environ.pop(var, None)
 
 
 class LocalExecutor:
@@ -72,10 +90,11 @@ class LocalExecutor:
             for task in progress(tasks, total=len(tasks), desc=desc):
                 yield task, fn(task)
             return
-        if self._pool is None:
-            ctx = multiprocessing.get_context("spawn")
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_init_worker)
-        futures: dict[Future[R], T] = {self._pool.submit(fn, t): t for t in tasks}
+        with _single_threaded_children():  # the workers start during the first submissions
+            if self._pool is None:
+                ctx = multiprocessing.get_context("spawn")
+                self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx)
+            futures: dict[Future[R], T] = {self._pool.submit(fn, t): t for t in tasks}
         bar = iter(progress(range(len(futures)), total=len(futures), desc=desc))
         pending = set(futures)
         while pending:
