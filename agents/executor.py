@@ -17,6 +17,7 @@ progress bar, so the caller never depends on the order.
 
 from __future__ import annotations
 
+import argparse
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
@@ -26,7 +27,14 @@ from typing import Any, Protocol, TypeVar
 
 from .reporting import progress
 
-__all__ = ["Executor", "LocalExecutor", "RayExecutor", "default_workers", "make_executor"]
+__all__ = [
+    "Executor",
+    "LocalExecutor",
+    "RayExecutor",
+    "add_executor_arguments",
+    "default_workers",
+    "make_executor",
+]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -155,3 +163,27 @@ def make_executor(workers: int | None = None, ray: str | None = None) -> Any:
     if ray:
         return RayExecutor(ray, num_cpus=workers)
     return LocalExecutor(workers)
+
+
+def _workers(text: str) -> int:
+    n = int(text)
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {n}")
+    return n
+
+
+def add_executor_arguments(parser: argparse.ArgumentParser, workers: int | None = 1) -> None:
+    """``--workers N`` (local processes; ``None``: the machine's cores) and ``--ray ADDRESS``,
+    the options of every script that runs through :func:`make_executor`."""
+    parser.add_argument(
+        "--workers",
+        type=_workers,
+        default=workers,
+        help=f"local processes (default: {workers or 'all cores, ' + str(default_workers())})",
+    )
+    parser.add_argument(
+        "--ray",
+        default=None,
+        metavar="ADDRESS",
+        help='run on a Ray cluster ("auto", "ray://host:port") or "local" instead',
+    )

@@ -18,7 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-from agents.executor import default_workers, make_executor
+from agents.executor import add_executor_arguments, make_executor
 from agents.reproduce import GRID_ALLOCATORS, PRESETS, ROBOTS, reproduce
 from agents.runs import robot_name
 from allocenvs.allocation import ALLOCATOR_ALIASES
@@ -39,26 +39,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--preset", nargs="+", choices=PRESETS, default=list(PRESETS),
                         dest="presets")  # fmt: skip
     parser.add_argument("--quick", action="store_true", help="short horizons (CI)")
-    parser.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help=f"local processes (default: the machine's cores, {default_workers()})",
-    )
-    parser.add_argument(
-        "--ray",
-        default=None,
-        metavar="ADDRESS",
-        help='run on a Ray cluster ("auto", "ray://host:port") or "local"',
-    )
+    add_executor_arguments(parser, workers=None)
     parser.add_argument("--no-questions", action="store_true", help="the grid only")
     parser.add_argument("--no-figures", action="store_true", help="no PNG figures")
     args = parser.parse_args(argv)
     args.robots = [short.get(r, r) for r in args.robots]
     if args.allocators is not None:
         args.allocators = [aliases.get(a, a) for a in args.allocators]
-    if args.workers is not None and args.workers < 1:
-        parser.error("--workers must be at least 1")
     t0 = time.perf_counter()
     executor = make_executor(args.workers, args.ray)
     try:

@@ -31,6 +31,7 @@ import sys
 import time
 from pathlib import Path
 
+from agents.executor import add_executor_arguments
 from agents.reporting import markdown_table, write_results
 from agents.rl import results
 from allocenvs.envs import ENV_IDS
@@ -44,8 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("results/rl"))
     parser.add_argument("--envs", nargs="+", choices=sorted(ENV_IDS), default=list(results.GRID))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--workers", type=int, default=1, help="local processes")
-    parser.add_argument("--ray", default=None, metavar="ADDRESS", help="or a Ray cluster")
+    add_executor_arguments(parser)
     parser.add_argument(
         "--random-episodes",
         type=int,
@@ -59,8 +59,6 @@ def main(argv: list[str] | None = None) -> int:
         help="a PPO file in RL Zoo's format (default: the shipped one)",
     )
     args = parser.parse_args(argv)
-    if args.workers < 1:
-        parser.error("--workers must be at least 1")
     stages = ("screen", "train", "evaluate", "report") if args.stage == "all" else (args.stage,)
     par = {"workers": args.workers, "ray": args.ray, "hyperparams": args.hyperparams}
     try:

@@ -22,6 +22,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from agents.executor import add_executor_arguments
 from agents.reporting import markdown_table, write_results
 from agents.rl.config import ALGOS, RunConfig, parse_env_kwargs
 from agents.rl.envs import ALLOCATOR_CHOICES
@@ -69,17 +70,9 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="run a saved config.yaml again (the other run options are ignored)",
     )
-    parser.add_argument("--workers", type=int, default=1, help="local processes for a sweep")
-    parser.add_argument(
-        "--ray",
-        default=None,
-        metavar="ADDRESS",
-        help='run the sweep on Ray: "local", "auto" or "ray://host:port"',
-    )
+    add_executor_arguments(parser)  # a sweep's
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
-    if args.workers < 1:
-        parser.error("--workers must be at least 1")
     try:
         if args.config is not None:
             configs = [RunConfig.load(args.config)]

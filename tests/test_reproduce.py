@@ -202,5 +202,6 @@ def test_short_robot_names_and_the_registry_name_pinv_select_runs(tmp_path: Path
     rows = _rows(tmp_path)
     picked = {(r["robot"], r["allocator"]) for r in rows}
     assert picked == {("DiffDrive", "none"), ("DiffDrive", "dca")}
-    with pytest.raises(SystemExit):
-        _script().main(["--robots", "Roomba", "--out", str(tmp_path)])
+    for bad in (["--robots", "Roomba"], ["--workers", "0"]):
+        with pytest.raises(SystemExit):
+            _script().main([*bad, "--out", str(tmp_path)])
