@@ -43,6 +43,7 @@ import numpy as np
 
 from allocenvs.allocation import ALLOCATORS, STATUSES, direction_error, make_allocator
 from allocenvs.allocation._qp_common import QP_RTOL_CAP
+from allocenvs.allocation.conditioning import in_exact_range
 from allocenvs.core.spatial import grasp_matrix
 
 EXACT = ("simplex", "dca", "linf")
@@ -100,26 +101,6 @@ def well_separated(alloc: Any) -> bool:
     return bool(np.all(cos < 1.0 - 5e-13))
 
 
-def _kappa(alloc: Any) -> float:
-    """gamma max_j ||Wv B_j||^2 / min_j Wu_jj^2 over the free actuators (the QPs' range)."""
-    free = alloc.u_max > alloc.u_min
-    if not free.any():
-        return 0.0
-    Wu = alloc.Wu if alloc.Wu.ndim == 1 else np.diag(alloc.Wu)
-    cols = np.sum((alloc.Wv @ alloc.B[:, free]) ** 2, axis=0)
-    return float(alloc.gamma * cols.max() / np.min(np.abs(Wu[free]) ** 2))
-
-
-def _resolvable(alloc: Any) -> bool:
-    """PDIP's and OSQP's range: free actuators' weighted ranges within 1e4 of each other."""
-    free = alloc.u_max > alloc.u_min
-    if not free.any():
-        return True
-    Wu = alloc.Wu if alloc.Wu.ndim == 1 else np.diag(alloc.Wu)
-    w = np.abs(Wu)[free] * (alloc.u_max - alloc.u_min)[free]
-    return bool(w.max() <= 1e4 * w.min())
-
-
 def check(method: str, alloc: Any, res: Any, nu_d: np.ndarray, in_box: str) -> list[str]:
     """The contract of one call (``alloc``: the allocator whose data the call used)."""
     bad = []
@@ -145,7 +126,7 @@ def check(method: str, alloc: Any, res: Any, nu_d: np.ndarray, in_box: str) -> l
     if in_box and method in EXACT and res.status != "optimal" and well_separated(alloc):
         bad.append(f"attainable demand not met: {res.status}, vce {res.vce:.3g}")
     if (in_box == "interior" and method in QP and res.success and alloc._rtol < QP_RTOL_CAP
-            and _kappa(alloc) <= 1e12 and (method == "wls" or _resolvable(alloc))
+            and in_exact_range(method, alloc)
             and not res.attained):  # fmt: skip
         bad.append(f"attainable demand not met by a QP: vce {res.vce:.3g}")
     return bad

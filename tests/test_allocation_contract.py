@@ -36,6 +36,7 @@ from scipy.optimize import linprog
 
 from allocenvs.allocation import ALLOCATORS, STATUSES, direction_error, make_allocator
 from allocenvs.allocation._qp_common import QP_RTOL_CAP
+from allocenvs.allocation.conditioning import in_exact_range
 
 METHODS = sorted(m for m in ALLOCATORS if m != "sla")
 EXACT = ("simplex", "dca", "linf")  # LP optimisers: an attainable demand is met exactly
@@ -159,36 +160,6 @@ def well_separated(alloc: Any) -> bool:
     return bool(np.all(cos < 1.0 - 5e-13))
 
 
-def _kappa(alloc: Any) -> float:
-    """gamma max_j ||Wv B_j||^2 / min_j Wu_jj^2 over the free actuators (docs/allocation.md).
-
-    Beyond 1e12 the control term approaches the rounding of the error term
-    (1e-16 of it), and the QP methods' answers are documented as approximate.
-    """
-    free = alloc.u_max > alloc.u_min
-    if not free.any():
-        return 0.0
-    Wu = alloc.Wu if alloc.Wu.ndim == 1 else np.diag(alloc.Wu)
-    cols = np.sum((alloc.Wv @ alloc.B[:, free]) ** 2, axis=0)
-    return float(alloc.gamma * cols.max() / np.min(np.abs(Wu[free]) ** 2))
-
-
-def _iterative_resolves(alloc: Any) -> bool:
-    """PDIP's and OSQP's documented range: free actuators' weighted ranges within 1e4.
-
-    Their stopping rules are relative to the problem's largest terms, so an
-    actuator whose ``(Wu_j span_j)^2`` is 1e-8 of the largest one's is below
-    them (docs/allocation.md); WLS, an exact active-set method, has no such limit.
-    """
-    free = alloc.u_max > alloc.u_min
-    if not free.any():
-        return True
-    span = (alloc.u_max - alloc.u_min)[free]
-    Wu = alloc.Wu if alloc.Wu.ndim == 1 else np.diag(alloc.Wu)
-    w = np.abs(Wu)[free] * span
-    return bool(w.max() <= 1e4 * w.min())
-
-
 def check_result(method: str, alloc: Any, res: Any, nu_d: np.ndarray, B: np.ndarray,
                  lo: np.ndarray, hi: np.ndarray) -> None:  # fmt: skip
     """The contract of one call, against numpy (B, lo, hi: the data of the call)."""
@@ -253,7 +224,7 @@ def run_case(case: Case, method: str) -> None:
                 assert res.status == "optimal", (method, kind, res)
             # the QP trade-off estimate holds without the box: interior u* only
             if method in QP and kind == "interior" and inner._rtol < QP_RTOL_CAP and res.success:
-                if _kappa(inner) <= 1e12 and (method == "wls" or _iterative_resolves(inner)):
+                if in_exact_range(method, inner):
                     assert res.attained, (method, kind, res, inner._rtol)
         if kind in ("far", "random") and finite:
             unit_dist = _l1_distance(unit_B, *window, nu_unit)
