@@ -80,8 +80,7 @@ class ROVPDController(ClassicalPolicy):
         self.inertial = params.frame == "inertial_literal"
         self.K_P = _gains("K_P", K_P)
         self.K_D = _gains("K_D", K_D)
-        self._m = np.array([params.m11, params.m22, params.m33])
-        self._m_list = (params.m11, params.m22, params.m33)
+        self._masses = (params.m11, params.m22, params.m33)
 
     def act(self, obs: NDArray[np.float64], state: None) -> NDArray[np.float64]:
         # scalar float arithmetic: the same IEEE operations as the vector form, a few us
@@ -93,7 +92,7 @@ class ROVPDController(ClassicalPolicy):
         n0 = acc[0] + kp0 * err[0] + kd0 * rate[0]
         n1 = acc[1] + kp1 * err[1] + kd1 * rate[1]
         n2 = acc[2] + kp2 * err[2] + kd2 * rate[2]
-        m11, m22, m33 = self._m_list
+        m11, m22, m33 = self._masses
         if self.inertial:
             return np.array([m11 * n0, m22 * n1, m33 * n2])
         psi = o[_ETA][2]
