@@ -8,11 +8,13 @@ from hypothesis import HealthCheck, settings
 # the shared problem set (tests/problems.py) is imported by several test files
 sys.path.insert(0, str(Path(__file__).parent))
 
-# Hypothesis budgets: "ci" (the default) keeps the suite fast; HYPOTHESIS_PROFILE=dev
-# or =long runs the same properties on more examples.  The slow-marked long
-# versions (more examples, real training) set their own budget and run with --run-slow.
+# Hypothesis budgets: "ci" (the default) keeps the suite fast and is derandomised (the
+# same examples every run, so a CI failure is reproduced by re-running it, and a pass
+# is not luck of the draw); HYPOTHESIS_PROFILE=dev or =long draws new examples each
+# run, on more of them, to search for failures.  The slow-marked long versions (more
+# examples, real training) set their own budget and run with --run-slow.
 _common = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow]}
-settings.register_profile("ci", max_examples=20, **_common)
+settings.register_profile("ci", max_examples=20, derandomize=True, database=None, **_common)
 settings.register_profile("dev", max_examples=100, **_common)
 settings.register_profile("long", max_examples=1000, **_common)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))

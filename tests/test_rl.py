@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
-from test_scripts import load
+from scriptload import load
 
 from agents.classical import controller_for
 from agents.evaluation import run_episode
@@ -99,10 +99,11 @@ def test_hyperparameter_files_have_every_id_and_build_every_model() -> None:
     for algo in ALGOS:
         for env_id in ENV_IDS:
             hp = load_hyperparams(algo, env_id)
-            assert task_kwargs(hp).get("control_dt", 0.1 if "Diff" in env_id else None) in (
-                TASK_DT[env_id],
-                None,
-            )
+            # the file's control period, or the env's own where the file gives none
+            plain = gym.make(f"allocenvs:{env_id}", allocator=None)
+            default_dt = plain.unwrapped.control_dt
+            plain.close()
+            assert task_kwargs(hp).get("control_dt", default_dt) == TASK_DT[env_id]
             venv = make_vec_env(env_id, RECOMMENDED_ALLOCATORS[env_id], hp, n_envs=1)
             assert venv.get_attr("control_dt") == [TASK_DT[env_id]]
             assert venv.get_attr("current_trajectory") == ["random"]
@@ -283,7 +284,19 @@ def test_train_save_load_evaluate_every_env(env_id: str, tmp_path: Path, tiny_pp
     assert tuple(header[: len(EVAL_COLUMNS)]) == EVAL_COLUMNS
     assert len(rows) == 1 and rows[0]["agent"] == "ppo" and rows[0]["allocator"] == alloc
     assert rows[0]["trajectory"] == "2" and float(rows[0]["control_dt"]) == TASK_DT[env_id]
-    assert int(rows[0]["steps"]) > 0 and float(rows[0]["return"]) >= 0.0
+    # the row's return and length against the same episode stepped and summed by hand
+    # (the unnormalised rewards, through the policy's own env stack)
+    agent = load_agent(str(out / "model.zip"))
+    venv, model = agent.make_env(agent.default_task(2), seed=int(rows[0]["seed"]))
+    obs, total, steps, done = venv.reset(), 0.0, 0, False
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, reward, dones, _ = venv.step(action)
+        raw = venv.get_original_reward() if hasattr(venv, "get_original_reward") else reward
+        total, steps, done = total + float(raw[0]), steps + 1, bool(dones[0])
+    venv.close()
+    assert int(rows[0]["steps"]) == steps
+    assert float(rows[0]["return"]) == pytest.approx(total, rel=1e-5, abs=1e-6)
     assert (ev_out / "eval.md").read_text().startswith("| agent |")
 
 
