@@ -10,15 +10,14 @@ and a dead actuator held at its collapsed bound when the allocator is told.
 from __future__ import annotations
 
 import csv
-import importlib.util
 import math
 import re
-import sys
 from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 import pytest
+from scriptload import load
 
 from agents.executor import LocalExecutor
 from agents.reproduce import GRID_ALLOCATORS, ROV_FAULT, grid
@@ -31,20 +30,40 @@ COLUMNS = ["robot", "preset", "allocator", "trajectory", "vce_max", "vce_mean", 
 
 
 def _script() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("reproduce_script", ROOT / "scripts" /
-                                                  "reproduce.py")  # fmt: skip
-    assert spec and spec.loader
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["reproduce_script"] = module
-    spec.loader.exec_module(module)
-    return module
+    return load("reproduce")
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def quick_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, int | BaseException]:
+    """The quick job, run once for the module: its folder and its exit code (or its error).
+
+    The fixture itself never fails: :func:`test_quick_job_completes` reports a
+    failed run once, and the tests that read its outputs are skipped then, instead
+    of each erroring on the same cause.
+    """
     out = tmp_path_factory.mktemp("reproduce")
-    assert _script().main(["--quick", "--out", str(out), "--workers", "2"]) == 0
+    try:
+        outcome: int | BaseException = _script().main(
+            ["--quick", "--out", str(out), "--workers", "2"]
+        )
+    except Exception as exc:  # reported by test_quick_job_completes
+        outcome = exc
+    return out, outcome
+
+
+@pytest.fixture
+def quick(quick_run: tuple[Path, int | BaseException]) -> Path:
+    out, outcome = quick_run
+    if outcome != 0:
+        pytest.skip(f"the quick job did not complete ({outcome!r}): see test_quick_job_completes")
     return out
+
+
+def test_quick_job_completes(quick_run: tuple[Path, int | BaseException]) -> None:
+    _, outcome = quick_run
+    if isinstance(outcome, BaseException):
+        raise outcome
+    assert outcome == 0
 
 
 def _rows(out: Path) -> list[dict[str, str]]:
@@ -174,15 +193,27 @@ def test_thesis_numbers_are_the_tables_own() -> None:
             assert values == pytest.approx(quoted[number][alg], rel=1e-12), (number, alg)
             assert alg in ALGORITHMS
     assert TABLES["4.12"].rows["DCA"][0] == 1.30e3 and TABLES["4.17"].rows["Simplex"][1] == 0.13
+
+
+def test_thesis_tables_are_quoted_verbatim_from_the_dissertation() -> None:
+    """Every quoted row of docs/thesis_tables.txt is a line of the dissertation's text.
+
+    The text is not part of the repository: it is read from ``ALLOCENVS_DISSERTATION``
+    or from ``../shared/reference/dissertation.txt`` beside the checkout (where the
+    project's CI has it).  Without it the test is skipped, and says so in the summary.
+    """
     import os
 
     text = Path(os.environ.get("ALLOCENVS_DISSERTATION", ROOT.parent / "shared" / "reference" /
                                "dissertation.txt"))  # fmt: skip
-    if text.exists():
-        body = text.read_text()
-        for line in lines:
-            if "\t" in line or line.startswith("Table 4."):
-                assert line in body, line
+    if not text.exists():
+        pytest.skip(f"the dissertation's text is not at {text} (set ALLOCENVS_DISSERTATION)")
+    body = text.read_text()
+    lines = (ROOT / "docs" / "thesis_tables.txt").read_text().splitlines()
+    quoted = [line for line in lines if "\t" in line or line.startswith("Table 4.")]
+    assert sum(line.startswith("Table 4.") for line in quoted) == len(TABLES)
+    for line in quoted:
+        assert line in body, line
 
 
 def test_quick_report_timings_are_recorded(quick: Path) -> None:
