@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import math
 import pickle
 import subprocess
 import sys
@@ -34,6 +35,45 @@ CASES = [(i, None, p) for i in IDS for p in PRESETS] + [
     (i, m, p) for i in IDS for m in _methods(i) for p in PRESETS
 ]
 CASE_IDS = [f"{i}-{m or 'raw'}-{p}" for i, m, p in CASES]
+
+
+#: the statuses of docs/allocation.md ("Statuses")
+STATUSES = {"optimal", "saturated", "max_iter", "no_scale", "failed"}
+
+
+def _wrap(a: float) -> float:
+    return math.remainder(a, 2 * math.pi)
+
+
+def documented_reward(env_id: str, base: RobotEnv, info: dict, reached_before: int) -> float:
+    """Each env's reward as its docstring writes it, recomputed here with numpy from the state
+    and the reference in ``info`` (never from the env's own error terms), at the documented
+    default weights (the envs here are built with their defaults)."""
+    dt = base.control_dt
+    x, ref = np.asarray(info["state"], dtype=np.float64), info["reference"]
+    if env_id == "DiffDrive-Alloc-v0":
+        # dt exp(-r^2 / (1 m)^2) + (waypoints reached this step)
+        r = math.hypot(ref[0] - x[0], ref[1] - x[1])
+        return dt * math.exp(-r * r) + (info["waypoints_reached"] - reached_before)
+    if env_id == "ROV-Alloc-v0":
+        # dt exp(-(e_x^2 + e_y^2) / (1 m)^2 - psi_weight e_psi^2 / (1 rad)^2), psi_weight = 1
+        ex, ey, epsi = ref[0] - x[0], ref[1] - x[1], _wrap(ref[2] - x[2])
+        return dt * math.exp(-(ex * ex + ey * ey) - 1.0 * epsi * epsi)
+    if env_id == "Quadrotor-Alloc-v0":
+        # dt exp(-||p_d - p||^2 / (1 m)^2 - 0.1 (psi_d - psi)^2 / (1 rad)^2); psi = state[5]
+        e = np.asarray(ref[:3]) - x[:3]
+        return dt * math.exp(-float(e @ e) - 0.1 * (ref[3] - x[5]) ** 2)
+    # the arms: dt exp(-(|p_d - p_c| / 0.05 m)^2 - (|log(R_d R_c^T)| / 0.1 rad)^2
+    #                  - w_I (|h_I| / 100 N)^2), R_d = I, w_I = 0.1, h_I = (I - G^+ G) h_f
+    from scipy.spatial.transform import Rotation
+
+    e_p = np.asarray(ref[:3]) - x[:3]
+    e_r = Rotation.from_matrix(base.R_c.T).as_rotvec()
+    G = np.asarray(base.effectiveness_matrix())
+    h = np.asarray(info["contact_wrenches"], dtype=np.float64).ravel()
+    h_i = h - np.linalg.pinv(G) @ (G @ h)
+    cost = float(e_p @ e_p) / 0.05**2 + float(e_r @ e_r) / 0.1**2 + 0.1 * float(h_i @ h_i) / 1e4
+    return dt * math.exp(-cost)
 
 
 def make(env_id: str, allocator: str | None = "recommended", **kw):
@@ -84,6 +124,7 @@ def test_spec_and_async_vector_envs_recreate_the_same_env(env_id: str) -> None:
     a = env.reset(seed=3)[0]
     b = again.reset(seed=3)[0]
     np.testing.assert_array_equal(a, b)
+    env.action_space.seed(3)
     action = env.action_space.sample()
     np.testing.assert_array_equal(env.step(action)[0], again.step(action)[0])
     if env_id == "CoopManipulators-Alloc-v0":
@@ -102,7 +143,8 @@ def test_prefix_form_works_in_a_fresh_interpreter() -> None:
     """``gym.make("allocenvs:...")`` needs no prior import (what subprocess vector envs do)."""
     code = (
         "import gymnasium as gym; e = gym.make('allocenvs:DiffDrive-Alloc-v0');"
-        "o, _ = e.reset(seed=0); print(e.step(e.action_space.sample())[4]['alloc_status'])"
+        "o, _ = e.reset(seed=0); e.action_space.seed(0);"
+        "print(e.step(e.action_space.sample())[4]['alloc_status'])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() in {"optimal", "saturated"}
@@ -129,6 +171,7 @@ def test_checkers_and_the_info_contract(env_id: str, allocator: str | None, pres
         np.testing.assert_array_equal(info["nu_d"], info["nu"])
         u_min, u_max = base.actuator_limits
         env.action_space.seed(7)
+        reached = info.get("waypoints_reached", 0)
         trace, infos = [obs], []
         for _ in range(20):
             B = base.effectiveness_matrix().copy()  # the B the step allocates with
@@ -139,9 +182,11 @@ def test_checkers_and_the_info_contract(env_id: str, allocator: str | None, pres
             np.testing.assert_allclose(info["nu"], B @ u, rtol=1e-12, atol=1e-9)
             err = np.linalg.norm(info["nu_d"] - info["nu"])
             assert info["vce"] == pytest.approx(err, rel=1e-9, abs=1e-9)
-            assert info["alloc_status"] == ("raw" if allocator is None else info["alloc_status"])
-            assert np.isfinite(reward) and reward >= 0.0
+            _check_status(base, B, info, allocator)
+            want = documented_reward(env_id, base, info, reached)
+            assert reward == pytest.approx(want, rel=1e-6, abs=1e-12)
             assert reward == pytest.approx(sum(info["reward_terms"].values()))
+            reached = info.get("waypoints_reached", 0)
             trace.append(obs)
             infos.append(np.concatenate([info["u"], info["nu_d"], [info["vce"], reward]]))
             if terminated or truncated:
@@ -149,6 +194,31 @@ def test_checkers_and_the_info_contract(env_id: str, allocator: str | None, pres
         runs.append((np.array(trace), np.array(infos)))
     assert np.array_equal(runs[0][0], runs[1][0])  # bit-identical observations
     assert np.array_equal(runs[0][1], runs[1][1])  # and commands, demands, errors, rewards
+
+
+def _check_status(base: RobotEnv, B: np.ndarray, info: dict, allocator: str | None) -> None:
+    """``alloc_status`` against ``vce`` and the allocator's tolerance of "met"
+    (docs/allocation.md): ``optimal`` iff met, ``saturated`` iff solved and not met.
+
+    Without faults the plant's ``B`` and limits are the allocator's, so the env's ``vce``
+    (against the plant, after clipping the demand) is the allocator's.
+    """
+    status = info["alloc_status"]
+    if allocator is None:
+        assert status == "raw"
+        return
+    assert status in STATUSES, status
+    alloc = base.allocator
+    np.testing.assert_array_equal(alloc.B, B)  # the step's B: the allocator's is the plant's
+    tol_abs, tol_rel = alloc.attain_tolerance
+    met = info["vce"] <= tol_abs + tol_rel * np.linalg.norm(info["nu_d"])
+    if status == "no_scale":  # DCA: no positive scale of nu_d is attainable (u = 0 in the box)
+        assert alloc.name == "dca" and not met
+        lo, hi = base.actuator_limits
+        np.testing.assert_array_equal(info["u"], np.clip(0.0, lo, hi))
+        return
+    assert status in {"optimal", "saturated"}, status  # the other demands here are all solved
+    assert (status == "optimal") == met, (status, info["vce"], tol_abs, tol_rel)
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -270,12 +340,13 @@ def test_envs_pickle_and_truncate_by_time(env_id: str) -> None:
     env = make(env_id, duration=0.05, control_dt=0.01)
     env.reset(seed=0)
     copy = pickle.loads(pickle.dumps(env.unwrapped))
+    env.action_space.seed(0)
     action = env.action_space.sample()
     np.testing.assert_array_equal(env.unwrapped.step(action)[0], copy.step(action)[0])
     env.reset(seed=0)
     steps, truncated = 0, False
     while not truncated:
-        *_, terminated, truncated, _ = env.step(env.action_space.sample() * 0)
+        *_, terminated, truncated, _ = env.step(np.zeros(env.action_space.shape))
         steps += 1
         assert not terminated
     assert steps == 5
@@ -288,6 +359,7 @@ def test_human_render_runs_headless() -> None:
     matplotlib.use("Agg")
     env = make("DiffDrive-Alloc-v0", render_mode="human")
     env.reset(seed=0)
+    env.action_space.seed(0)
     assert env.render() is None
     env.step(env.action_space.sample())
     env.close()
@@ -297,6 +369,7 @@ def test_human_render_runs_headless() -> None:
 def test_rgb_render_shows_the_scene_and_the_allocation(env_id: str) -> None:
     env = make(env_id, render_mode="rgb_array")
     env.reset(seed=0)
+    env.action_space.seed(0)
     env.step(env.action_space.sample())
     frame = env.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
@@ -316,7 +389,7 @@ def test_frame_list_follows_simulated_time() -> None:
     assert len(frames) == 1  # the reset frame
     n = 400  # 0.4 s at 1 kHz
     for _ in range(n):
-        env.step(env.action_space.sample() * 0 + env.action_space.high * 0.3)
+        env.step(env.action_space.high * 0.3)
     frames = env.render()
     assert len(frames) == round(n * 1e-3 * fps)
     assert env.render() == []  # returned frames are gone
@@ -370,3 +443,54 @@ def test_crashing_earns_less_than_flying_on_badly(env_id: str) -> None:
                                     lambda o: action)  # fmt: skip
     assert stopped and not kept
     assert ended < went_on
+
+
+def _reward_run(env_id: str) -> tuple[gym.Env, list[np.ndarray]]:
+    """A short run, in states where every term of the env's reward is large (see below)."""
+    if env_id == "DiffDrive-Alloc-v0":
+        from agents.classical import AicardiController
+
+        ctrl = AicardiController()
+        return make(env_id), [ctrl]  # closed loop: it reaches waypoints (the waypoint term)
+    if env_id == "ROV-Alloc-v0":  # 2 s of a random task, turning: a heading error (the psi term)
+        env = make(env_id, trajectory="random", control_dt=0.05)
+        return env, [np.array([5.0, -5.0, 3.0])] * 40
+    if env_id == "Quadrotor-Alloc-v0":  # 0.3 s of 1.2 g and a yaw torque: e_psi grows
+        env = make(env_id, control_dt=0.01)
+        m_g = env.unwrapped.params.mass * env.unwrapped.params.g
+        return env, [np.array([1.2 * m_g, 0.0, 0.0, 1.0])] * 30
+    env = make(env_id, None)  # the arms, raw: squeeze the box (the internal-wrench term)
+    u = np.zeros(12)
+    u[0], u[6], u[2], u[8] = 30.0, -30.0, 24.5, 24.5
+    return env, [u] * 10
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_reward_is_its_documented_formula_where_every_term_counts(env_id: str) -> None:
+    """The reward recomputed from its docstring (``documented_reward``), in states where each
+    term moves the reward by far more than the tolerance, so that a wrong weight or sign or a
+    missing term fails: the waypoint bonus is earned, the heading error and the internal wrench
+    are large."""
+    env, actions = _reward_run(env_id)
+    obs, info = env.reset(seed=1)
+    base = env.unwrapped
+    reached, biggest = info.get("waypoints_reached", 0), 0.0
+    steps = 150 if env_id == "DiffDrive-Alloc-v0" else len(actions)
+    for k in range(steps):
+        a = actions[0].predict(obs)[0] if env_id == "DiffDrive-Alloc-v0" else actions[k]
+        obs, reward, terminated, truncated, info = env.step(a)
+        assert reward == pytest.approx(documented_reward(env_id, base, info, reached), rel=1e-6)
+        x, ref = info["state"], info["reference"]
+        if env_id == "DiffDrive-Alloc-v0":  # the bonus, in reward units
+            biggest = max(biggest, info["waypoints_reached"] - reached)
+        elif env_id == "ROV-Alloc-v0":  # the heading term of the exponent
+            biggest = max(biggest, _wrap(ref[2] - x[2]) ** 2)
+        elif env_id == "Quadrotor-Alloc-v0":
+            biggest = max(biggest, 0.1 * (ref[3] - x[5]) ** 2)
+        else:
+            h = info["internal_wrench_full"].ravel()
+            biggest = max(biggest, 0.1 * float(h @ h) / 1e4)
+        reached = info.get("waypoints_reached", 0)
+        assert not (terminated or truncated)
+    # each term is >= 1e-3 of the exponent (or a whole waypoint), against rel=1e-6 above
+    assert biggest > 1e-3, biggest
