@@ -11,7 +11,16 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linprog, lsq_linear
 
-__all__ = ["bvls_qp", "highs_dca_scale", "highs_l1", "l1_distance", "qp_cost", "weighted_pinv"]
+__all__ = [
+    "bvls_qp",
+    "cgi_reference",
+    "highs_dca_scale",
+    "highs_l1",
+    "highs_linf",
+    "l1_distance",
+    "qp_cost",
+    "weighted_pinv",
+]
 
 
 def _box(lo: np.ndarray, hi: np.ndarray) -> list[tuple[float | None, float | None]]:
@@ -118,9 +127,90 @@ def qp_cost(
     return float(np.sum((A @ u - b) ** 2))
 
 
-def weighted_pinv(B: np.ndarray, Wu: np.ndarray | None = None) -> np.ndarray:
-    """numpy: ``Wu^-1 pinv(B Wu^-1)``, the minimum-``||Wu u||`` right inverse of ``B``."""
+def weighted_pinv(
+    B: np.ndarray, Wu: np.ndarray | None = None, rcond: float | None = None
+) -> np.ndarray:
+    """numpy: ``Wu^-1 pinv(B Wu^-1)``, the minimum-``||Wu u||`` right inverse of ``B``.
+
+    ``rcond`` is numpy's cut-off of small singular values (numpy's default if None).
+    """
     m = B.shape[1]
     Wu_m = np.eye(m) if Wu is None else (np.diag(Wu) if np.ndim(Wu) == 1 else np.asarray(Wu))
     Wi = np.linalg.inv(Wu_m)
-    return np.asarray(Wi @ np.linalg.pinv(B @ Wi))
+    BW = B @ Wi
+    return np.asarray(Wi @ (np.linalg.pinv(BW) if rcond is None else np.linalg.pinv(BW, rcond)))
+
+
+def cgi_reference(
+    B: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    nu_d: np.ndarray,
+    Wu: np.ndarray | None = None,
+    u_pref: np.ndarray | None = None,
+) -> np.ndarray:
+    """numpy: the redistributed pseudo-inverse as the ``cgi`` docstring states it.
+
+    On the free set ``F``: ``u_F = u_pref_F + (B_F)_W^+ (nu_r - B_F u_pref_F)``; the
+    actuators outside their bounds are clipped and leave ``F``, and ``nu_r`` is
+    ``nu_d`` less what the clipped ones deliver; until ``u_F`` fits or ``F`` is empty.
+    """
+    m = B.shape[1]
+    w = np.ones(m) if Wu is None else np.asarray(Wu, dtype=float)
+    up = np.zeros(m) if u_pref is None else np.asarray(u_pref, dtype=float)
+    u = np.clip(up, lo, hi)
+    free = np.ones(m, dtype=bool)
+    while free.any():
+        F = np.flatnonzero(free)
+        nu_r = nu_d - B[:, ~free] @ u[~free]
+        u_F = up[F] + weighted_pinv(B[:, F], w[F], rcond=1e-10) @ (nu_r - B[:, F] @ up[F])
+        out = (u_F < lo[F]) | (u_F > hi[F])
+        u[F] = np.clip(u_F, lo[F], hi[F])
+        if not out.any():
+            break
+        free[F[out]] = False
+    return u
+
+
+def highs_linf(
+    B: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    nu_d: np.ndarray,
+    Wv: np.ndarray | None = None,
+    Wu: np.ndarray | None = None,
+    u_pref: np.ndarray | None = None,
+    slack: float = 0.0,
+) -> tuple[float, float]:
+    """HiGHS: the two stages of ``linf``'s module docstring, ``(E*, t*)``.
+
+    ``E* = min sum_i Wv_i |B u - nu_d|_i`` over the box, then
+    ``t* = min max_j Wu_j |u_j - u_pref_j|`` over the box and
+    ``sum_i Wv_i |B u - nu_d|_i <= E* + slack``.
+    """
+    n, m = B.shape
+    wv = np.ones(n) if Wv is None else np.asarray(Wv, dtype=float)
+    wu = np.ones(m) if Wu is None else np.asarray(Wu, dtype=float)
+    up = np.zeros(m) if u_pref is None else np.asarray(u_pref, dtype=float)
+    e_star = highs_l1(B, lo, hi, nu_d, wv)
+    # variables u (m), e (n) >= 0, t >= 0
+    Z, I_n = np.zeros, np.eye(n)
+    A_ub = np.block(
+        [
+            [B, -I_n, Z((n, 1))],
+            [-B, -I_n, Z((n, 1))],
+            [Z((1, m)), wv[None, :], Z((1, 1))],
+            [np.diag(wu), Z((m, n)), -np.ones((m, 1))],
+            [-np.diag(wu), Z((m, n)), -np.ones((m, 1))],
+        ]
+    )
+    b_ub = np.r_[nu_d, -nu_d, e_star + slack, wu * up, -wu * up]
+    res = linprog(
+        np.r_[np.zeros(m + n), 1.0],
+        A_ub=A_ub,
+        b_ub=b_ub,
+        bounds=[*_box(lo, hi), *[(0.0, None)] * (n + 1)],
+        method="highs",
+    )
+    assert res.status == 0, res.message
+    return e_star, float(res.fun)

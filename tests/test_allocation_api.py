@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from problems import PROBLEMS, applicable, grasp, quadrotor, rov
-from scipy.optimize import lsq_linear
+from oracles import bvls_qp, cgi_reference, highs_dca_scale, weighted_pinv
+from problems import PROBLEMS, grasp, quadrotor, rov
+from scipy.optimize import linprog, lsq_linear
 
 from allocenvs.allocation import (
     ALLOCATOR_ALIASES,
@@ -381,9 +382,24 @@ def test_allocation_layer_imports_no_gymnasium_and_nothing_above() -> None:
                 assert not name.startswith(forbidden), f"{path.name} imports {name}"
 
 
-def test_every_problem_has_an_applicable_method() -> None:
-    for p in PROBLEMS:
-        assert any(applicable(m, p) for m in ALL)
+def test_sla_needs_a_grasp_matrix_and_is_the_pseudo_inverse_for_one_agent() -> None:
+    """What tests/problems.py's ``applicable`` assumes of the library, checked on it.
+
+    SLA's columns come in blocks of ``agent_dim`` (default ``n``): ROV's 3 x 4 B is
+    refused, naming the sizes; a square B is one agent carrying everything,
+    which is the plain pseudo-inverse (numpy), clipped.
+    """
+    p, q = rov(), quadrotor()
+    with pytest.raises(ValueError, match="B has 4 columns, not a multiple of agent_dim = 3"):
+        make_allocator("sla", p.B, p.u_min, p.u_max)
+    one = make_allocator("sla", q.B, -np.inf, np.inf)
+    nu_d = np.array([8.0, 0.05, -0.02, 0.3])
+    np.testing.assert_allclose(one(nu_d).u, weighted_pinv(q.B) @ nu_d, rtol=1e-9)
+    # agent_dim splits the columns instead: the ROV's 4 thrusters as 2 agents of 2
+    two = make_allocator("sla", p.B, p.u_min, p.u_max, agent_dim=2, shares=(0.75, 0.25))
+    Wu = np.repeat(1.0 / np.sqrt([0.75, 0.25]), 2)  # min sum ||h_i||^2 / beta_i
+    nu_d = np.array([3.0, 4.0, 0.5])
+    np.testing.assert_allclose(two(nu_d).u, weighted_pinv(p.B, Wu) @ nu_d, atol=1e-10)
 
 
 # ---------------------------------------------------------------- far-out demands
@@ -439,15 +455,95 @@ def test_demands_beyond_the_limit_are_solved_along_their_direction(method: str) 
         assert res.status in {"saturated", "no_scale"} and not res.attained
 
 
-@pytest.mark.parametrize("method", ALL)
-def test_demands_up_to_the_limit_are_solved_as_given(method: str) -> None:
-    alloc = make_allocator(method, *_args(method))
-    nu_d = np.zeros(alloc.n)
-    nu_d[0] = 0.5 * alloc.demand_limit
-    res = alloc(nu_d)
-    scaled = alloc(nu_d * 1e3)  # beyond: the same direction at the limit
-    assert not np.allclose(res.nu, 0.0) or method == "dca"
-    assert np.all(np.isfinite(res.u)) and np.all(np.isfinite(scaled.u))
+def _policy_scaled(alloc, nu_d: np.ndarray) -> np.ndarray:
+    """The demand the policy solves (docs/allocation.md): beyond the limit, scaled down to it."""
+    size = np.abs(nu_d).max()
+    return nu_d if size <= alloc.demand_limit else nu_d * (alloc.demand_limit / size)
+
+
+def _l1_gain_max(B: np.ndarray, lo: np.ndarray, hi: np.ndarray, d: np.ndarray) -> float:
+    """HiGHS: max over the box of ``sum_{d_i != 0} sign(d_i) B_i u - sum_{d_i = 0} |B_i u|``.
+
+    For ``nu_d = s d`` with ``s |d_i|`` beyond axis i's reach, the l1 error is
+    ``s ||d||_1`` less this gain, so the l1 optimum at any such scale maximises it.
+    """
+    z = d == 0
+    k = int(z.sum())
+    c = np.r_[-(np.sign(d) @ B), np.ones(k)]  # minimise the negated gain; t_i >= |B_i u|
+    A_ub = np.block([[B[z], -np.eye(k)], [-B[z], -np.eye(k)]]) if k else None
+    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(2 * k) if k else None,
+                  bounds=[*zip(lo, hi, strict=True), *[(0, None)] * k], method="highs")  # fmt: skip
+    assert res.status == 0
+    return -float(res.fun)
+
+
+def _l1_gain(B: np.ndarray, u: np.ndarray, d: np.ndarray) -> float:
+    z = d == 0
+    return float(np.sign(d) @ (B @ u) - np.abs(B[z] @ u).sum())
+
+
+def _qp_cost_less_demand(u: np.ndarray, B: np.ndarray, x: np.ndarray, gamma: float) -> float:
+    """``||u||^2 + gamma ||B u - x||^2 - gamma ||x||^2``: the cost without its huge constant."""
+    Bu = B @ u
+    return float(u @ u + gamma * (Bu @ Bu) - 2.0 * gamma * (x @ Bu))
+
+
+_OSQP_FAR = pytest.mark.xfail(
+    strict=True,
+    reason="OSQP cold-started at demands near the limit stops up to ~10% of the span from "
+    "the optimum and reports saturated (reported to the lead)",
+)
+
+
+@pytest.mark.parametrize("direction", ["axis", "generic"])
+@pytest.mark.parametrize(
+    "method", [pytest.param(m, marks=_OSQP_FAR) if m == "osqp" else m for m in ALL]
+)
+def test_demands_up_to_the_limit_are_solved_as_given(method: str, direction: str) -> None:
+    """At half the demand limit (solved as given) and 500 times it (at the limit), each
+    method's answer is its reference's: simplex/linf the l1 optimum (HiGHS), the QP
+    methods the BVLS cost, dca HiGHS' scale, and the closed forms their numpy formula.
+
+    At these sizes every reference is computed so that the demand's own size
+    cancels: for ``nu_d = s d`` beyond every axis' reach the l1 error is
+    ``s ||d||_1`` less a gain that does not depend on ``s`` (HiGHS maximises it),
+    the QP cost is ``gamma s^2 ||d||^2`` plus terms the test computes without it.
+    """
+    B, lo, hi = _args(method)
+    alloc = make_allocator(method, B, lo, hi)
+    rng = np.random.default_rng(31)
+    d = np.eye(alloc.n)[0] if direction == "axis" else rng.normal(size=alloc.n)
+    d = d / np.abs(d).max()
+    reach = np.abs(B) @ np.maximum(np.abs(lo), np.abs(hi))
+    R = float(np.linalg.norm(reach))
+    for s in (0.5 * alloc.demand_limit, 500.0 * alloc.demand_limit):
+        nu_d = s * d
+        res = alloc(nu_d)
+        np.testing.assert_array_equal(res.nu_d, nu_d)
+        assert np.isfinite(res.vce) and not res.attained
+        x = _policy_scaled(alloc, nu_d)
+        if method in ("simplex", "linf"):
+            g, g_ref = _l1_gain(B, res.u, d), _l1_gain_max(B, lo, hi, d)
+            tol = 1e-9 * R
+            if method == "linf":  # its l1 budget is E* (1 + 1e-14) + ..., not the docstring's
+                tol += 4e-14 * float(np.abs(x).sum())  # E* + 1e-12 span (reported)
+            assert g == pytest.approx(g_ref, abs=tol), (s, g, g_ref)
+        elif method in ("wls", "pdip", "osqp"):
+            ref = bvls_qp(B, lo, hi, x, alloc.gamma)
+            c = _qp_cost_less_demand(res.u, B, x, alloc.gamma)
+            c_ref = _qp_cost_less_demand(ref, B, x, alloc.gamma)
+            scale = 2.0 * alloc.gamma * float(np.abs(x).max()) * R  # the size of its u terms
+            assert abs(c - c_ref) <= 1e-9 * scale, (s, c, c_ref)
+        elif method == "dca":
+            a_unit = highs_dca_scale(B, lo, hi, d)
+            assert res.extras["scale"] == pytest.approx(a_unit / s, rel=1e-7)
+            np.testing.assert_allclose(res.nu, a_unit * d, atol=1e-7 * R)
+        else:
+            if method == "cgi":
+                u_ref = cgi_reference(B, lo, hi, x)
+            else:  # pinv, sequential with one priority group, sla with equal shares
+                u_ref = np.clip(weighted_pinv(B, rcond=1e-10) @ x, lo, hi)
+            np.testing.assert_allclose(res.u, u_ref, atol=1e-9 * np.abs(hi).max())
 
 
 def test_osqp_setup_failure_is_a_value_error() -> None:

@@ -232,14 +232,38 @@ def test_rate_limited_update_checks_bounds_as_its_inner_method_does() -> None:
     assert isinstance(a, RateLimited) and isinstance(a.inner, PDIP)
 
 
-def test_update_is_atomic() -> None:
-    """A rejected update changes nothing (B and bounds are checked before either is stored)."""
-    for method in ALL:
-        B, lo, hi = _args(method)
-        a = make_allocator(method, B, lo, hi)
+@pytest.mark.parametrize("rate", [False, True], ids=["plain", "rate_limited"])
+@pytest.mark.parametrize("method", ALL)
+def test_a_rejected_update_changes_nothing(method: str, rate: bool) -> None:
+    """An update that raises leaves B, u_min, u_max, the limits and the next answers as
+    they were: the allocator answers as one that was never updated (same calls before)."""
+    B, lo, hi = _args(method)
+    kw = {"rate_min": -50.0, "rate_max": 50.0, "dt": 0.05} if rate else {}
+    a, never = make_allocator(method, B, lo, hi, **kw), make_allocator(method, B, lo, hi, **kw)
+    rng = np.random.default_rng(43)
+    demands = (B @ rng.uniform(lo, hi, size=(6, B.shape[1])).T * 1.4).T
+    nan_B = B.copy()
+    nan_B[0, 0] = np.nan
+    rejected = [
+        {"B": 2 * B, "u_min": hi + 1.0},  # a good B with bad bounds
+        {"B": B[:, :-1], "u_min": lo - 1.0, "u_max": hi + 1.0},  # good bounds, bad B
+        {"B": nan_B, "u_max": hi + 1.0},
+        {"B": 2 * B, "u_min": np.full(B.shape[1], np.nan)},
+    ]
+    if ALLOCATORS[method].requires_finite_bounds:
+        rejected.append({"B": 2 * B, "u_min": -np.inf})
+    for k, bad in enumerate(rejected):
+        a(demands[k]), never(demands[k])  # some warm-start state to keep
         with pytest.raises(ValueError):
-            a.update(B=2 * B, u_min=hi + 1.0)
+            a.update(**bad)
         np.testing.assert_array_equal(a.B, B)
+        np.testing.assert_array_equal(a.u_min, lo)
+        np.testing.assert_array_equal(a.u_max, hi)
+        assert a.demand_limit == never.demand_limit
+        assert a.attain_tolerance == never.attain_tolerance
+        got, exp = a(demands[k + 1]), never(demands[k + 1])
+        np.testing.assert_array_equal(got.u, exp.u, err_msg=str(bad))
+        assert (got.status, got.iterations) == (exp.status, exp.iterations)
 
 
 # ------------------------------------------------------------------ B7

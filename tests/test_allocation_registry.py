@@ -1,0 +1,128 @@
+"""allocenvs.allocation.registry: the registry, its aliases and ``make_allocator``."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+import pytest
+from oracles import weighted_pinv
+from problems import rov
+
+import allocenvs.allocation.registry as registry
+from allocenvs.allocation import (
+    ALLOCATORS,
+    WLS,
+    Allocator,
+    PseudoInverse,
+    RateLimited,
+    allocator_class,
+    make_allocator,
+    register_allocator,
+)
+from allocenvs.allocation._base import NO_EXTRAS, OPTIMAL, positive_option
+
+
+@pytest.fixture
+def own_registry(monkeypatch: pytest.MonkeyPatch) -> dict[str, type[Allocator]]:
+    """A copy of the registry for the test to change; the real one is untouched."""
+    copy = dict(ALLOCATORS)
+    monkeypatch.setattr(registry, "ALLOCATORS", copy)
+    return copy
+
+
+class Overshoot(Allocator):
+    """A user's allocator: ``gain`` times the pseudo-inverse, left unclipped on purpose."""
+
+    name: ClassVar[str] = "overshoot_test"
+    gain = positive_option(3.0, "Factor on the pseudo-inverse.")
+    requires_finite_bounds: ClassVar[bool] = False
+
+    def _setup(self) -> None:
+        self.P = np.linalg.pinv(self.B)
+
+    def _solve(self, nu_d: np.ndarray) -> tuple[np.ndarray, str, int, Mapping[str, Any]]:
+        return self.gain * (self.P @ nu_d), OPTIMAL, 0, NO_EXTRAS
+
+
+def test_a_registered_class_is_built_by_name_and_keeps_the_base_contract(own_registry) -> None:
+    assert register_allocator(Overshoot) is Overshoot
+    assert own_registry["overshoot_test"] is Overshoot and "overshoot_test" not in ALLOCATORS
+    assert allocator_class("overshoot_test") is Overshoot
+    p = rov()
+    alloc = make_allocator("overshoot_test", p.B, p.u_min, p.u_max, gain=2.0)
+    assert type(alloc) is Overshoot and alloc.gain == 2.0
+    with pytest.raises(TypeError, match=r"'gian'.*did you mean 'gain'"):
+        make_allocator("overshoot_test", p.B, p.u_min, p.u_max, gian=2.0)
+    reach = np.abs(p.B) @ np.maximum(np.abs(p.u_min), np.abs(p.u_max))
+    rng = np.random.default_rng(80)
+    statuses = set()
+    for nu_d in p.demands(rng, 10):
+        res = alloc(nu_d)
+        # the base class clips, forms B u and the metrics, and decides "met"
+        u = np.clip(2.0 * np.linalg.pinv(p.B) @ nu_d, p.u_min, p.u_max)
+        np.testing.assert_allclose(res.u, u, atol=1e-12)
+        np.testing.assert_allclose(res.nu, p.B @ u, atol=1e-12)
+        vce = float(np.linalg.norm(nu_d - p.B @ u))
+        assert res.vce == pytest.approx(vce, abs=1e-12)
+        assert res.attained == (vce <= 1e-9 * np.linalg.norm(reach))
+        assert res.status == ("optimal" if res.attained else "saturated")
+        statuses.add(res.status)
+    # gain 1 meets an attainable demand inside the box (the pseudo-inverse is exact there)
+    one = make_allocator("overshoot_test", p.B, p.u_min, p.u_max, gain=1.0)
+    nu_d = p.B @ (np.linalg.pinv(p.B) @ (p.B @ np.array([1.0, -2.0, 3.0, 0.5])))
+    assert one(nu_d).status == "optimal"
+    assert statuses == {"saturated"}  # gain 2 overshoots every demand the rov draws
+    # the demand policy: beyond 1e9 times the range, the direction scaled to the limit
+    assert alloc.demand_limit == pytest.approx(1e9 * reach.max())
+    big = alloc(np.array([1e300, -1e300, 0.0]))
+    np.testing.assert_array_equal(big.u, alloc(np.array([1.0, -1.0, 0.0]) * alloc.demand_limit).u)
+    # rate limits wrap it like any registered method
+    limited = make_allocator(
+        "overshoot_test", p.B, p.u_min, p.u_max, rate_min=-1.0, rate_max=1.0, dt=0.1
+    )
+    assert isinstance(limited, RateLimited) and isinstance(limited.inner, Overshoot)
+
+
+_OVERWRITES = pytest.mark.xfail(
+    strict=True,
+    reason="register_allocator replaces an existing name silently (reported to the lead)",
+)
+
+
+@pytest.mark.parametrize(
+    "taken",
+    ["none", pytest.param("wls", marks=_OVERWRITES), pytest.param("pinv", marks=_OVERWRITES)],
+)
+def test_registering_a_taken_name_is_an_error_naming_it(own_registry, taken: str) -> None:
+    """An alias ("none") or an existing name may not be registered again."""
+    with pytest.raises(ValueError, match=f"'{taken}'"):
+        register_allocator(type("Clash", (Overshoot,), {"name": taken}))
+    assert own_registry == ALLOCATORS  # nothing was replaced
+
+
+def test_a_class_without_a_name_is_refused(own_registry) -> None:
+    with pytest.raises(ValueError, match="Nameless has no registry name"):
+        register_allocator(type("Nameless", (Overshoot,), {"name": ""}))
+    assert own_registry == ALLOCATORS
+
+
+def test_allocator_class_by_name_and_alias() -> None:
+    assert allocator_class("wls") is WLS
+    assert allocator_class("pinv") is PseudoInverse
+    assert allocator_class("none") is PseudoInverse  # the alias
+    for bad in ("wsl", None, 3):
+        with pytest.raises(ValueError, match="unknown allocator"):
+            allocator_class(bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="did you mean 'wls'"):
+        allocator_class("wsl")
+
+
+def test_make_allocator_passes_the_options_on() -> None:
+    """The options reach the method: pinv with Wu is numpy's weighted pseudo-inverse."""
+    p = rov()
+    Wu = np.array([1.0, 2.0, 3.0, 4.0])
+    alloc = make_allocator("none", p.B, -np.inf, np.inf, Wu=Wu)
+    nu_d = np.array([3.0, -1.0, 0.5])
+    np.testing.assert_allclose(alloc(nu_d).u, weighted_pinv(p.B, Wu) @ nu_d, atol=1e-12)
