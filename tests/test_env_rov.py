@@ -76,8 +76,38 @@ def test_reference_converges_to_the_filtered_circle(trajectory: int) -> None:
         )
         np.testing.assert_allclose(info["reference_acceleration"][:2], want_dd, atol=1e-9)
         assert info["reference"][2] == pytest.approx(1.0, abs=1e-3)
-    # the poles (6, 3) of Table 4.9: |H(j0.4)| = 18 / |(6 + 0.4j)(3 + 0.4j)|
-    assert abs(H) == pytest.approx(0.989032, abs=1e-6)
+    # psi: Table 4.9's poles (1, 0.5) from rest at 0 under the constant psi_r = 1 (a step, so
+    # the hold is exact): psi_d(t) = 1 - (k1 e^(-k2 t) - k2 e^(-k1 t)) / (k1 - k2), analytic
+    env.reset(seed=0)
+    for k in range(1, 100):
+        *_, info = env.step(np.zeros(4))
+        t = k * dt
+        want = 1.0 - (1.0 * math.exp(-0.5 * t) - 0.5 * math.exp(-1.0 * t)) / 0.5
+        assert info["reference"][2] == pytest.approx(want, abs=1e-9), t
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_effectiveness_is_the_thruster_geometry(preset: str) -> None:
+    """B's column i is thruster i's unit force and its moment r_i x d_i about the centre, from
+    the positions and angles of the plant parameters (Table 4.7), computed here; and the plant
+    responds to it: from rest, one thruster accelerates the body as M^-1 B e_i f."""
+    env = ROVEnv(preset=preset)
+    p = env.params
+    cols = []
+    for (x, y), a in zip(p.thruster_positions, p.thruster_angles, strict=True):
+        d = np.array([math.cos(a), math.sin(a), 0.0])
+        cols.append([d[0], d[1], np.cross([x, y, 0.0], d)[2]])
+    np.testing.assert_allclose(env.effectiveness_matrix(), np.array(cols).T, rtol=1e-12,
+                               atol=1e-15)  # fmt: skip
+    M = np.diag([p.m11, p.m22, p.m33])
+    for i in range(4):
+        env.reset(seed=0)
+        u = np.zeros(4)
+        u[i] = 10.0
+        *_, info = env.step(u)  # 1 ms from rest: drag and Coriolis are O(dt) there
+        acc = info["eta_dot"] / env.dt  # psi = 0: body and inertial axes agree
+        np.testing.assert_allclose(acc, np.linalg.solve(M, np.array(cols[i]) * 10.0),
+                                   rtol=2e-2, atol=1e-6)  # fmt: skip
 
 
 @pytest.mark.parametrize("preset", PRESETS)
