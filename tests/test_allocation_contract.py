@@ -3,21 +3,29 @@
 Every registered allocator (SLA with its own grasp-matrix strategy) on problems
 with zero rows and columns, near-parallel columns, ``m < n``, ``m = 1``,
 scales 1e-12..1e12 on ``B`` and on the bounds, collapsed and (where allowed)
-infinite bounds, rate limits, and ``update`` in mid-sequence.  For every call:
+infinite bounds, rate limits, and ``update`` in mid-sequence.  For every call,
+whatever its status (``max_iter`` and ``failed`` included):
 
-* ``u`` finite and within the bounds of the call;
-* ``nu == B u`` to rounding; ``vce == ||nu_d - B u||`` and ``de`` by the
-  formula of eq. (2.57), both computed here with numpy;
-* ``attained`` is the documented test (``vce <= tol_abs + tol_rel ||nu_d||``)
-  and the status agrees with it (``optimal`` met, ``saturated`` not met);
+* the contract of one result, recomputed with numpy by
+  :func:`allocenvs.allocation.contract.check_result`: ``u`` finite and within
+  the bounds of the call, ``nu == B u``, ``vce`` and ``de`` by their formulas,
+  ``attained`` the documented tolerance test, the status agreeing with it;
+* after a ``failed`` answer the warm start is reset: the next call answers as
+  a fresh allocator on the same data does (docs/allocation.md, "Statuses");
 * independent oracles of attainability: a demand built as ``B u*`` with
   ``u*`` in the box is attainable (a fact, not a solver's opinion), so the
   exact methods (simplex, dca, linf) must report it ``optimal`` (where no two
-  actuators are within 1e-6 rad of parallel), and the QP methods, when they
-  report success, must meet it when ``u*`` is inside the box and their
-  tolerance is not at its cap (the documented ranges: docs/allocation.md); a demand
-  whose l1 distance to the attainable set (HiGHS) exceeds the method's
-  tolerance must not be reported met.
+  actuators are within 1e-6 rad of parallel), and the QP methods, inside their
+  documented exact range (``conditioning.in_exact_range``, tolerance below its
+  cap), must succeed on every call and meet it when ``u*`` is inside the box
+  (docs/allocation.md, "The tolerance of met"); a demand whose l1 distance to
+  the attainable set (HiGHS) exceeds the method's tolerance must not be
+  reported met.
+
+Each of these gates is counted per method (:class:`Gates`), and
+``test_contract_gates`` runs a strategy of well-conditioned problems for which
+every gate must fire a set number of times: a gate that silently stopped
+running (a condition that is never true) fails the test.
 
 The budget is Hypothesis' ``ci`` profile (see conftest.py); the slow-marked
 version runs 400 examples (``pytest --run-slow``).
@@ -25,6 +33,7 @@ version runs 400 examples (``pytest --run-slow``).
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,11 +41,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.optimize import linprog
+from oracles import l1_distance
 
-from allocenvs.allocation import ALLOCATORS, STATUSES, direction_error, make_allocator
-from allocenvs.allocation._qp_common import QP_RTOL_CAP
-from allocenvs.allocation.conditioning import in_exact_range
+from allocenvs.allocation import ALLOCATORS, make_allocator
+from allocenvs.allocation.conditioning import QP_RTOL_CAP, columns_separated, in_exact_range
+from allocenvs.allocation.contract import check_result
 
 METHODS = sorted(m for m in ALLOCATORS if m != "sla")
 EXACT = ("simplex", "dca", "linf")  # LP optimisers: an attainable demand is met exactly
@@ -129,62 +138,68 @@ def cases(draw: Any, unbounded: bool = False) -> Case:
     return Case(B, lo, hi, k_B, k_u, demands, update_at, update, draw(st.booleans()))
 
 
-def _l1_distance(B: np.ndarray, lo: np.ndarray, hi: np.ndarray, nu: np.ndarray) -> float | None:
-    """HiGHS: the l1 distance from ``nu`` to ``{B u : lo <= u <= hi}`` (unit-scale data).
+@st.composite
+def gate_cases(draw: Any) -> Case:
+    """Well-conditioned problems, so that every gate of :func:`run_case` has work.
 
-    ``None`` where HiGHS refuses the model (coefficients like 1e-124 are a "model
-    error" to it): no oracle, no check.
+    ``m >= n`` with a diagonally dominant leading block (``B`` of full row rank,
+    the attainable set has an interior), unit-order entries times ``k_B`` in
+    1..100 (``kappa`` at most ~1e11 with the default ``gamma`` 1e6, below
+    :data:`~allocenvs.allocation.conditioning.KAPPA_EXACT`, and every singular
+    value large enough that the QP tolerance stays below its cap), actuator
+    ranges within a factor 30 of each other (``spans_resolvable``), units
+    ``k_u`` 1e-6..1e6 (the QPs' answers do not depend on them), no update and
+    no rate limit (so that ``B u*`` stays attainable).  Each problem asks at
+    least one interior demand (the QP and exact-method gates) and one far one
+    (the l1-distance gate).
     """
-    n, m = B.shape
-    res = linprog(
-        np.r_[np.zeros(m), np.ones(n)],
-        A_ub=np.block([[B, -np.eye(n)], [-B, -np.eye(n)]]), b_ub=np.r_[nu, -nu],
-        bounds=[*[(None if not np.isfinite(a) else a, None if not np.isfinite(b) else b)
-                  for a, b in zip(lo, hi, strict=True)], *[(0, None)] * n],
-        method="highs",
-    )  # fmt: skip
-    return float(res.fun) if res.status == 0 else None
+    n = draw(st.integers(1, 4))
+    m = draw(st.integers(n, 6))
+    B = np.array(draw(st.lists(_floats(-1, 1), min_size=n * m, max_size=n * m))).reshape(n, m)
+    B[:, :n] += 4.0 * np.eye(n) * draw(st.sampled_from([1.0, -1.0]))
+    lo = -np.array(draw(st.lists(_floats(0.1, 2), min_size=m, max_size=m)))
+    if draw(st.booleans()):  # rotors: u_min = 0
+        lo = np.zeros(m)
+    hi = lo + np.array(draw(st.lists(_floats(0.1, 3), min_size=m, max_size=m)))
+    k_B = 10.0 ** draw(st.integers(0, 2))
+    k_u = 10.0 ** draw(st.integers(-6, 6))
+    kinds = [
+        "interior",
+        "far",
+        *draw(st.lists(st.sampled_from(["interior", "corner", "far", "random"]), max_size=2)),
+    ]
+    demands = []
+    for kind in kinds:
+        t = np.array(draw(st.lists(_floats(0.05, 0.95), min_size=m, max_size=m)))
+        u_star = lo + t * (hi - lo)
+        if kind == "corner":
+            u_star = np.where(t > 0.5, hi, lo)
+        nu = B @ u_star
+        if kind == "far":
+            # beyond the attainable set: B u* scaled out of it and shifted off it
+            nu = nu * draw(_floats(1.5, 10)) + draw(_floats(0.5, 3)) * np.ones(n)
+        elif kind == "random":
+            nu = np.array(draw(st.lists(_floats(-10, 10), min_size=n, max_size=n)))
+        demands.append((kind, nu))
+    return Case(B, lo, hi, k_B, k_u, demands, -1, {}, False)
 
 
-def well_separated(alloc: Any) -> bool:
-    """No two actuators' columns of B within 1e-6 rad of parallel.
-
-    The LP methods pivot on bases of B's columns; two near-parallel ones make a
-    basis of condition ~1e10 and an answer off by up to ~1e-5 of the range
-    (docs/allocation.md), reported as "saturated".
-    """
-    C = alloc.B  # held ones too: their B u moves to the demand, along their column
-    norms = np.linalg.norm(C, axis=0)
-    C = C[:, norms > 0] / norms[norms > 0]
-    cos = np.abs(C.T @ C) - np.eye(C.shape[1])
-    return bool(np.all(cos < 1.0 - 5e-13))
+#: the gates :func:`run_case` counts, per method
+GATE_NAMES = ("contract", "exact_met", "qp_success", "qp_met", "not_met", "reset_after_failed")
 
 
-def check_result(method: str, alloc: Any, res: Any, nu_d: np.ndarray, B: np.ndarray,
-                 lo: np.ndarray, hi: np.ndarray) -> None:  # fmt: skip
-    """The contract of one call, against numpy (B, lo, hi: the data of the call)."""
-    u = res.u
-    assert res.status in STATUSES
-    assert u.shape == (B.shape[1],) and np.all(np.isfinite(u))
-    assert np.all(u >= lo) and np.all(u <= hi), (u, lo, hi)
-    # nu = B u to rounding (our compiled sum against numpy's)
-    scale = np.abs(B) @ np.abs(u)
-    assert np.all(np.abs(res.nu - B @ u) <= 1e-12 * scale)
-    s = max(float(np.abs(nu_d).max()), float(np.abs(res.nu).max()), 1e-300)
-    vce = s * float(np.linalg.norm(nu_d / s - res.nu / s))  # scaled: no overflow at 1e300
-    assert res.vce == pytest.approx(vce, rel=1e-12, abs=1e-300)
-    if 1e-100 < s < 1e100:  # where numpy's plain norms neither overflow nor underflow
-        assert res.de == pytest.approx(float(direction_error(nu_d, res.nu)), abs=1e-9)
-    tol_abs, tol_rel = alloc.attain_tolerance
-    nd = s * float(np.linalg.norm(nu_d / s))
-    assert res.attained == (res.vce <= tol_abs + tol_rel * nd)
-    if res.status == "optimal":
-        assert res.attained
-    if res.status == "saturated":
-        assert not res.attained
+class Gates(Counter[tuple[str, str]]):
+    """How often each gate ran, per ``(method, gate)``."""
+
+    def report(self) -> str:
+        rows = sorted({m for m, _ in self})
+        return "\n".join(
+            f"{m:10s} " + " ".join(f"{g}={self[m, g]}" for g in GATE_NAMES) for m in rows
+        )
 
 
-def run_case(case: Case, method: str) -> None:
+def run_case(case: Case, method: str, gates: Gates | None = None) -> None:
+    gates = Gates() if gates is None else gates
     kB, ku = case.k_B, case.k_u
     B, lo, hi = case.B * kB, case.lo * ku, case.hi * ku
     cls = ALLOCATORS[method]
@@ -199,8 +214,10 @@ def run_case(case: Case, method: str) -> None:
         assert method == "osqp" and "OSQP could not set up" in str(exc)
         return
     unit_B = case.B
+    failed_before = False
     for k, (kind, nu_unit) in enumerate(case.demands):
-        if k == case.update_at:
+        updated = k == case.update_at
+        if updated:
             upd = dict(case.update)
             if "B" in upd:
                 unit_B = upd["B"]
@@ -210,29 +227,112 @@ def run_case(case: Case, method: str) -> None:
                     upd[key] = upd[key] * ku
             alloc.update(**upd)
         nu_d = nu_unit * (kB * ku)
-        res = alloc(nu_d)
         inner = getattr(alloc, "inner", alloc)
+        fresh = None
+        if failed_before and not updated and not case.rate:
+            # docs/allocation.md: "failed" resets the warm start, so this call must
+            # answer as a new allocator on the same data does (an independent one)
+            fresh = make_allocator(method, inner.B, inner.u_min, inner.u_max, **inner.options())
+        res = alloc(nu_d)
         B_now, lo_now, hi_now = inner.B, inner.u_min, inner.u_max  # the call's data
-        check_result(method, inner, res, nu_d, B_now, lo_now, hi_now)
+        bad = check_result(inner, res, nu_d, B_now, lo_now, hi_now)
+        assert not bad, (method, res.status, bad)
+        gates[method, "contract"] += 1
+        if fresh is not None:
+            ref = fresh(nu_d)
+            assert res.status == ref.status and np.array_equal(res.u, ref.u), (method, res, ref)
+            gates[method, "reset_after_failed"] += 1
+        failed_before = res.status == "failed"
         finite = np.all(np.isfinite(lo_now)) and np.all(np.isfinite(hi_now))
         window = lo_now / ku, hi_now / ku
         before_update = case.update_at < 0 or k < case.update_at
         in_box = kind in ("interior", "corner") and finite and not case.rate and before_update
-        if in_box:
+        if in_box and method in EXACT and columns_separated(inner.B):
             # B u* with u* in the box: attainable (a fact); the exact methods meet it
-            if method in EXACT and well_separated(inner):
-                assert res.status == "optimal", (method, kind, res)
-            # the QP trade-off estimate holds without the box: interior u* only
-            if method in QP and kind == "interior" and inner._rtol < QP_RTOL_CAP and res.success:
-                if in_exact_range(method, inner):
-                    assert res.attained, (method, kind, res, inner._rtol)
+            assert res.status == "optimal", (method, kind, res)
+            gates[method, "exact_met"] += 1
+        if method in QP and inner._rtol < QP_RTOL_CAP and in_exact_range(method, inner):
+            # inside the documented exact range a QP method solves its problem
+            # (max_iter or failed there is a failure of the method or of the docs).
+            # OSQP: interior demands only.  Measured (gate_cases, 300 random examples):
+            # 12 of 786 in-range calls ended at max_iter, all in the lifted form, 11 on
+            # "corner" demands (B u* with u* on a vertex of the box) and one far out, at
+            # kappa 1.7e7..1.9e11; on cases(unbounded=True) 6 "huge" demands ended at
+            # max_iter and one "failed", kappa 1.9e6..7.8e10.  The documented range does
+            # not hold there (test_osqp_corner_demand_in_range below); reported.
+            if method != "osqp" or kind == "interior":
+                assert res.success, (method, kind, res, inner._rtol)
+                gates[method, "qp_success"] += 1
+            # the trade-off estimate holds without the box: interior u* only
+            if in_box and kind == "interior":
+                assert res.attained, (method, kind, res, inner._rtol)
+                gates[method, "qp_met"] += 1
         if kind in ("far", "random") and finite:
-            unit_dist = _l1_distance(unit_B, *window, nu_unit)
+            unit_dist = l1_distance(unit_B, *window, nu_unit)
             dist = np.nan if unit_dist is None else unit_dist * kB * ku
             tol_abs, tol_rel = inner.attain_tolerance
             tol = tol_abs + tol_rel * np.linalg.norm(nu_d)
             if dist > 2.0 * np.sqrt(len(nu_d)) * tol + 1e-6 * kB * ku:
                 assert not res.attained and res.status != "optimal", (method, dist, res)
+                gates[method, "not_met"] += 1
+
+
+def run_examples(strategy: st.SearchStrategy[Case], **budget: Any) -> tuple[Gates, int]:
+    """Run every method on the strategy's examples; the gates' counts and the examples run."""
+    gates = Gates()
+    examples = [0]
+
+    @settings(**budget)
+    @given(strategy)
+    def inner(case: Case) -> None:
+        examples[0] += 1
+        for method in METHODS:
+            run_case(case, method, gates)
+
+    inner()
+    return gates, examples[0]
+
+
+def test_contract_gates() -> None:
+    """Well-conditioned problems: each gate fires on most examples, for every method it names.
+
+    Each example asks an interior demand (so each QP method's ``qp_met`` and
+    each exact method's ``exact_met`` should fire once per example at least:
+    half of that is asked, for near-parallel columns Hypothesis may draw) and a
+    far one (``not_met``: for every method).  A gate below its count means its
+    condition went false where it should hold: the check is not running.
+    """
+    gates, examples = run_examples(gate_cases())
+    assert examples >= 10, examples
+    # half the examples: a column of norm ~0.01 puts PDIP's tolerance at its cap
+    # (gamma 1e4), and Hypothesis may draw near-parallel columns for the LP methods
+    need = examples // 2
+    low = [
+        (m, g, gates[m, g])
+        for m, g in [
+            *[(m, "qp_met") for m in QP],
+            *[(m, "qp_success") for m in QP],
+            *[(m, "exact_met") for m in EXACT],
+            *[(m, "not_met") for m in METHODS],
+        ]
+        if gates[m, g] < need
+    ]
+    assert not low, f"gates that ran fewer than {need} times in {examples} examples: {low}\n" + (
+        gates.report()
+    )
+
+
+@pytest.mark.xfail(strict=True, reason="OSQP ends at max_iter on a corner demand in its range")
+def test_osqp_corner_demand_in_range() -> None:
+    """The smallest case of the measurement above: one actuator, kappa = 1e10 (range: 1e12).
+
+    The demand is B u* with u* = u_min, attainable; the condensed form solves it in
+    125 iterations, the lifted one (what form="auto" picks) stops at max_iter.
+    """
+    alloc = make_allocator("osqp", np.array([[100.0]]), -1.0, -0.5)
+    assert in_exact_range("osqp", alloc) and alloc._rtol < QP_RTOL_CAP
+    res = alloc(np.array([-100.0]))
+    assert res.success, res
 
 
 @given(cases())
@@ -277,7 +377,8 @@ def test_contract_sla(data) -> None:
     G, shares, lo, h_c, bound = data
     alloc = make_allocator("sla", G, lo, -lo, shares=shares)
     res = alloc(h_c)
-    check_result("sla", alloc, res, h_c, G, lo, -lo)
+    bad = check_result(alloc, res, h_c, G, lo, -lo)
+    assert not bad, bad
     # KKT of min sum ||h_i||^2 / beta_i s.t. G h = h_c, solved directly
     W = np.diag(np.repeat(1.0 / shares, 6))
     K = np.block([[2 * W, G.T], [G, np.zeros((6, 6))]])
