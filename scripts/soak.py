@@ -13,9 +13,12 @@ call is checked against numpy (the metrics' formulas):
 * ``vce == ||nu_d - B u||`` and ``de`` by eq. (2.57);
 * ``attained`` is the documented test and the status agrees with it;
 * a demand ``B u*`` with ``u*`` in the box is met by the exact methods (simplex,
-  dca, linf) where no two actuators are near-parallel, and, for ``u*`` inside
-  the box, by the QP methods when their tolerance is below its cap and the
-  problem is in their documented range (docs/allocation.md).
+  dca, linf) where no two actuators are near-parallel; inside their documented
+  exact range (tolerance below its cap, ``conditioning.in_exact_range``) the QP
+  methods solve their problem (OSQP: on demands inside the box) and meet
+  ``B u*`` for ``u*`` inside the box (docs/allocation.md).
+
+The contract of one call is :func:`allocenvs.allocation.contract.check_result`.
 
 It prints a table per method (calls, statuses, violations, slowest call) and
 the process' resident memory at the start and the end, and exits 1 on any
@@ -41,9 +44,9 @@ from typing import Any
 
 import numpy as np
 
-from allocenvs.allocation import ALLOCATORS, STATUSES, direction_error, make_allocator
-from allocenvs.allocation._qp_common import QP_RTOL_CAP
-from allocenvs.allocation.conditioning import in_exact_range
+from allocenvs.allocation import ALLOCATORS, STATUSES, make_allocator
+from allocenvs.allocation.conditioning import QP_RTOL_CAP, columns_separated, in_exact_range
+from allocenvs.allocation.contract import check_result
 from allocenvs.core.spatial import grasp_matrix
 
 EXACT = ("simplex", "dca", "linf")
@@ -69,6 +72,7 @@ class Tally:
     violations: list[str] = field(default_factory=list)
     slowest_us: float = 0.0
     seconds: float = 0.0
+    gates: Counter[str] = field(default_factory=Counter)
 
 
 def random_problem(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -92,43 +96,54 @@ def random_problem(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np
     return B, lo, hi
 
 
-def well_separated(alloc: Any) -> bool:
-    """No two actuators' columns of B within 1e-6 rad of parallel.(LP accuracy)."""
-    C = alloc.B  # held ones too: their B u moves to the demand, along their column
-    norms = np.linalg.norm(C, axis=0)
-    C = C[:, norms > 0] / norms[norms > 0]
-    cos = np.abs(C.T @ C) - np.eye(C.shape[1])
-    return bool(np.all(cos < 1.0 - 5e-13))
+def well_conditioned_problem(
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A unit-scale problem inside the QP methods' documented exact range (with ``k_B`` 1..100).
+
+    ``m >= n``, a diagonally dominant leading block (full row rank, singular
+    values >= ~1: the QP tolerance below its cap), ranges within a factor 30.
+    """
+    n = int(rng.integers(1, 5))
+    m = int(rng.integers(n, 7))
+    B = rng.uniform(-1.0, 1.0, (n, m))
+    B[:, :n] += 4.0 * np.eye(n)
+    lo = np.zeros(m) if rng.random() < 0.3 else -rng.uniform(0.1, 2.0, m)
+    return B, lo, lo + rng.uniform(0.1, 3.0, m)
 
 
-def check(method: str, alloc: Any, res: Any, nu_d: np.ndarray, in_box: str) -> list[str]:
-    """The contract of one call (``alloc``: the allocator whose data the call used)."""
-    bad = []
-    B, lo, hi, u = alloc.B, alloc.u_min, alloc.u_max, res.u
-    if res.status not in STATUSES:
-        bad.append(f"unknown status {res.status!r}")
-    if not (np.all(np.isfinite(u)) and np.all(u >= lo) and np.all(u <= hi)):
-        bad.append(f"u outside the box or not finite: {u}")
+def check(
+    method: str, alloc: Any, res: Any, nu_d: np.ndarray, in_box: str,
+    gates: Counter[str] | None = None,
+) -> list[str]:  # fmt: skip
+    """The contract of one call (``alloc``: the allocator whose data the call used).
+
+    :func:`allocenvs.allocation.contract.check_result`, then the attainability
+    gates: an exact method meets ``B u*`` (``u*`` in the box) where no two
+    columns are near-parallel; a QP method inside its documented exact range
+    solves its problem (OSQP: on interior demands; it may stop at ``max_iter``
+    on a demand at a vertex of the box or far out, see
+    tests/test_allocation_contract.py) and meets ``B u*`` for ``u*`` inside the box.
+    ``gates`` (if given) counts how often each of these checks ran.
+    """
+    gates = Counter() if gates is None else gates
+    bad = check_result(alloc, res, nu_d)
+    gates["contract"] += 1
+    if bad:
         return bad
-    if np.any(np.abs(res.nu - B @ u) > 1e-12 * (np.abs(B) @ np.abs(u))):
-        bad.append("nu != B u")
-    s = max(float(np.abs(nu_d).max()), float(np.abs(res.nu).max()), 1e-300)
-    vce = s * float(np.linalg.norm(nu_d / s - res.nu / s))
-    if abs(res.vce - vce) > 1e-12 * vce + 1e-300:
-        bad.append(f"vce {res.vce} != {vce}")
-    if 1e-100 < s < 1e100 and abs(res.de - float(direction_error(nu_d, res.nu))) > 1e-9:
-        bad.append("de off the formula")
-    tol_abs, tol_rel = alloc.attain_tolerance
-    if res.attained != (res.vce <= tol_abs + tol_rel * s * float(np.linalg.norm(nu_d / s))):
-        bad.append("attained disagrees with the tolerance")
-    if (res.status == "optimal") != res.attained and res.success:
-        bad.append(f"status {res.status} with attained={res.attained}")
-    if in_box and method in EXACT and res.status != "optimal" and well_separated(alloc):
-        bad.append(f"attainable demand not met: {res.status}, vce {res.vce:.3g}")
-    if (in_box == "interior" and method in QP and res.success and alloc._rtol < QP_RTOL_CAP
-            and in_exact_range(method, alloc)
-            and not res.attained):  # fmt: skip
-        bad.append(f"attainable demand not met by a QP: vce {res.vce:.3g}")
+    if in_box and method in EXACT and columns_separated(alloc.B):
+        gates["exact_met"] += 1
+        if res.status != "optimal":
+            bad.append(f"attainable demand not met: {res.status}, vce {res.vce:.3g}")
+    if method in QP and alloc._rtol < QP_RTOL_CAP and in_exact_range(method, alloc):
+        if method != "osqp" or in_box == "interior":
+            gates["qp_success"] += 1
+            if not res.success:
+                bad.append(f"{res.status} inside the documented exact range")
+        if in_box == "interior" and res.success:
+            gates["qp_met"] += 1
+            if not res.attained:
+                bad.append(f"attainable demand not met by a QP: vce {res.vce:.3g}")
     return bad
 
 
@@ -155,7 +170,7 @@ def _run(method: str, make: Callable[[], Any], demands: list[tuple[str, np.ndarr
         # demands built from u* are attainable only while the box they came from holds
         fresh = not hasattr(alloc, "inner") and not any(j <= k for j in updates)
         box_ok = in_box if fresh else ""
-        for v in check(method, inner, res, nu_d, box_ok):
+        for v in check(method, inner, res, nu_d, box_ok, tally.gates):
             tally.violations.append(f"{v} (B {inner.B.shape}, call {k})")
 
 
@@ -174,8 +189,12 @@ def soak_alloc(calls: int, seed: int = 0) -> dict[str, Tally]:
         problems += 1
         if problems == 11:
             WARM_RSS["alloc"] = rss_mib()
-        B, lo, hi = random_problem(rng)
-        kB, ku = 10.0 ** rng.integers(-12, 13), 10.0 ** rng.integers(-12, 13)
+        if rng.random() < 0.3:  # the QP gates' range: kappa <= 1e12, tolerance below its cap
+            B, lo, hi = well_conditioned_problem(rng)
+            kB, ku = 10.0 ** rng.integers(0, 3), 10.0 ** rng.integers(-6, 7)
+        else:
+            B, lo, hi = random_problem(rng)
+            kB, ku = 10.0 ** rng.integers(-12, 13), 10.0 ** rng.integers(-12, 13)
         m = B.shape[1]
         demands: list[tuple[str, np.ndarray]] = []
         for _ in range(per_problem):
@@ -349,7 +368,37 @@ def table(tallies: dict[str, Tally]) -> str:
             f"| {name} | {t.calls} | {counts} | {len(t.violations)} | {mean:.1f} | "
             f"{t.slowest_us:.0f} |"
         )
+    gated = {name: t for name, t in tallies.items() if set(t.gates) - {"contract"}}
+    if gated:
+        names = ("contract", "exact_met", "qp_success", "qp_met")
+        lines += ["", "checks run (gates):", "", "| method | " + " | ".join(names) + " |",
+                  "|" + "---|" * (len(names) + 1)]  # fmt: skip
+        lines += [
+            f"| {name} | " + " | ".join(str(t.gates.get(g, 0)) for g in names) + " |"
+            for name, t in gated.items()
+        ]
     return "\n".join(lines)
+
+
+#: (method, gate) that must have run on at least MIN_GATE_SHARE of the method's calls in an
+#: allocator section (measured: 8-25% of them, seeds 0 and 1, 3000 and 20000 calls)
+MIN_GATE_SHARE = 0.03
+REQUIRED_GATES = [
+    *[(m, "exact_met") for m in EXACT],
+    *[(m, g) for m in QP for g in ("qp_success", "qp_met")],
+]
+
+
+def silent_gates(tallies: dict[str, Tally]) -> list[tuple[str, str]]:
+    """``(method, gate)`` of the required checks that ran on too few calls to mean anything.
+
+    A gate whose condition is (almost) never true checks nothing.
+    """
+    return [
+        (m, g)
+        for m, g in REQUIRED_GATES
+        if m in tallies and tallies[m].gates.get(g, 0) < MIN_GATE_SHARE * tallies[m].calls
+    ]
 
 
 SECTIONS: dict[str, Callable[[int, int], dict[str, Tally]]] = {
@@ -375,6 +424,13 @@ def main(argv: list[str] | None = None) -> int:
         rss0 = rss_mib()
         t0 = time.perf_counter()
         tallies = run(calls, args.seed)
+        if name == "alloc":
+            for method, gate in silent_gates(tallies):
+                t = tallies[method]
+                t.violations.append(
+                    f"the {gate} check ran on {t.gates.get(gate, 0)} of {t.calls} calls "
+                    f"(at least {MIN_GATE_SHARE:.0%} expected)"
+                )
         wall = time.perf_counter() - t0
         rss1 = rss_mib()
         total = sum(t.calls for t in tallies.values())

@@ -17,6 +17,7 @@ def test_soak_quick_runs_clean() -> None:
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     assert "## soak: alloc" in out.stdout
     assert "resident memory" in out.stdout
+    assert "checks run (gates)" in out.stdout  # each gate ran on its share of calls (exit 0)
     for name in ("pinv", "wls", "osqp", "sla", "dca"):
         assert f"| {name} |" in out.stdout
 
