@@ -388,3 +388,27 @@ def test_contract_sla(data) -> None:
         assert res.status == "optimal"
     else:
         np.testing.assert_allclose(res.u, np.clip(h, lo, -lo), atol=1e-9 * np.abs(h).max())
+
+
+def test_check_result_reports_each_kind_of_violation() -> None:
+    """The checker itself bites: a correct result, then one field at a time made wrong."""
+    import dataclasses
+
+    alloc = make_allocator("wls", np.array([[1.0, 2.0]]), -np.ones(2), np.ones(2))
+    nu_d = np.array([4.0])  # beyond reach: saturated, u at the upper bounds
+    res = alloc(nu_d)
+    assert res.status == "saturated" and not check_result(alloc, res, nu_d)
+    wrong = {
+        "u outside": {"u": np.array([1.5, 1.0])},
+        "u not finite": {"u": np.array([np.nan, 1.0])},
+        "nu": {"nu": res.nu + 1e-6},
+        "vce": {"vce": res.vce * (1 + 1e-9)},
+        "de": {"de": res.de + 1e-6},
+        "attained": {"attained": True},
+        "status": {"status": "optimal"},
+        "unknown status": {"status": "converged"},
+        "iterations": {"iterations": -1},
+        "nu_d": {"nu_d": nu_d * 2},
+    }
+    for what, change in wrong.items():
+        assert check_result(alloc, dataclasses.replace(res, **change), nu_d), what
