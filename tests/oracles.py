@@ -19,6 +19,7 @@ __all__ = [
     "highs_linf",
     "l1_distance",
     "qp_cost",
+    "stacked_qp",
     "weighted_pinv",
 ]
 
@@ -96,6 +97,18 @@ def _stack(
     A = np.vstack([g * Wv_m @ B, Wu_m])
     b = np.concatenate([g * Wv_m @ nu_d, Wu_m @ up])
     return A, b
+
+
+def stacked_qp(
+    B: np.ndarray,
+    nu_d: np.ndarray,
+    gamma: float,
+    Wv: np.ndarray | None = None,
+    Wu: np.ndarray | None = None,
+    u_pref: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, b)`` with ``||A u - b||^2`` the QP methods' cost (see :func:`qp_cost`)."""
+    return _stack(B, nu_d, gamma, Wv, Wu, u_pref)
 
 
 def bvls_qp(

@@ -2,7 +2,8 @@
 
 The robots' effectiveness matrices and limits are written out from the
 dissertation (docs/departures.md) here, independently of the plant modules, so that the
-allocation tests do not depend on the plants.
+allocation tests do not depend on the plants.  Also here: the builders the test
+files share and the Hypothesis strategy of small random box problems.
 """
 
 from __future__ import annotations
@@ -11,6 +12,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from hypothesis import strategies as st
+
+from allocenvs.allocation import Allocator, make_allocator
 
 
 @dataclass(frozen=True)
@@ -136,3 +140,31 @@ def applicable(method: str, problem: Problem) -> bool:
     if method == "sla":
         return problem.name == "grasp"
     return True
+
+
+def args_for(method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(B, u_min, u_max)`` of the ROV, or of the grasp for SLA (which needs a grasp matrix)."""
+    p = grasp() if method == "sla" else rov()
+    return p.B, p.u_min, p.u_max
+
+
+def build(method: str, problem: Problem, **extra: Any) -> Allocator:
+    """``method`` on ``problem`` with the problem's options for it (and ``extra``)."""
+    return make_allocator(
+        method, problem.B, problem.u_min, problem.u_max, **{**problem.opts(method), **extra}
+    )
+
+
+_finite = st.floats(-5, 5, allow_nan=False, allow_infinity=False)
+
+
+@st.composite
+def box_problems(draw: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Hypothesis: ``(B, u_min, u_max, nu_d)`` with n in 2..5, m in n..2n+2, O(1) entries."""
+    n = draw(st.integers(2, 5))
+    m = draw(st.integers(n, 2 * n + 2))
+    B = np.array(draw(st.lists(_finite, min_size=n * m, max_size=n * m))).reshape(n, m)
+    lo = -np.array(draw(st.lists(st.floats(0, 2), min_size=m, max_size=m)))
+    width = np.array(draw(st.lists(st.floats(0.01, 3), min_size=m, max_size=m)))
+    nu = np.array(draw(st.lists(_finite, min_size=n, max_size=n)))
+    return B, lo, lo + width, nu

@@ -7,10 +7,20 @@ recomputed with numpy (tests/oracles.py ``cgi_reference``).
 from __future__ import annotations
 
 import numpy as np
-from oracles import cgi_reference
-from problems import PROBLEMS
+import pytest
+from oracles import (
+    cgi_reference,
+)
+from problems import (
+    PROBLEMS,
+)
 
-from allocenvs.allocation import make_allocator
+from allocenvs.allocation import (
+    ALLOCATORS,
+    make_allocator,
+)
+
+ALL = sorted(ALLOCATORS)
 
 
 def test_cgi_under_weights_analytic() -> None:
@@ -52,3 +62,15 @@ def test_cgi_matches_the_documented_passes_under_weights() -> None:
             np.testing.assert_allclose(res.u, ref, atol=1e-9 * scale, err_msg=problem.name)
             redistributed += res.iterations > 1
     assert redistributed > 10  # the redistribution, not just the first pass, was compared
+
+
+def test_cgi_redistributes_to_free_actuators() -> None:
+    """CGI meets a demand that clipping misses when the free actuators can take it."""
+    B = np.array([[1.0, 1.0, 1.0]])
+    lo, hi = np.array([-1.0, -1.0, -1.0]), np.array([0.5, 2.0, 2.0])
+    nu_d = np.array([3.0])  # pinv: u = 1 each -> actuator 0 clips to 0.5
+    clipped = make_allocator("none", B, lo, hi)(nu_d)
+    cgi = make_allocator("cgi", B, lo, hi)(nu_d)
+    assert clipped.vce == pytest.approx(0.5)
+    assert cgi.vce < 1e-12
+    np.testing.assert_allclose(cgi.u, [0.5, 1.25, 1.25])

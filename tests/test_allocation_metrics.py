@@ -10,7 +10,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from allocenvs.allocation import vce_and_de
+from allocenvs.allocation import (
+    ALLOCATORS,
+    direction_error,
+    vce_and_de,
+    virtual_control_error,
+)
+
+ALL = sorted(ALLOCATORS)
+
 
 # (nu_d, nu, vce, de), worked by hand
 ANALYTIC = [
@@ -75,3 +83,18 @@ def test_vce_and_de_at_underflow_scale(size: float) -> None:
     ref_vce, ref_de = _numpy_reference(nu_d, nu, k)
     assert vce == pytest.approx(ref_vce, rel=1e-14) and vce > 0.0
     assert de == ref_de == 0.0
+
+
+def test_metrics_analytic_cases() -> None:
+    assert virtual_control_error([3.0, 4.0], [0.0, 0.0]) == pytest.approx(5.0)
+    assert direction_error([1.0, 0.0], [2.0, 0.0]) == pytest.approx(0.0)
+    assert direction_error([1.0, 0.0], [-3.0, 0.0]) == pytest.approx(2.0)
+    assert direction_error([1.0, 0.0], [0.0, 5.0]) == pytest.approx(np.sqrt(2.0))
+    # U-06 zero cases
+    assert direction_error([1.0, 2.0], [0.0, 0.0]) == pytest.approx(1.0)
+    assert direction_error([0.0, 0.0], [1.0, 0.0]) == 0.0
+    assert direction_error([0.0, 0.0], [0.0, 0.0]) == 0.0
+    batch = direction_error([[1.0, 0.0], [0.0, 0.0]], [[0.0, 1.0], [1.0, 1.0]])
+    np.testing.assert_allclose(batch, [np.sqrt(2.0), 0.0])
+    with pytest.raises(ValueError, match="same shape"):
+        virtual_control_error([1.0, 2.0], [1.0])

@@ -8,10 +8,24 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from oracles import weighted_pinv
-from problems import rank_deficient, rov
+from oracles import (
+    weighted_pinv,
+)
+from problems import (
+    PROBLEMS,
+    build,
+    quadrotor,
+    rank_deficient,
+    rov,
+)
 
-from allocenvs.allocation import make_allocator, weighted_pseudo_inverse
+from allocenvs.allocation import (
+    ALLOCATORS,
+    make_allocator,
+    weighted_pseudo_inverse,
+)
+
+ALL = sorted(ALLOCATORS)
 
 
 def _weights(rng: np.random.Generator, m: int) -> list[np.ndarray]:
@@ -100,3 +114,36 @@ def test_square_b_is_inverted_whatever_the_weights(method: str) -> None:
     nu_d = rng.normal(size=4)
     u = make_allocator(method, B, -np.inf, np.inf, Wu=rng.uniform(0.1, 10, 4))(nu_d).u
     np.testing.assert_allclose(u, np.linalg.solve(B, nu_d), atol=1e-10)
+
+
+def test_near_singular_b_does_not_blow_up_pseudo_inverse() -> None:
+    """A column scaled to 1e-13 (a dying actuator) must not make 'none' command 1e13."""
+    p = rov()
+    B = p.B.copy()
+    B[:, :2] *= 1e-13
+    alloc = make_allocator("none", B, -np.inf, np.inf)
+    u = alloc(np.array([5.0, 5.0, 1.0])).u
+    assert np.abs(u).max() < 1e3
+
+
+def test_unmanaged_saturation_reports_saturated() -> None:
+    p = quadrotor()
+    alloc = build("none", p)
+    res = alloc(np.array([10.0, 0.0, 0.0, 2.0]))  # a yaw torque beyond reach
+    assert res.status == "saturated"
+    assert np.all(res.u >= 0) and res.vce > 0.1
+
+
+@pytest.mark.parametrize("method", ["none", "cgi", "sequential"])
+def test_heuristics_equal_pseudo_inverse_when_it_fits(method: str) -> None:
+    rng = np.random.default_rng(11)
+    for problem in PROBLEMS:
+        alloc = build(method, problem)
+        P = np.linalg.pinv(problem.B)
+        for _ in range(5):
+            nu_d = problem.B @ problem.interior_point(rng)
+            u_p = P @ nu_d
+            if np.all((u_p >= problem.u_min) & (u_p <= problem.u_max)):
+                res = alloc(nu_d)
+                np.testing.assert_allclose(res.u, u_p, atol=1e-9 * (1 + np.abs(u_p).max()))
+                assert res.status == "optimal"

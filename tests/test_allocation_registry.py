@@ -1,17 +1,25 @@
-"""allocenvs.allocation.registry: the registry, its aliases and ``make_allocator``."""
+"""allocenvs.allocation.registry and the package: names, aliases, make_allocator, imports."""
 
 from __future__ import annotations
 
+import ast
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 import pytest
-from oracles import weighted_pinv
-from problems import rov
+from oracles import (
+    weighted_pinv,
+)
+from problems import (
+    args_for,
+    rov,
+)
 
 import allocenvs.allocation.registry as registry
 from allocenvs.allocation import (
+    ALLOCATOR_ALIASES,
     ALLOCATORS,
     WLS,
     Allocator,
@@ -22,6 +30,8 @@ from allocenvs.allocation import (
     register_allocator,
 )
 from allocenvs.allocation._base import NO_EXTRAS, OPTIMAL, positive_option
+
+ALL = sorted(ALLOCATORS)
 
 
 @pytest.fixture
@@ -126,3 +136,48 @@ def test_make_allocator_passes_the_options_on() -> None:
     alloc = make_allocator("none", p.B, -np.inf, np.inf, Wu=Wu)
     nu_d = np.array([3.0, -1.0, 0.5])
     np.testing.assert_allclose(alloc(nu_d).u, weighted_pinv(p.B, Wu) @ nu_d, atol=1e-12)
+
+
+def test_registry_names_the_dissertation_methods_and_more() -> None:
+    assert {"pinv", "dca", "simplex", "wls", "pdip", "osqp", "sla"} <= set(ALLOCATORS)
+    assert {"linf", "cgi", "sequential"} <= set(ALLOCATORS)
+    for name, cls in ALLOCATORS.items():
+        assert cls.name == name
+        assert cls.__module__.startswith("allocenvs.allocation.")
+        doc = __import__(cls.__module__, fromlist=["_"]).__doc__
+        # one module per method, whose docstring states its problem (or, for the
+        # heuristics, its algorithm) in the shared vocabulary
+        assert (doc and doc.count("\n") >= 10 and "u_min" in doc) or "nu_d" in doc, name
+
+
+def test_unknown_name_suggests_nearest() -> None:
+    with pytest.raises(ValueError, match=r"unknown allocator 'wsl'.*did you mean 'wls'"):
+        make_allocator("wsl", *args_for("wls"))
+    with pytest.raises(ValueError, match="simplex"):
+        make_allocator("simplx", *args_for("wls"))
+
+
+def test_allocation_layer_imports_no_gymnasium_and_nothing_above() -> None:
+    root = Path(__file__).resolve().parents[1] / "allocenvs" / "allocation"
+    forbidden = ("gymnasium", "allocenvs.envs", "allocenvs.plants", "agents", "scripts", "torch")
+    for path in root.glob("*.py"):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            for name in names:
+                assert not name.startswith(forbidden), f"{path.name} imports {name}"
+
+
+def test_pinv_is_the_name_and_none_its_alias() -> None:
+    p = rov()
+    assert "pinv" in ALLOCATORS and "none" not in ALLOCATORS
+    assert ALLOCATOR_ALIASES == {"none": "pinv"}  # the only alias
+    assert type(make_allocator("none", p.B, p.u_min, p.u_max)) is ALLOCATORS["pinv"]
+    with pytest.raises(ValueError, match="did you mean 'pinv'"):
+        make_allocator("pinvv", p.B, p.u_min, p.u_max)
+    with pytest.raises(ValueError, match="did you mean 'none'"):
+        make_allocator("nonee", p.B, p.u_min, p.u_max)

@@ -9,9 +9,21 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from oracles import weighted_pinv
+from oracles import (
+    weighted_pinv,
+)
+from problems import (
+    build,
+    quadrotor,
+)
 
-from allocenvs.allocation import make_allocator
+from allocenvs.allocation import (
+    ALLOCATORS,
+    make_allocator,
+)
+
+ALL = sorted(ALLOCATORS)
+
 
 # two axes, two actuators each; actuator 1 costs twice actuator 0 (Wu = diag(1, 2, 1, 1))
 B2 = np.array([[1.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 1.0]])
@@ -103,3 +115,26 @@ def test_matches_the_documented_desaturation_under_weights(matrix_weight: bool) 
         np.testing.assert_allclose(res.u, ref, atol=1e-9)
         desaturated += res.iterations > 0
     assert desaturated > 20, desaturated
+
+
+def test_sequential_gives_up_yaw_first_on_quadrotor() -> None:
+    p = quadrotor()
+    kt, u_h = 8.704e-5, 25077.0
+    nu_d = np.array([4 * kt * u_h, 0.02, -0.01, 1.5])  # yaw far beyond reach
+    alloc = build("sequential", p, priorities=[[1, 2], [0], [3]])
+    res = alloc(nu_d)
+    np.testing.assert_allclose(res.nu[:3], nu_d[:3], rtol=1e-9, atol=1e-12)
+    assert 0 < res.nu[3] < nu_d[3]
+    assert res.status == "saturated" and not res.attained  # the yaw demand is not met
+    # plain clipping loses thrust and attitude torques as well
+    none = build("none", p)(nu_d)
+    assert np.abs(none.nu[:3] - nu_d[:3]).max() > 1e-3
+
+
+def test_sequential_airmode_keeps_attitude_at_full_thrust() -> None:
+    p = quadrotor()
+    kt = 8.704e-5
+    nu_d = np.array([4 * kt * 52900.0, 0.05, 0.0, 0.0])  # full thrust plus a roll torque
+    res = build("sequential", p, priorities=[[1, 2], [0], [3]], shift_axes=[0])(nu_d)
+    np.testing.assert_allclose(res.nu[1:], nu_d[1:], atol=1e-9)
+    assert res.nu[0] < nu_d[0]
