@@ -95,21 +95,22 @@ def test_a_registered_class_is_built_by_name_and_keeps_the_base_contract(own_reg
     assert isinstance(limited, RateLimited) and isinstance(limited.inner, Overshoot)
 
 
-_OVERWRITES = pytest.mark.xfail(
-    strict=True,
-    reason="register_allocator replaces an existing name silently (reported to the lead)",
-)
-
-
-@pytest.mark.parametrize(
-    "taken",
-    ["none", pytest.param("wls", marks=_OVERWRITES), pytest.param("pinv", marks=_OVERWRITES)],
-)
+@pytest.mark.parametrize("taken", ["none", "wls", "pinv"])
 def test_registering_a_taken_name_is_an_error_naming_it(own_registry, taken: str) -> None:
     """An alias ("none") or an existing name may not be registered again."""
     with pytest.raises(ValueError, match=f"'{taken}'"):
         register_allocator(type("Clash", (Overshoot,), {"name": taken}))
     assert own_registry == ALLOCATORS  # nothing was replaced
+
+
+def test_replacing_a_name_on_purpose_and_registering_twice(own_registry) -> None:
+    mine = type("MyWLS", (Overshoot,), {"name": "wls"})
+    assert register_allocator(mine, replace=True) is mine
+    assert own_registry["wls"] is mine and allocator_class("wls") is mine
+    assert ALLOCATORS["wls"] is WLS  # (the fixture's copy changed, not the real registry)
+    own_registry["wls"] = WLS
+    assert register_allocator(WLS) is WLS  # the same class again: no error, no change
+    assert own_registry == ALLOCATORS
 
 
 def test_a_class_without_a_name_is_refused(own_registry) -> None:

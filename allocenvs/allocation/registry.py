@@ -30,12 +30,24 @@ ALLOCATORS: dict[str, type[Allocator]] = {}
 ALLOCATOR_ALIASES: dict[str, str] = {"none": "pinv"}
 
 
-def register_allocator(cls: type[Allocator]) -> type[Allocator]:
-    """Add an :class:`Allocator` subclass to :data:`ALLOCATORS` under ``cls.name``."""
+def register_allocator(cls: type[Allocator], *, replace: bool = False) -> type[Allocator]:
+    """Add an :class:`Allocator` subclass to :data:`ALLOCATORS` under ``cls.name``.
+
+    A name that is already registered for another class, or an alias, is a
+    ``ValueError`` (so a user's method never replaces a built-in one by accident);
+    ``replace=True`` replaces a registered class on purpose.  Registering the same
+    class again is a no-op.
+    """
     if not cls.name:
         raise ValueError(f"{cls.__name__} has no registry name")
     if cls.name in ALLOCATOR_ALIASES:
         raise ValueError(f"{cls.name!r} is an alias of {ALLOCATOR_ALIASES[cls.name]!r}")
+    taken = ALLOCATORS.get(cls.name)
+    if taken is not None and taken is not cls and not replace:
+        raise ValueError(
+            f"{cls.name!r} is already registered for {taken.__module__}.{taken.__qualname__}; "
+            "choose another name, or pass replace=True to replace it"
+        )
     ALLOCATORS[cls.name] = cls
     return cls
 
