@@ -7,12 +7,14 @@ weighted deviation from the preferred control,
     stage 1:  E* = min_u  sum_i Wv_i |(B u - nu_d)_i|           s.t. u_min <= u <= u_max
     stage 2:       min_{u,t}  t
                    s.t.  -t <= Wu_j (u_j - u_pref_j) <= t,   j = 1..m,
-                         sum_i Wv_i |(B u - nu_d)_i| <= E* + 1e-12 sum_i Wv_i span_i,
+                         sum_i Wv_i |(B u - nu_d)_i| <= E* (1 + 1e-14) + 1e-12 sum_i Wv_i span_i,
                          u_min <= u <= u_max.
 
 For an attainable demand ``E* = 0`` and stage 2 is Bodson & Frost's
 ``min ||u||_inf s.t. B u = nu_d`` (``span_i`` is the attainable range of axis
-``i``, so the budget's slack is rounding only): the peak actuator effort is as small as it
+``i``, so the budget's slack is rounding only, of the range and of ``E*``; for
+demands near the demand limit, ``1e9`` times the range, the simplex's rounding in
+stage 2 can still give up ~1e-4 of ``E*``): the peak actuator effort is as small as it
 can be, which is what load balancing between redundant actuators asks for
 (for example, to share heat or wear).  Both stages are linear programs solved
 by the bounded simplex method of :mod:`allocenvs.allocation._simplex`

@@ -27,7 +27,7 @@ dissertation's "last optimal solution") changes only the iteration count.
 Conditioning range.  With ``kappa = gamma max_j ||Wv B_j||^2 / min_j Wu_jj^2``
 (the error term's curvature over the control term's, per actuator, in the
 actuators' own units; the span cancels), measured against BVLS on random
-problems (scripts in the test suite, tests/test_allocation_reliability.py):
+problems (tests/test_allocation_wls.py):
 
 * the error term is minimised to rounding at every ``kappa`` tested, up to
   1e24 (columns of ``B`` 1e15 apart included: before the per-column
