@@ -46,6 +46,25 @@ stopped with costs wrong by 1e-3..10 in our measurements (ROV with
 ``gamma >= 1e2``, random 4 x 7 with ``gamma >= 1e4``).  ``update(B=...)``
 re-applies the rule and rebuilds the solver if the form changes.
 
+**The other form after the limit** (``auto`` only).  Where the lifted form's
+optimum is near-degenerate (a demand ``B u*`` with ``u*`` at a corner of the
+box: a bound within ``~1/kappa`` of active) OSQP 1.x's duality-gap test does
+not pass within ``max_iter`` although the iterate is accurate (to ~1e-8 of
+the span), and the condensed form solves the same call, mostly in 75-175
+iterations.  So when a call still
+ends at ``max_iter`` (after the warm start's retry below), ``auto`` solves it
+once more, from a cold start, in the other form (an allocator of that form,
+built at the first need and dropped by ``update``), and keeps that answer if
+it solved; the form that stalled is then started afresh for the next call
+(its iterate is no warm start).  If both stop, the result is the first form's
+``max_iter`` iterate.  ``iterations`` counts every solve, so one call runs at
+most three times ``max_iter``.  Measured on the contract tests' strategies
+(1500 problems, 4210 calls, saved and replayed): calls in the documented
+range ending at ``max_iter`` 26 of 2284 -> 0, all calls 347 -> 7; the answers
+taken from the other form were within 3.1e-5 of the actuator span of BVLS's
+and their ``vce`` within 6.2e-7 of ``R``; on the benchmark's streams it ran
+on one call of 2400.  A forced ``form`` is never changed.
+
 **Robustness.**  Every vector is checked (finite, below OSQP's infinity 1e30)
 before it reaches OSQP, and OSQP's return codes are checked, so a rejected
 update is a ``"failed"`` status with the safe command, never the previous
@@ -71,16 +90,17 @@ with each other), not exact like :class:`~allocenvs.allocation.wls.WLS`, and in
 directions where the cost is nearly flat two answers of the same cost may
 differ.  An iteration or time limit is ``"max_iter"`` (with the last iterate,
 clipped to the box); when a warm-started solve reaches the iteration limit it
-is repeated once from a fresh solver, because after a very different demand
-(one far out of reach, say) the previous primal-dual pair and OSQP's adapted
-``rho`` can stall ADMM where a cold start converges.  OSQP's infeasibility
-detection is set to 1e-12 because the problem is always feasible, and any
-other OSQP status gives the safe command with ``"failed"``.  The solver talks
-to OSQP's compiled solver object (``OSQP()._solver``) for the per-call update
-and solve: the Python wrapper's ``update``/``solve`` cost about 25 us more per
-call and drop update's return code.  A pickled or copied allocator rebuilds
-its OSQP solver and restores the warm start (primal-dual pair and ``rho``), so
-it answers as the original does.
+is repeated once from a fresh solver (a cold one, after set-up, ``reset`` or a
+``failed`` call, is not), before the other form is asked (above), because after
+a very different demand (one far out of reach, say) the previous primal-dual
+pair and OSQP's adapted ``rho`` can stall ADMM where a cold start converges.
+OSQP's infeasibility detection is set to 1e-12 because the problem is always
+feasible, and any other OSQP status gives the safe command with ``"failed"``.
+The solver talks to OSQP's compiled solver object (``OSQP()._solver``) for the
+per-call update and solve: the Python wrapper's ``update``/``solve`` cost about
+25 us more per call and drop update's return code.  A pickled or copied
+allocator rebuilds its OSQP solver and restores the warm start (primal-dual
+pair and ``rho``), so it answers as the original does.
 """
 
 from __future__ import annotations
@@ -234,6 +254,7 @@ class OSQPAllocator(Allocator):
             "eps_dual_inf": 1e-12,
             **self.settings,
         }
+        self._twin: OSQPAllocator | None = None  # the other form, built at need
         self._variables()
         self._data()
 
@@ -373,6 +394,7 @@ class OSQPAllocator(Allocator):
         self._build()
 
     def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:
+        self._twin = None  # built again from the new data if it is needed
         if bounds_changed and not np.array_equal(self.u_max > self.u_min, self._free_set):
             # an actuator failed or recovered: other variables, a new solver
             self._variables()
@@ -404,15 +426,39 @@ class OSQPAllocator(Allocator):
 
     # ------------------------------------------------------------------ solve
     def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
+        cold = self._cold  # before the solve: _admm marks the solver warm
         u, status, it = self._admm(nu_d)
-        if status == MAX_ITER and not self._cold:
+        if status == MAX_ITER and not cold:
             # A warm start must never cost the answer: after a very different demand
             # (e.g. one far out of reach) the previous pair and OSQP's adapted rho
             # can stall ADMM; start once more from a fresh solver.
             self._build()
             u, status, more = self._admm(nu_d)
             it += more
+        if status == MAX_ITER and self.form == "auto":
+            # Where one form stalls the other may not (module docstring, "Which form"):
+            # solve once, cold, in the other form, and keep its answer if it solved.
+            u_other, status_other, more = self._other_form(nu_d)
+            it += more
+            if status_other == OPTIMAL:
+                u, status = u_other, OPTIMAL
+                # this form's iterate did not converge: no warm start from it
+                self._build()
         return u, status, it, NO_EXTRAS
+
+    def _other_form(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
+        """``nu_d`` solved from a cold start by the form ``auto`` did not pick."""
+        twin = self._twin
+        if twin is None:
+            options = self.options()
+            options["form"] = "condensed" if self.qp_form == "lifted" else "lifted"
+            try:
+                twin = self._twin = type(self)(self.B, self.u_min, self.u_max, **options)
+            except ValueError:  # data OSQP rejects in that form: no second opinion
+                return self._fallback(), FAILED, 0
+        else:
+            twin.reset()
+        return twin._admm(nu_d)
 
     def _admm(self, nu_d: FloatArray) -> tuple[FloatArray, str, int]:
         """Update the demand, solve; ``(u, status, iterations)``."""
