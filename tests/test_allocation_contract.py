@@ -253,16 +253,12 @@ def run_case(case: Case, method: str, gates: Gates | None = None) -> None:
             gates[method, "exact_met"] += 1
         if method in QP and inner._rtol < QP_RTOL_CAP and in_exact_range(method, inner):
             # inside the documented exact range a QP method solves its problem
-            # (max_iter or failed there is a failure of the method or of the docs).
-            # OSQP: interior demands only.  Measured (gate_cases, 300 random examples):
-            # 12 of 786 in-range calls ended at max_iter, all in the lifted form, 11 on
-            # "corner" demands (B u* with u* on a vertex of the box) and one far out, at
-            # kappa 1.7e7..1.9e11; on cases(unbounded=True) 6 "huge" demands ended at
-            # max_iter and one "failed", kappa 1.9e6..7.8e10.  The documented range does
-            # not hold there (test_osqp_corner_demand_in_range below); reported.
-            if method != "osqp" or kind == "interior":
-                assert res.success, (method, kind, res, inner._rtol)
-                gates[method, "qp_success"] += 1
+            # (max_iter or failed there is a failure of the method or of the docs),
+            # whatever the demand.  OSQP's lifted form stalled at corner demands until
+            # form="auto" asked the other form after max_iter (osqp_qp.py; measured in
+            # docs/allocation.md, "OSQP's two forms"; test_osqp_corner_demand_in_range)
+            assert res.success, (method, kind, res, inner._rtol)
+            gates[method, "qp_success"] += 1
             # the trade-off estimate holds without the box: interior u* only
             if in_box and kind == "interior":
                 assert res.attained, (method, kind, res, inner._rtol)
@@ -322,17 +318,29 @@ def test_contract_gates() -> None:
     )
 
 
-@pytest.mark.xfail(strict=True, reason="OSQP ends at max_iter on a corner demand in its range")
 def test_osqp_corner_demand_in_range() -> None:
-    """The smallest case of the measurement above: one actuator, kappa = 1e10 (range: 1e12).
+    """The smallest corner case: one actuator, kappa = 1e10 (range: 1e12).
 
-    The demand is B u* with u* = u_min, attainable; the condensed form solves it in
-    125 iterations, the lifted one (what form="auto" picks) stops at max_iter.
+    The demand is B u* with u* = u_min, attainable.  The lifted form (what
+    form="auto" picks here) stops at max_iter; the condensed one solves it, and
+    auto asks it after the lifted form's limit: the answer is BVLS's, met.
     """
-    alloc = make_allocator("osqp", np.array([[100.0]]), -1.0, -0.5)
+    from oracles import bvls_qp
+
+    B, lo, hi, nu_d = np.array([[100.0]]), np.array([-1.0]), np.array([-0.5]), np.array([-100.0])
+    alloc = make_allocator("osqp", B, lo, hi)
     assert in_exact_range("osqp", alloc) and alloc._rtol < QP_RTOL_CAP
-    res = alloc(np.array([-100.0]))
-    assert res.success, res
+    assert alloc.qp_form == "lifted"
+    assert make_allocator("osqp", B, lo, hi, form="lifted")(nu_d).status == "max_iter"
+    res = alloc(nu_d)
+    assert res.status == "optimal" and res.iterations > alloc.max_iter, res
+    np.testing.assert_allclose(res.u, bvls_qp(B, lo, hi, nu_d, alloc.gamma), rtol=0, atol=1e-8)
+    assert not check_result(alloc, res, nu_d)
+    # the next call starts the lifted form afresh (its stalled iterate is no warm start)
+    # and answers as the first did
+    again = alloc(nu_d)
+    assert again.status == "optimal" and again.iterations == res.iterations
+    np.testing.assert_array_equal(again.u, res.u)
 
 
 @given(cases())

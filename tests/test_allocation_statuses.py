@@ -160,15 +160,27 @@ def test_osqp_max_iter_is_its_last_iterate_clipped_and_retried_cold() -> None:
     assert np.any((x < lo) | (x > hi)), x  # so that the clip matters here
     np.testing.assert_array_equal(res.u, np.clip(x, lo, hi))
     again = _call(alloc, NEXT)  # warm: limit hit, retried from a fresh solver
-    _same(again, make_allocator("osqp", B, lo, hi, max_iter=2)(NEXT))
-    assert again.status == "max_iter"
+    fresh = make_allocator("osqp", B, lo, hi, max_iter=2)(NEXT)
+    assert again.status == fresh.status == "max_iter"
+    np.testing.assert_array_equal(again.u, fresh.u)
+    assert again.iterations == fresh.iterations + 2  # the warm solve, then as a fresh one
 
 
-@pytest.mark.xfail(strict=True, reason="osqp_qp retries a cold solve too (_cold is read after it)")
 def test_osqp_cold_solve_at_the_limit_is_not_repeated() -> None:
-    """The retry is for warm starts (osqp_qp's docstring); a first call is cold: one solve."""
-    res = make_allocator("osqp", B3, LO3, HI3, max_iter=2)(FAR)
-    assert res.status == "max_iter" and res.iterations == 2, res.iterations
+    """The retry is for warm starts (osqp_qp's docstring); a call after set-up or reset is cold.
+
+    With a forced form (no second form to ask): a cold call at the limit is one
+    solve, a warm one two (the warm one and the cold retry).  With ``auto`` the
+    other form is asked once more after the same-form solves.
+    """
+    alloc = make_allocator("osqp", B3, LO3, HI3, max_iter=2, form="lifted")
+    assert _call(alloc, FAR).iterations == 2  # after set-up: cold
+    assert _call(alloc, NEXT).iterations == 4  # warm: retried once from a fresh solver
+    alloc.reset()
+    assert _call(alloc, NEXT).iterations == 2  # after reset: cold again
+    auto = make_allocator("osqp", B3, LO3, HI3, max_iter=2)
+    assert _call(auto, FAR).iterations == 4  # cold in its form, then the other form
+    assert _call(auto, NEXT).iterations == 6  # warm, the cold retry, the other form
 
 
 def test_simplex_max_iter_is_the_iterate_after_that_many_pivots() -> None:
