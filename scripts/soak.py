@@ -252,8 +252,9 @@ def _env_demand(rng: np.random.Generator, space: Any) -> np.ndarray:
     lo, hi = space.low.astype(np.float64), space.high.astype(np.float64)
     kind = rng.choice(["inside", "corner", "huge", "inf"], p=[0.6, 0.2, 0.15, 0.05])
     finite = np.isfinite(lo) & np.isfinite(hi)
-    mid = np.where(finite, 0.5 * (lo + hi), 0.0)
-    half = np.where(finite, 0.5 * (hi - lo), 10.0)
+    lo_f, hi_f = np.where(finite, lo, 0.0), np.where(finite, hi, 0.0)  # inf - inf is NaN
+    mid = np.where(finite, 0.5 * (lo_f + hi_f), 0.0)
+    half = np.where(finite, 0.5 * (hi_f - lo_f), 10.0)
     if kind == "inside":
         a = mid + half * rng.uniform(-1, 1, lo.shape)
     elif kind == "corner":

@@ -23,9 +23,11 @@ def test_soak_quick_runs_clean() -> None:
 
 
 def test_soak_env_quick_runs_clean() -> None:
-    """Every id x allocator x preset under random and extreme actions, faults and resets."""
+    """Every id x allocator x preset under random and extreme actions, faults and resets;
+    no RuntimeWarning on the way (one from the soak's own action draw was printed before)."""
     out = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "soak.py"), "--section", "env", "--calls", "1500"],
+        [sys.executable, "-W", "error::RuntimeWarning", str(ROOT / "scripts" / "soak.py"),
+         "--section", "env", "--calls", "1500"],
         capture_output=True, text=True, timeout=600, cwd=ROOT,
     )  # fmt: skip
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
