@@ -15,6 +15,7 @@ writes into ``out``:
 from __future__ import annotations
 
 import csv
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -173,6 +174,7 @@ def reproduce(
     extra = open_questions(robots, quick) if questions else []
     # the longest runs first, so that the workers finish together
     work = sorted(specs + extra, key=lambda s: -_cost(s))
+    _stage(f"{len(work)} runs ({len(specs)} in the grid), workers: {getattr(ex, 'workers', 'ray')}")
     t0 = time.perf_counter()
     results: dict[RunSpec, RunResult] = {}
     grid_done = 0.0
@@ -189,18 +191,26 @@ def reproduce(
     ordered = sorted(results, key=_order)
     rows = [results[s].row for s in ordered]
     write_results_csv(rows, out / "results.csv")
+    _stage(f"runs done in {t_runs:.1f} s: {out / 'results.csv'}, {out / 'logs'}")
     timings = {"runs": len(rows), "grid_runs": len(specs), "grid_s": grid_done or t_runs,
                "all_runs_s": t_runs, "workers": getattr(ex, "workers", "ray")}  # fmt: skip
     if figures:
         from .figures import make_figures
 
+        _stage("figures")
         t1 = time.perf_counter()
         make_figures(out, rows, ex, every=not quick)
         timings["figures_s"] = time.perf_counter() - t1
     from .report import write_report
 
+    _stage("report")
     write_report(out, rows, timings, quick=quick)
     return timings
+
+
+def _stage(message: str) -> None:
+    """One line per stage on standard error (the runs' progress bar shows on a terminal)."""
+    print(f"reproduce: {message}", file=sys.stderr, flush=True)
 
 
 _STEP = {  # (default duration s, control_dt s, relative cost of a step)

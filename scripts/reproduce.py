@@ -25,7 +25,7 @@ from allocenvs.allocation import ALLOCATOR_ALIASES
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     short = {robot_name(r): r for r in ROBOTS}  # "ROV" for "ROV-Alloc-v0"
     parser.add_argument("--robots", nargs="+", choices=[*ROBOTS, *short], default=list(ROBOTS),

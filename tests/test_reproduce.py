@@ -224,15 +224,27 @@ def test_quick_report_timings_are_recorded(quick: Path) -> None:
     assert all(math.isfinite(timings[k]) for k in ("grid_s", "all_runs_s", "total_s"))
 
 
-def test_short_robot_names_and_the_registry_name_pinv_select_runs(tmp_path: Path) -> None:
-    """`--robots ROV` is `ROV-Alloc-v0`; `--allocators pinv` is the grid's `none` (its alias)."""
+def test_short_robot_names_and_the_registry_name_pinv_select_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`--robots ROV` is `ROV-Alloc-v0`; `--allocators pinv` is the grid's `none` (its alias);
+    each stage says so on standard error as it starts, not only the last line."""
     argv = ["--quick", "--robots", "DiffDrive", "--allocators", "pinv", "dca",
             "--trajectories", "1", "--no-questions", "--no-figures", "--workers", "1",
             "--out", str(tmp_path)]  # fmt: skip
     assert _script().main(argv) == 0
+    err = capsys.readouterr().err
+    assert "reproduce: 4 runs (4 in the grid), workers: 1" in err
+    assert "reproduce: runs done in" in err and "reproduce: report" in err
     rows = _rows(tmp_path)
     picked = {(r["robot"], r["allocator"]) for r in rows}
     assert picked == {("DiffDrive", "none"), ("DiffDrive", "dca")}
     for bad in (["--robots", "Roomba"], ["--workers", "0"]):
         with pytest.raises(SystemExit):
             _script().main([*bad, "--out", str(tmp_path)])
+
+
+def test_help_says_the_whole_sentence(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        _script().main(["--help"])
+    assert "the open questions answered. The project's main job." in capsys.readouterr().out
