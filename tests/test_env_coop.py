@@ -36,18 +36,21 @@ def _run(steps: int = 1000, seed: int = 0, **kwargs: Any) -> dict[str, np.ndarra
     if kwargs["allocator"] == "sla":
         kwargs.setdefault("allocator_kwargs", {"shares": SHARES})
     env = gym.make(ENV_ID, **kwargs)
+    alloc = env.unwrapped.allocator
     ctl = ObjectInverseDynamicsController()
     obs, _ = env.reset(seed=seed)
     keys = ["time", "tracking_error", "object_pose_error", "contact_wrenches", "u", "nu", "nu_d",
             "impedance_deviation", "grasp_stretch", "internal_wrench", "internal_moment",
-            "ee_positions", "joint_torques", "vce"]  # fmt: skip
-    logs: dict[str, list[Any]] = {k: [] for k in keys}
+            "ee_positions", "joint_torques", "vce", "u_cmd", "saturated"]  # fmt: skip
+    logs: dict[str, list[Any]] = {k: [] for k in [*keys, "B"]}
     ended = False
     for _ in range(steps):
         action, _ = ctl.predict(obs)
         obs, _, terminated, truncated, info = env.step(action)
         for k in keys:
             logs[k].append(info[k])
+        # the B the allocator answered with at this step (it is updated before each solve)
+        logs["B"].append(alloc.B.copy() if alloc is not None else None)
         if terminated:
             ended = True
             break
@@ -58,8 +61,22 @@ def _run(steps: int = 1000, seed: int = 0, **kwargs: Any) -> dict[str, np.ndarra
     base = env.unwrapped
     assert isinstance(base, CoopManipulatorsEnv)
     out["bounds"] = np.asarray(base.actuator_limits)
+    out["allocator"] = alloc
+    out["R_c"] = base.R_c.copy()
     env.close()
     return out
+
+
+#: the SLA's weights: W^-1 = blkdiag(beta_i I) (eq. 3.116-3.119), as an actuator weight
+#: Wu = 1/sqrt(beta_i) (so ||Wu h||^2 = sum_i ||h_i||^2 / beta_i); typed in, not the library's
+WU_SHARES = np.repeat(1.0 / np.sqrt(SHARES), 6)
+
+
+def sla_oracle(B: np.ndarray, h_c: np.ndarray) -> np.ndarray:
+    """numpy: the minimum sum_i ||h_i||^2 / beta_i with G h = h_c (tests/oracles.py)."""
+    from oracles import weighted_pinv
+
+    return weighted_pinv(B, WU_SHARES) @ h_c
 
 
 @pytest.fixture(scope="module")
@@ -154,14 +171,63 @@ def test_steady_hold_splits_the_weight_by_the_shares() -> None:
     np.testing.assert_allclose(h, expected, atol=0.05)
     # The moment left by the virtual centre offset (3.121): Delta x f = (0, 1.373, 0).
     np.testing.assert_allclose(run["internal_moment"][-1], [0, 0.02 * WEIGHT, 0], atol=1e-2)
-    # Measured: the contact forces carry the weight (sum within 0.1 %) ...
+    # Measured: the box at rest is in equilibrium (Newton-Euler, the box alone): the contact
+    # forces carry the weight (sum within 0.1 %) and their moments about its centre cancel
+    # (each contact torque plus R_c r_i x f_i: within 0.01 N m of the 13 N m the torques
+    # balance, what is left of the motion 3 s after the start) ...
     h_f = run["contact_wrenches"][-1]
-    np.testing.assert_allclose(h_f[:, 2].sum(), WEIGHT, rtol=1e-3)
-    # ... but are not split 60/40: the scheme is a position-based impedance, so
-    # UR5_1's reference is lifted 2.7 cm more than UR5_2's and the stiff grasp
-    # turns that into a vertical shear through the box (prototype:
-    # EE 1 f_z ~ +99...106 N, EE 2 ~ -31...-35 N).
-    assert 95.0 < h_f[0, 2] < 110.0 and -40.0 < h_f[1, 2] < -28.0
+    np.testing.assert_allclose(h_f[:, :3].sum(axis=0), [0, 0, WEIGHT], atol=1e-3 * WEIGHT)
+    R_c = run["R_c"]
+    arms = R_c @ np.array([[-0.1, 0, 0], [0.1, 0, 0]]).T
+    moment = h_f[:, 3:].sum(axis=0) + np.cross(arms.T, h_f[:, :3]).sum(axis=0)
+    np.testing.assert_allclose(moment, 0.0, atol=0.01)
+    # ... but are not split 60/40: the scheme is a position-based impedance, so UR5_1's
+    # reference is lifted delta = (41.137 - 27.533) / K_d = 2.7 cm more than UR5_2's.  A box
+    # free to tilt would take delta up with no shear (a 60/40 split); the rotational grasp
+    # springs (U-23) resist the tilt, so UR5_1 pushes up more than its 60 % and UR5_2 less
+    # than its 40 %; and the shear is below k_pe delta (272 N), what the translational springs
+    # would carry if the box did not tilt at all.
+    delta = (h[0, 2] - h[1, 2]) / K_D_TRANS
+    shear = h_f[0, 2] - h_f[1, 2]
+    assert h_f[0, 2] > SHARES[0] * WEIGHT + 10.0 and h_f[1, 2] < SHARES[1] * WEIGHT - 10.0
+    assert shear < 1e4 * delta
+
+
+def test_sla_answers_are_the_weighted_pseudo_inverse(thesis_runs: dict[int, Any]) -> None:
+    """Every 10th step of the thesis runs: the SLA's command is numpy's weighted
+    pseudo-inverse of that step's G(R_c) (the minimum sum ||h_i||^2 / beta_i with G h = h_c,
+    eq. 3.116-3.119) to 1e-9 of the demand -- a QP allocator (gamma = 1e6) misses it by
+    ~1e-4 relative, another share split by newtons."""
+    for traj, run in thesis_runs.items():
+        for k in range(0, len(run["time"]), 10):
+            scale = np.linalg.norm(run["nu_d"][k])
+            ideal = sla_oracle(run["B"][k], run["nu_d"][k])
+            np.testing.assert_allclose(
+                run["u_cmd"][k], ideal, rtol=0, atol=1e-9 * scale, err_msg=f"t{traj} step {k}"
+            )
+        assert run["allocator"].name == "sla"
+        np.testing.assert_array_equal(run["allocator"].shares, SHARES)
+
+
+def test_internal_forces_grow_with_the_trajectory(thesis_runs: dict[int, Any]) -> None:
+    """§4.5: the internal forces "increase as the trajectories become more demanding" (§5):
+    the largest |h_I,x| after the 2 s start grows from trajectory 1 to 3, by at least 0.1 N
+    each (a margin of ours; the thesis gives the ordering only, Fig. 4.33)."""
+    peaks = [np.abs(thesis_runs[k]["internal_wrench"][thesis_runs[k]["time"] > 2.0, 0]).max()
+             for k in (1, 2, 3)]  # fmt: skip
+    assert peaks[0] + 0.1 < peaks[1] and peaks[1] + 0.1 < peaks[2], peaks
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the box is stretched, not squeezed: h_I,x < 0 (-0.85 "
+    "to -7.7 N) after the start on all three runs; no departure covers it yet",
+)
+def test_the_object_is_squeezed(thesis_runs: dict[int, Any]) -> None:
+    """§4.5, Fig. 4.33 (a): "the object is squeezed along all the simulation, except for the
+    initial instants" (``h_I,x > 0`` squeezes, the env's docstring)."""
+    for run in thesis_runs.values():
+        assert np.all(run["internal_wrench"][run["time"] > 0.5, 0] > 0)
 
 
 def test_commanded_split_along_the_trajectory(thesis_runs: dict[int, Any]) -> None:
@@ -181,19 +247,46 @@ def test_commanded_split_along_the_trajectory(thesis_runs: dict[int, Any]) -> No
 # ---------------------------------------------------------------------------
 
 
+#: each QP's stopping rule against BVLS' optimal cost: WLS exact (active set), PDIP tol 1e-8
+#: (the arms' preset), OSQP's eps_rel of its ADMM iterate before polishing (1e-4)
+QP_RTOL = {"wls": 1e-6, "pdip": 1e-6, "osqp": 1e-4}
+
+
+def _check_qp_run(run: dict[str, Any], name: str) -> int:
+    """Every 10th step and every saturated one: the answer's QP cost is BVLS' optimum on that
+    step's B(R_c), the bounds, and the documented weights (gamma = 1e6, Wv = I, Wu of the
+    shares; tests/oracles.py).  Returns how many answers were at a bound."""
+    from oracles import bvls_qp, qp_cost
+
+    alloc = run["allocator"]
+    assert alloc.name == name and alloc.gamma == 1e6
+    lo, hi = run["bounds"]
+    args = (1e6, None, WU_SHARES)
+    sat = run["saturated"].any(axis=1)
+    for k in np.flatnonzero(sat | (np.arange(len(sat)) % 10 == 0)):
+        B, nu_d, u = run["B"][k], run["nu_d"][k], run["u_cmd"][k]
+        best = qp_cost(bvls_qp(B, lo, hi, nu_d, *args), B, nu_d, *args)
+        assert qp_cost(u, B, nu_d, *args) <= best * (1 + QP_RTOL[name]) + 1e-12, (name, k)
+    return int(sat.sum())
+
+
 @pytest.mark.parametrize("allocator", ["wls", "osqp", "pdip"])
 def test_qp_allocators_share_the_load_within_payload_bounds(allocator: str) -> None:
-    ref = _run(steps=200, trajectory=1)
     run = _run(steps=200, trajectory=1, allocator=allocator)
     lo, hi = run["bounds"]
     assert not run["terminated"]
     assert np.all(run["u"] >= lo - 1e-9) and np.all(run["u"] <= hi + 1e-9)
-    # The 5 kg bounds are slack here, so Wu = share_weights(shares) reproduces SLA.
-    np.testing.assert_allclose(run["u"], ref["u"], atol=0.05)
+    assert _check_qp_run(run, allocator) == 0  # the 5 kg bounds are slack here
+    # ... so Wu = share_weights(shares) gives the SLA split: numpy's weighted pseudo-inverse
+    # at each step's G(R_c), within 0.05 N (the gamma = 1e6 penalty and the solvers' stops
+    # leave < 1e-3 relative of the 41 N share)
+    for k in range(0, 200, 10):
+        np.testing.assert_allclose(run["u"][k], sla_oracle(run["B"][k], run["nu_d"][k]), atol=0.05)
     assert run["grasp_stretch"].max() < 0.015
     # A 4 kg rating (39.2 N) binds on UR5_1's 41.1 N share: the QP allocators
     # keep it at the bound and give the rest to UR5_2; the demand is still met.
     low = _run(steps=200, trajectory=1, allocator=allocator, payload=4.0)
+    assert _check_qp_run(low, allocator) >= 100  # the bound binds on most steps
     lo, hi = low["bounds"]
     assert np.all(low["u"] >= lo - 1e-6) and np.all(low["u"] <= hi + 1e-6)
     f_max = 4.0 * 9.81
@@ -202,6 +295,24 @@ def test_qp_allocators_share_the_load_within_payload_bounds(allocator: str) -> N
     assert np.all(low["u"][settled, 8] > 27.533 + 1.0)
     assert low["vce"].max() < 0.1
     assert not low["terminated"] and low["grasp_stretch"].max() < 0.015
+
+
+def test_sla_ignores_the_payload_rating() -> None:
+    """D-04: the SLA stays unconstrained, as in the thesis: with a 4 kg rating (39.24 N) its
+    answer is still the weighted pseudo-inverse (numpy), UR5_1's 41.1 N share clipped to the
+    rating (the SLA module's docstring), and the shortfall shows in VCE (~1.9 N, more than
+    1 N on every settled step; a QP allocator moves it to UR5_2, VCE < 0.1 above)."""
+    run = _run(steps=200, trajectory=1, payload=4.0)
+    assert run["allocator"].name == "sla"
+    lo, hi = run["bounds"]
+    f_max = 4.0 * 9.81
+    settled = run["time"] > 1.0
+    for k in np.flatnonzero(settled)[::10]:
+        ideal = sla_oracle(run["B"][k], run["nu_d"][k])
+        assert ideal[2] > f_max + 1.0
+        np.testing.assert_allclose(run["u_cmd"][k], np.clip(ideal, lo, hi),
+                                   atol=1e-9 * np.linalg.norm(run["nu_d"][k]))  # fmt: skip
+    assert np.all(run["vce"][settled] > 1.0)
 
 
 # ---------------------------------------------------------------------------

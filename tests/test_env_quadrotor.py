@@ -9,10 +9,14 @@ see each test.
 
 from __future__ import annotations
 
+import functools
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from scipy.linalg import expm
+from scipy.optimize import lsq_linear
 
 import allocenvs  # noqa: F401  (registers the ids)
 from agents.classical import controller_for
@@ -47,26 +51,47 @@ def closed_loop(
     params: plant.QuadrotorParams | None = None,
     steps: int = STEPS,
     seed: int = 0,
+    qp_rtol: float | None = None,
 ) -> dict[str, np.ndarray | bool | int]:
-    """Run the controller on the env; return the per-step metrics and how the episode ended."""
+    """Run the controller on the env; return the per-step metrics and how the episode ended.
+
+    With ``qp_rtol``, every 10th saturated step's answer and every 100th step's is checked
+    against BVLS on the allocator's own problem (its B, bounds, gamma, Wv, Wu, u_pref;
+    tests/oracles.py): its QP cost within ``qp_rtol`` of the optimum.
+    """
     env = gym.make("allocenvs:Quadrotor-Alloc-v0", allocator=allocator, preset=preset,
                    demand_bounds=None, trajectory=trajectory, params=params,
                    terminate_on_divergence=True)  # fmt: skip
+    alloc = env.unwrapped.allocator
     ctrl = controller_for(env)
     obs, _ = env.reset(seed=seed)
-    vce, de, err, zero = [], [], [], 0
+    vce, de, err, zero, n_sat, checked = [], [], [], 0, 0, 0
     terminated = False
-    for _ in range(steps):
+    for k in range(steps):
         action, _ = ctrl.predict(obs)
         obs, _, terminated, truncated, info = env.step(action)
         vce.append(info["vce"])
         de.append(info["de"])
         err.append(info["tracking_error"])
         zero += int(not np.any(info["u"]))
+        n_sat += bool(np.any(info["saturated"]))
+        if qp_rtol is not None and (k % 100 == 0 or (info["saturated"].any() and n_sat % 10 == 1)):
+            checked += 1
+            _check_qp_step(alloc, info["nu_d"], info["u_cmd"], qp_rtol)
         if terminated or truncated:
             break
     return {"vce": np.array(vce), "de": np.array(de), "err": np.array(err),
-            "terminated": terminated, "u_zero": zero}  # fmt: skip
+            "terminated": terminated, "u_zero": zero, "checked": checked,
+            "saturated": n_sat}  # fmt: skip
+
+
+def _check_qp_step(alloc: Any, nu_d: np.ndarray, u: np.ndarray, rtol: float) -> None:
+    """The answer's QP cost is BVLS' optimum of the allocator's own problem, within ``rtol``."""
+    from oracles import bvls_qp, qp_cost
+
+    args = (alloc.gamma, alloc.Wv, alloc.Wu, alloc.u_pref)
+    best = qp_cost(bvls_qp(alloc.B, alloc.u_min, alloc.u_max, nu_d, *args), alloc.B, nu_d, *args)
+    assert qp_cost(u, alloc.B, nu_d, *args) <= best * (1 + rtol) + 1e-12, (alloc.name, nu_d)
 
 
 def rms(x: np.ndarray) -> float:
@@ -91,25 +116,139 @@ def test_unbounded_actuators_track_every_trajectory(trajectory: int) -> None:
     assert run["err"][TRANSIENT:].max() < 0.15
 
 
-def test_lp_tracks_trajectory_1_with_the_real_limits() -> None:
-    """The LP is robust (§4.4): rms 0.05 m, well below the 0.1 m of unmanaged saturation.
+# Tables 4.15-4.17 (docs/thesis_tables.txt): VCE max, VCE avg, DE max, DE avg
+THESIS = {
+    ("dca", 1): (42.66, 4.73, 1.0, 1.6e-2), ("simplex", 1): (7.52, 3.19, 0.38, 7.5e-3),
+    ("dca", 2): (50.18, 6.88, 1.0, 1.2e-2), ("simplex", 2): (15.15, 3.19, 0.48, 8.4e-3),
+    ("dca", 3): (8.2e3, 2.5e3, 1.0, 5.0e-2), ("simplex", 3): (26.19, 0.13, 0.54, 7.5e-3),
+}  # fmt: skip
+#: the LP's weights, U-12 ("Quadrotor LP W_v = 1_4"), the thesis preset's
+WV_LP = np.ones(4)
+#: agents/report.py FAIL_RMSE: a run whose RMS error exceeds half the 2 m path has not tracked
+LOST = 1.0
 
-    0.07 m: the LP keeps the demanded direction within DE 0.1 while saturated,
-    so it tracks at least as well as the unsaturated loop after its transient.
+
+def _check_lp_step(B: np.ndarray, lo: np.ndarray, hi: np.ndarray, Wv: np.ndarray,
+                   nu_d: np.ndarray, u: np.ndarray, k: int) -> None:  # fmt: skip
+    """Simplex's answer solves its LP: its weighted l1 error is HiGHS' optimum, and its VCE
+    lies between the l2 distance to the attainable set (BVLS; no allocator does better) and
+    the l1 optimum (||r||_2 <= ||r||_1 with Wv = 1)."""
+    from oracles import highs_l1
+
+    best = highs_l1(B, lo, hi, nu_d, Wv)
+    r = nu_d - B @ u
+    assert np.abs(Wv * r).sum() <= best * (1 + 1e-6) + 1e-9, k
+    dist2 = float(np.linalg.norm(nu_d - B @ lsq_linear(B, nu_d, (lo, hi), method="bvls").x))
+    assert dist2 * (1 - 1e-6) - 1e-9 <= np.linalg.norm(r) <= best * (1 + 1e-6) + 1e-9, k
+
+
+def _check_dca_step(B: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                    nu_d: np.ndarray, u: np.ndarray, k: int) -> None:  # fmt: skip
+    """DCA's answer is the HiGHS scale (I-07): ``B u = min(a*, 1) nu_d``; ``u = 0`` if a* = 0."""
+    from oracles import highs_dca_scale
+
+    a = min(highs_dca_scale(B, lo, hi, nu_d), 1.0)
+    np.testing.assert_allclose(B @ u, a * nu_d, rtol=0, atol=1e-6 * np.linalg.norm(nu_d),
+                               err_msg=str(k))  # fmt: skip
+    if a == 0.0:
+        assert not np.any(u), k
+
+
+@functools.cache
+def table_run(allocator: str, trajectory: int) -> dict[str, Any]:
+    """:func:`closed_loop` on the thesis preset, each answer checked against an independent
+    solver of the named method's problem (tests/oracles.py): every 10th saturated step, the
+    step of the largest VCE and, for the DCA, every null-vector step.  A swapped allocator
+    fails here (the DCA's answer is not l1-optimal, the LP's is not collinear with nu_d)."""
+    env = gym.make("allocenvs:Quadrotor-Alloc-v0", allocator=allocator, preset="thesis",
+                   demand_bounds=None, trajectory=trajectory,
+                   terminate_on_divergence=True)  # fmt: skip
+    base = env.unwrapped
+    alloc = base.allocator
+    assert alloc.name == allocator
+    B, lo, hi = alloc.B, alloc.u_min, alloc.u_max
+    np.testing.assert_array_equal(B, base.effectiveness_matrix())  # constant on the quadrotor
+    np.testing.assert_array_equal([lo, hi], base.actuator_limits)
+    ctrl = controller_for(env)
+    obs, _ = env.reset(seed=0)
+    nu_d, u, vce, de, err, sat = [], [], [], [], [], []
+    terminated = False
+    for _ in range(STEPS):
+        obs, _, terminated, truncated, info = env.step(ctrl.predict(obs)[0])
+        nu_d.append(info["nu_d"])
+        u.append(info["u_cmd"])
+        vce.append(info["vce"])
+        de.append(info["de"])
+        err.append(info["tracking_error"])
+        sat.append(bool(np.any(info["saturated"])))
+        if terminated or truncated:
+            break
+    logs = {"nu_d": nu_d, "u": u, "vce": vce, "de": de, "err": err, "sat": sat}
+    run: dict[str, Any] = {k: np.array(v) for k, v in logs.items()}
+    run["terminated"] = terminated
+    steps = set(np.flatnonzero(run["sat"])[::10]) | {int(np.argmax(run["vce"]))}
+    if allocator == "dca":
+        steps |= set(np.flatnonzero(run["de"] > 0.5))
+    for k in sorted(steps):
+        if allocator == "simplex":
+            _check_lp_step(B, lo, hi, WV_LP, run["nu_d"][k], run["u"][k], k)
+        else:
+            _check_dca_step(B, lo, hi, run["nu_d"][k], run["u"][k], k)
+    run["checked"] = len(steps)
+    return run
+
+
+@pytest.mark.parametrize("trajectory", [1, 2, 3])
+def test_thesis_tables_4_15_to_4_17(trajectory: int) -> None:
+    """Tables 4.15-4.17, per allocator, and the orderings between DCA and Simplex they show.
+
+    Our magnitudes are lower than the tables' (README, "How close to the thesis"): the
+    printed averages are doubtful (3.19 twice, then 0.13 for the hardest trajectory, I-38)
+    and no departure accounts for the rest, so the table values are *ceilings* here, not
+    targets; the floor is what no allocator can beat, the l2 distance to the attainable set
+    (BVLS, :func:`_check_lp_step`), and each step is checked against the method's own
+    problem (:func:`table_run`).  What the tables do fix is asserted: DCA's DE max is 1 (the
+    null vector, U-05), and DCA is worse than Simplex on every column, by margins below the
+    tables' smallest ratio (VCE max 3.3x, VCE avg 1.48x, DE avg 1.43x).
     """
-    run = closed_loop(1, "simplex", preset="thesis")
-    assert not run["terminated"]
-    assert rms(run["err"]) < 0.07
-    assert run["vce"].max() < 2.0  # thesis 7.52 (its average 3.19 is not reached; docstring)
-    assert run["de"].max() < 0.15
+    lp, dca = table_run("simplex", trajectory), table_run("dca", trajectory)
+    for name, run in (("simplex", lp), ("dca", dca)):
+        vmax, _, dmax, _ = THESIS[(name, trajectory)]
+        assert not run["terminated"] and len(run["vce"]) == STEPS, name
+        assert run["checked"] >= 8, name  # the saturated steps are where the methods differ
+        assert run["vce"].max() <= vmax, name
+        assert run["de"].max() <= dmax + 1e-12, name
+        # §4.4: Simplex tracks all three; DCA trajectories 1 and 2 (on trajectory 3 the thesis'
+        # DCA is lost and ours is not: the tilt-compensated altitude law holds it, I-35, D-05)
+        assert rms(run["err"]) < LOST, name
+    # DCA: direction kept or the null vector (§4.4 "DCA", U-05); DE max = 1 as printed;
+    # "initially the propellers do not rotate"
+    keeps = dca["de"] < 1e-9
+    null = ~np.any(dca["u"], axis=1)
+    assert np.all(keeps | null)
+    np.testing.assert_allclose(dca["de"][null], 1.0, rtol=0, atol=1e-12)
+    assert null[0] and dca["de"].max() == pytest.approx(1.0, abs=1e-12)
+    # Simplex: "tends to present DE at every control loop" -- not a direction-keeping answer
+    assert lp["de"].max() > 0.01
+    # the tables' ranking, with margins below their smallest ratios
+    assert dca["vce"].max() > 1.5 * lp["vce"].max()
+    assert dca["vce"].mean() > 1.3 * lp["vce"].mean()
+    assert dca["de"].mean() > 1.3 * lp["de"].mean()
+    # "the vehicle could track ... properly, even for the trajectory 3, where the DCA is not
+    # able": the LP tracks better (10 % margin), and on trajectory 1 within 0.07 m, as well as
+    # the unsaturated loop after its transient (0.08 m, test_unbounded_actuators_...)
+    assert rms(dca["err"]) > 1.1 * rms(lp["err"])
+    if trajectory == 1:
+        assert rms(lp["err"]) < 0.07
 
 
-def test_dca_returns_the_null_vector_so_de_max_is_one() -> None:
-    """u_min = 0 is on the boundary: any negative entry of B^-1 nu_d gives a = 0, u = 0 (§2.1)."""
-    run = closed_loop(1, "dca", preset="thesis")
-    assert run["u_zero"] > 0
-    assert run["de"].max() == pytest.approx(1.0, abs=1e-12)  # Tables 4.15-4.17: DE max = 1
-    assert not run["terminated"]  # and it survives (thesis: it does on trajectories 1 and 2)
+def test_the_tables_grow_with_the_trajectory() -> None:
+    """Tables 4.15-4.17: Simplex's VCE max and DE max and DCA's VCE max grow from trajectory
+    1 to 3; the tables' smallest step is 12.5 % (Simplex DE max 0.48 -> 0.54), so each step
+    must be at least 10 % (the runs are cached from test_thesis_tables_4_15_to_4_17)."""
+    for name, col in (("simplex", "vce"), ("simplex", "de"), ("dca", "vce")):
+        peaks = [table_run(name, k)[col].max() for k in (1, 2, 3)]
+        assert peaks[1] > 1.1 * peaks[0] and peaks[2] > 1.1 * peaks[1], (name, col, peaks)
 
 
 @pytest.mark.parametrize("trajectory", [2, 3])
@@ -126,13 +265,25 @@ def test_qp_allocators_fail_in_raw_units_and_track_when_normalised(allocator: st
     The thesis' "not able to handle saturation": the vehicle falls.  With
     ``Wu = 1/u_max`` (the default preset) the same solver tracks like the LP.
     """
-    failed = closed_loop(1, allocator, preset="thesis")
+    # The answers (every 100th, and every 10th saturated) are BVLS' optimum of the allocator's
+    # own QP (the thesis' PDIP stops at tol 1e-4, Table 4.3 / U-13: 1e-3 of the optimal cost;
+    # else 1e-6), so the fall is the problem's (I-33), not the solver's: in raw units the
+    # optimum is an interior, too-small u.  The weights are the documented ones (U-12, D-07).
+    env = gym.make("allocenvs:Quadrotor-Alloc-v0", allocator=allocator, preset="thesis")
+    alloc = env.unwrapped.allocator
+    assert alloc.name == allocator
+    assert alloc.gamma == {"wls": 1e6, "pdip": 1e4}[allocator]
+    np.testing.assert_array_equal(np.diag(np.atleast_2d(alloc.Wu)) if np.ndim(alloc.Wu) == 2
+                                  else alloc.Wu, 1.0)  # fmt: skip
+    rtol = 1e-3 if allocator == "pdip" else 1e-6
+    failed = closed_loop(1, allocator, preset="thesis", qp_rtol=rtol)
     assert failed["terminated"] and len(failed["err"]) < STEPS
+    assert failed["checked"] >= 5
     assert (
         failed["vce"].min() > plant.QuadrotorParams().mass * 9.81
     )  # shortfall > weight, every step
-    tracked = closed_loop(1, allocator, preset="default")
-    assert not tracked["terminated"]
+    tracked = closed_loop(1, allocator, preset="default", qp_rtol=1e-6)
+    assert not tracked["terminated"] and tracked["checked"] >= 5
     assert rms(tracked["err"]) < 0.07
 
 
