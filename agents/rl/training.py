@@ -18,13 +18,13 @@ import math
 import os
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .callbacks import AllocationMetricsCallback
 from .config import RunConfig, algo_class, model_kwargs, normalize_kwargs, versions
-from .envs import EPISODE_METRICS, allocator_kwarg, env_factory
+from .envs import allocator_kwarg, env_factory
 
 __all__ = ["TrainResult", "make_vec_env", "monitor_kwargs", "train", "train_sweep"]
 
@@ -268,12 +268,3 @@ def train_sweep(
     finally:
         executor.close()
     return [done[j.out] for j in jobs]
-
-
-def with_timesteps(config: RunConfig, n: int | None) -> RunConfig:
-    """``config`` with another length (None: keep)."""
-    return config if n is None else replace(config, n_timesteps=n)
-
-
-#: keep the list of scores importable from here (the evaluation and the callbacks use it)
-SCORES = EPISODE_METRICS
