@@ -228,6 +228,8 @@ def _bad_specs(n_u: int, lo: float, hi: float) -> list[tuple[Any, dict[str, Any]
         ([{"actuator": 0, "time": "5"}], {}, TypeError, q("faults[0]['time'] must be a number")),
         ([{"actuator": 0, "u_max": None, "u_min": "0"}], {}, TypeError,
          q("faults[0]['u_min'] must be a number")),
+        ([{"actuator": 0, "u_min": None, "u_max": "0"}], {}, TypeError,
+         q("faults[0]['u_max'] must be a number")),
         ([{"actuator": 0, "effectiveness": True}], {}, TypeError,
          q("faults[0]['effectiveness'] must be a number")),
         ([{"actuator": 0, "time": float("nan")}], {}, ValueError,
@@ -253,3 +255,76 @@ def test_every_bad_fault_is_an_error_naming_it(env_id: str) -> None:
     # a bad reset leaves no fault behind: the next good one is healthy
     _, info = env.reset(seed=0)
     assert "faults" not in info
+
+
+# ------------------------------------------------------- the spec's forms and its edges
+@pytest.mark.parametrize("env_id", IDS)
+def test_one_dict_or_a_fault_is_the_list_of_that_fault(env_id: str) -> None:
+    """``faults`` may be one fault (a dict or a :class:`Fault`), as ``[that fault]``."""
+    from allocenvs.envs.faults import Fault
+
+    lo, hi = make(env_id, None).unwrapped.actuator_limits
+    stuck = float(lo[0] + 0.25 * (hi[0] - lo[0]))
+    want = [{"actuator": 0, "time": 0.0, "u_min": stuck, "u_max": stuck, "effectiveness": 0.5}]
+    for spec in ({"actuator": 0, "u_min": stuck, "u_max": stuck, "effectiveness": 0.5},
+                 Fault(0, u_min=stuck, u_max=stuck, effectiveness=0.5),
+                 [Fault(0, 0.0, stuck, stuck, 0.5)]):  # fmt: skip
+        env = make(env_id, None)
+        _, info = env.reset(seed=0, options={"faults": spec})
+        assert info["faults"] == want, spec
+        *_, info = env.step(hi)
+        assert info["u"][0] == stuck  # the plant holds actuator 0 where the fault says
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_the_closed_ends_of_the_ranges_are_accepted(env_id: str) -> None:
+    """``effectiveness`` in [0, 1] and ``u_min``/``u_max`` within the nominal limits are closed
+    ranges (module docstring): effectiveness 0 removes actuator 1's column of ``B``, and an
+    actuator stuck exactly at its nominal ``u_max`` (or ``u_min``) is a valid fault."""
+    env = make(env_id, None)
+    lo, hi = env.unwrapped.actuator_limits
+    j = lo.size - 1  # the last actuator (DiffDrive's is actuator 1, with both faults)
+    faults = [{"actuator": 1, "effectiveness": 0.0},
+              {"actuator": 0, "u_min": float(hi[0]), "u_max": float(hi[0])},
+              {"actuator": j, "u_min": float(lo[j]), "u_max": float(lo[j])}]  # fmt: skip
+    env.reset(seed=0, options={"faults": faults})
+    B = env.unwrapped.effectiveness_matrix().copy()
+    g = np.ones(lo.size)
+    g[1] = 0.0
+    np.testing.assert_array_equal(env.unwrapped.plant_effectiveness(), B * g)
+    mid = (lo + hi) / 2
+    *_, info = env.step(mid)
+    assert info["u"][0] == hi[0] and info["u"][j] == lo[j]
+    np.testing.assert_allclose(info["nu"], B @ (g * info["u"]), rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_a_fault_at_exactly_a_step_time_acts_from_that_step(env_id: str) -> None:
+    """A fault whose ``time`` is exactly ``3 dt`` (the env's own ``k * dt``) is active from the
+    step that starts at ``3 dt``: steps 0-2 are healthy, step 3 has the actuator dead."""
+    env = make(env_id, None)
+    dt = env.unwrapped.control_dt
+    lo, hi = env.unwrapped.actuator_limits
+    t0 = 3 * dt
+    env.reset(seed=0, options={"faults": [{"actuator": 0, "time": t0, "u_min": lo[0],
+                                           "u_max": lo[0]}]})  # fmt: skip
+    u = (lo + hi) / 2
+    for k in range(5):
+        *_, info = env.step(u)
+        assert env.unwrapped.plant_limits[1][0] == (lo[0] if k >= 3 else hi[0]), k
+        assert info["u"][0] == (lo[0] if k >= 3 else u[0]), k
+        assert len(info["faults"]) == (1 if k >= 2 else 0), k  # at info["time"] = (k + 1) dt
+
+
+def test_parse_default_and_faults_known_without_faults() -> None:
+    """``faults_known`` is True by default (module docstring), also for ``FaultSchedule.parse``
+    called without it, and the schedule keeps the value given even when it has no faults."""
+    from allocenvs.envs.faults import FaultSchedule
+
+    lo, hi = np.zeros(2), np.ones(2)
+    assert FaultSchedule.parse([{"actuator": 0, "u_max": 0.5}], lo, hi).known is True
+    assert FaultSchedule.parse(None, lo, hi).known is True
+    env = make("DiffDrive-Alloc-v0")
+    for known in (True, False):
+        env.reset(seed=0, options={"faults_known": known})
+        assert env.unwrapped.faults.known is known
