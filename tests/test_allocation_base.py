@@ -37,10 +37,13 @@ from scipy.optimize import linprog
 from allocenvs.allocation import (
     ALLOCATORS,
     AllocationResult,
+    Option,
+    PseudoInverse,
     direction_error,
     make_allocator,
     virtual_control_error,
 )
+from allocenvs.allocation._base import weight_matrix, weight_vector
 
 ALL = sorted(ALLOCATORS)
 
@@ -547,3 +550,115 @@ def test_attainable_demands_are_met(method: str, problem: Problem) -> None:
         nu_d = problem.B @ problem.interior_point(rng)
         res = alloc(nu_d)
         assert res.vce <= ATTAIN_TOL[method] * (1.0 + np.linalg.norm(nu_d)), (res.vce, nu_d)
+
+
+def test_a_diagonal_weight_may_be_given_as_a_diagonal_matrix() -> None:
+    """``weight_vector``: a diagonal matrix is its diagonal; any other matrix is refused."""
+    got = weight_vector("Wu", np.diag([1.0, 2.0]), 2)
+    assert got.shape == (2,)
+    np.testing.assert_array_equal(got, [1.0, 2.0])
+    for bad in ([[1.0, 0.5], [0.0, 2.0]], [[1.0, 0.0], [1e-300, 2.0]], np.eye(3)):
+        with pytest.raises(ValueError, match=r"Wu must be a diagonal \(2, 2\) matrix"):
+            weight_vector("Wu", bad, 2)
+    # through a method with a diagonal weight: CGI's hand case of test_allocation_cgi.py
+    # (B = [1 1 1], nu_d = 3, Wu = diag(1, 2, 2), u_max_0 = 1.5 -> (1.5, .75, .75))
+    B, lo, hi = np.array([[1.0, 1.0, 1.0]]), np.full(3, -5.0), np.array([1.5, 5.0, 5.0])
+    res = make_allocator("cgi", B, lo, hi, Wu=np.diag([1.0, 2.0, 2.0]))(np.array([3.0]))
+    np.testing.assert_allclose(res.u, [1.5, 0.75, 0.75], atol=1e-12)
+
+
+@pytest.mark.parametrize("bad", [[1.0, 0.0], [1.0, -2.0], [1.0, np.inf], [np.nan, 1.0], 0.0])
+def test_a_zero_negative_or_non_finite_weight_entry_is_refused(bad) -> None:
+    """Weights must be finite and positive (``Wu = 0`` would make ``Wu^-1`` infinite)."""
+    with pytest.raises(ValueError, match="Wu must have finite positive entries"):
+        weight_vector("Wu", bad, 2)
+    with pytest.raises(ValueError, match="Wu must have finite positive diagonal entries"):
+        weight_matrix("Wu", bad, 2)
+    B, lo, hi = np.eye(2), np.full(2, -1.0), np.full(2, 1.0)
+    for method in ("cgi", "pinv"):  # a diagonal weight, and a matrix one
+        with pytest.raises(ValueError, match="Wu must have finite positive"):
+            make_allocator(method, B, lo, hi, Wu=bad)
+
+
+# (method, option, value, match): every weight and preference error names its option
+NAMED_ERRORS = [
+    ("cgi", "Wu", "abc", TypeError, r"^Wu must be an array of real numbers, got str"),
+    ("cgi", "Wu", [[1, 2], [3]], ValueError, r"^Wu must be an array of real numbers"),
+    ("cgi", "Wu", [1.0, 2.0, 3.0], ValueError, r"^Wu has shape \(3,\), expected \(4,\)"),
+    ("cgi", "Wu", [1.0, 0.0, 1.0, 1.0], ValueError, r"^Wu must have finite positive entries"),
+    ("pinv", "Wu", "abc", TypeError, r"^Wu must be an array of real numbers, got str"),
+    ("pinv", "Wu", np.eye(3), ValueError, r"^Wu has shape \(3, 3\), expected \(4,\) or \(4, 4\)"),
+    ("pinv", "Wu", np.full((4, 4), np.inf), ValueError, r"^Wu must be finite"),
+    ("pinv", "Wu", np.ones((4, 4)), ValueError, r"^Wu must be nonsingular"),
+    ("pinv", "u_pref", [1.0, 2.0, 3.0], ValueError,
+     r"^u_pref has shape \(3,\), expected \(4,\) \(one per actuator\)"),
+    ("pinv", "u_pref", [0.0, 0.0, 0.0, np.inf], ValueError, r"^u_pref must be finite"),
+    ("wls", "warm_start", 1, TypeError, r"^warm_start must be True or False, got int 1"),
+    ("osqp", "polish", "yes", TypeError, r"^polish must be True or False, got str 'yes'"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("method", "option", "value", "exc", "match"), NAMED_ERRORS)
+def test_weight_preference_and_flag_errors_name_the_option(
+    method, option, value, exc, match
+) -> None:
+    """docs/allocation.md, "Input errors": every bad argument is an error that names it."""
+    with pytest.raises((ValueError, TypeError), match=match) as err:
+        make_allocator(method, *args_for(method), **{option: value})
+    assert err.type is exc
+
+
+def test_a_scaled_demand_reports_the_iterations_and_extras_of_its_solve() -> None:
+    """Beyond the demand limit DCA solves the demand scaled down to the limit.
+
+    Its iteration count is that solve's, and ``extras["scale"]`` is restated for
+    the demand as given (docs/allocation.md): HiGHS's largest scale of the
+    direction, divided by the demand's size.
+    """
+    B, lo, hi = args_for("dca")
+    direction = np.array([0.6, -0.8, 0.1])
+    a_dir = highs_dca_scale(B, lo, hi, direction)
+    assert 0.0 < a_dir < 1e4
+    alloc = make_allocator("dca", B, lo, hi)
+    for size in (1e20, 1e300):
+        nu_d = direction * size
+        assert np.abs(nu_d).max() > alloc.demand_limit  # the scaled path
+        res = alloc(nu_d)
+        at_limit = make_allocator("dca", B, lo, hi)(
+            nu_d * (alloc.demand_limit / np.abs(nu_d).max())
+        )
+        assert type(res.iterations) is int and res.iterations >= 1
+        assert res.iterations == at_limit.iterations
+        assert res.extras["scale"] == pytest.approx(a_dir / size, rel=1e-7)
+
+
+def test_the_tolerance_of_met_follows_an_updated_b() -> None:
+    """``update(B=...)``: the demand limit and the tolerance follow the new B (worked by hand).
+
+    WLS, n = m = 1, B = [b], Wu = Wv = 1, gamma = 1e4, box [-1, 1]: ``R = |b|``, the
+    one singular value and column norm is ``|b|``, so ``q = min(1e-3, 4 / (1 + gamma
+    b^2))`` and ``tol_abs = q R``; the demand limit is ``1e9 |b|``.
+    """
+    alloc = make_allocator("wls", [[1.0]], [-1.0], [1.0], gamma=1e4)
+    for b in (1.0, 2.0, 0.5):
+        if b != 1.0:
+            alloc.update(B=[[b]])
+        q = min(1e-3, 4.0 / (1.0 + 1e4 * b * b))  # QP_RTOL_CAP = 1e-3 (b = 0.5 is capped)
+        tol_abs, tol_rel = alloc.attain_tolerance
+        assert tol_abs == pytest.approx(q * b, rel=1e-12) and tol_rel == 0.0
+        assert alloc.demand_limit == pytest.approx(1e9 * b, rel=1e-15)
+
+
+def test_repr_names_the_class_and_the_sizes() -> None:
+    B, lo, hi = args_for("pinv")
+    assert repr(make_allocator("pinv", B, lo, hi)) == "PseudoInverse(n=3, m=4)"
+    assert repr(make_allocator("none", B[:2], lo, hi)) == "PseudoInverse(n=2, m=4)"
+
+
+def test_an_option_read_on_the_class_is_its_descriptor() -> None:
+    """``Option.__get__``: class access gives the Option; an unset instance one raises."""
+    opt = PseudoInverse.rcond
+    assert isinstance(opt, Option) and opt.name == "rcond" and opt.default == 1e-10
+    bare = PseudoInverse.__new__(PseudoInverse)  # the constructor has not stored it
+    with pytest.raises(AttributeError, match="option 'rcond' is not set yet"):
+        _ = bare.rcond

@@ -98,3 +98,45 @@ def test_metrics_analytic_cases() -> None:
     np.testing.assert_allclose(batch, [np.sqrt(2.0), 0.0])
     with pytest.raises(ValueError, match="same shape"):
         virtual_control_error([1.0, 2.0], [1.0])
+
+
+def test_single_vectors_give_python_floats() -> None:
+    """The module docstring: a single vector gives a float (not a 0-d array)."""
+    assert type(virtual_control_error([3.0, 4.0], [0.0, 0.0])) is float
+    assert type(direction_error([1.0, 0.0], [0.0, 1.0])) is float
+    assert type(direction_error([0.0, 0.0], [0.0, 1.0])) is float  # the U-06 zero case too
+
+
+def test_a_norm_of_exactly_1e12_is_normalised() -> None:
+    """U-06: a norm *below* 1e-12 counts as zero, so one of exactly 1e-12 is normalised.
+
+    Worked by hand: [1e-12, 0] normalises to [1, 0], so DE to [1, 0] is 0 and to
+    [0, 1] is sqrt(2); one ulp below 1e-12 it is the zero vector: DE is 0 as a
+    demand, and 1 as an answer to a unit demand.
+    """
+    at = [1e-12, 0.0]
+    assert np.linalg.norm(at) == 1e-12  # the threshold itself, exactly
+    below = [float(np.nextafter(1e-12, 0.0)), 0.0]
+    assert direction_error(at, [1.0, 0.0]) == pytest.approx(0.0, abs=1e-15)
+    assert direction_error([1.0, 0.0], at) == pytest.approx(0.0, abs=1e-15)
+    assert direction_error(at, [0.0, 1.0]) == pytest.approx(np.sqrt(2.0), rel=1e-15)
+    assert direction_error([0.0, 1.0], at) == pytest.approx(np.sqrt(2.0), rel=1e-15)
+    assert direction_error(below, [0.0, 1.0]) == 0.0
+    assert direction_error([0.0, 1.0], below) == pytest.approx(1.0, rel=1e-15)
+    # the same on a stack, lane by lane
+    np.testing.assert_allclose(
+        direction_error([at, below, [0.0, 1.0]], [[0.0, 1.0], [0.0, 1.0], at]),
+        [np.sqrt(2.0), 0.0, np.sqrt(2.0)],
+        rtol=1e-15,
+    )
+
+
+def test_vce_of_a_stack_is_one_norm_per_sample() -> None:
+    """Eq. (2.56) over the last axis only: shape ``(3,)`` for three 2-vectors."""
+    vce = virtual_control_error(np.zeros((3, 2)), np.ones((3, 2)))
+    assert isinstance(vce, np.ndarray) and vce.shape == (3,)
+    np.testing.assert_allclose(vce, [np.sqrt(2.0)] * 3, rtol=1e-15)
+    vce = virtual_control_error([[3.0, 4.0], [0.0, 0.0], [1.0, -1.0]], np.zeros((3, 2)))
+    np.testing.assert_allclose(vce, [5.0, 0.0, np.sqrt(2.0)], rtol=1e-15)
+    grid = virtual_control_error(np.ones((2, 3, 4)), np.zeros((2, 3, 4)))
+    np.testing.assert_allclose(grid, np.full((2, 3), 2.0), rtol=1e-15)

@@ -147,3 +147,40 @@ def test_heuristics_equal_pseudo_inverse_when_it_fits(method: str) -> None:
                 res = alloc(nu_d)
                 np.testing.assert_allclose(res.u, u_p, atol=1e-9 * (1 + np.abs(u_p).max()))
                 assert res.status == "optimal"
+
+
+def test_the_default_rcond_drops_singular_values_below_1e10_of_the_largest() -> None:
+    """Module docstring: singular values below ``rcond`` (default 1e-10) times the largest
+    are dropped.  ``B = diag(1, s)`` (plus a zero column): kept, the inverse has ``1/s``;
+    dropped, 0.  ``s = 1e-12`` lies above numpy's own default cut-off (~1e-15)."""
+    for s, kept in ((1e-9, True), (1e-12, False), (1e-3, True)):
+        B = np.array([[1.0, 0.0, 0.0], [0.0, s, 0.0]])
+        expected = np.array([[1.0, 0.0], [0.0, 1.0 / s if kept else 0.0], [0.0, 0.0]])
+        np.testing.assert_allclose(weighted_pseudo_inverse(B), expected, rtol=1e-12, atol=0)
+        # the allocator's rcond option has the same default
+        u = make_allocator("pinv", B, -np.inf, np.inf)(np.array([2.0, 3.0 * s])).u
+        np.testing.assert_allclose(u, [2.0, 3.0 if kept else 0.0, 0.0], rtol=1e-12, atol=0)
+
+
+def test_weighted_pseudo_inverse_errors_name_wu() -> None:
+    B = rov().B
+    with pytest.raises(ValueError, match=r"^Wu has shape \(3, 3\), expected \(4,\) or \(4, 4\)"):
+        weighted_pseudo_inverse(B, np.eye(3))
+    with pytest.raises(ValueError, match=r"^Wu must have finite positive diagonal entries"):
+        weighted_pseudo_inverse(B, [1.0, 1.0, 0.0, 1.0])
+
+
+def test_pinv_with_a_preferred_control_and_weights_by_hand() -> None:
+    """``u = u_pref + Wu^-1 (B Wu^-1)^+ (nu_d - B u_pref)``, B = [1 1], Wu = diag(1, 2).
+
+    ``B Wu^-1 = [1, 1/2]``, its pseudo-inverse ``[1, 1/2]^T / (5/4)``, so
+    ``Wu^-1 (B Wu^-1)^+ = [4/5, 1/5]^T``.  With ``u_pref = (1, 1)`` and ``nu_d = 3``:
+    ``u = (1, 1) + (4/5, 1/5) (3 - 2) = (1.8, 1.2)``; zero iterations (a closed form).
+    """
+    B = np.array([[1.0, 1.0]])
+    np.testing.assert_allclose(weighted_pseudo_inverse(B, [1.0, 2.0]), [[0.8], [0.2]], rtol=1e-15)
+    res = make_allocator("pinv", B, [-5.0, -5.0], [5.0, 5.0], Wu=[1.0, 2.0], u_pref=[1.0, 1.0])(
+        np.array([3.0])
+    )
+    np.testing.assert_allclose(res.u, [1.8, 1.2], rtol=1e-15)
+    assert res.iterations == 0 and res.status == "optimal"

@@ -182,3 +182,18 @@ def test_pinv_is_the_name_and_none_its_alias() -> None:
         make_allocator("pinvv", p.B, p.u_min, p.u_max)
     with pytest.raises(ValueError, match="did you mean 'none'"):
         make_allocator("nonee", p.B, p.u_min, p.u_max)
+
+
+def test_a_name_with_no_close_match_is_a_value_error_without_a_hint() -> None:
+    with pytest.raises(ValueError, match=r"^unknown allocator 'zzzz' Known: cgi, dca") as err:
+        allocator_class("zzzz")
+    assert "did you mean" not in str(err.value)
+
+
+@pytest.mark.parametrize("bad", [["pinv"], {"pinv": 1}, {"wls"}])
+def test_an_unhashable_name_is_a_value_error(bad) -> None:
+    """Not a name at all: the ValueError of an unknown name (not the TypeError of a dict)."""
+    with pytest.raises(ValueError, match="unknown allocator"):
+        allocator_class(bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="unknown allocator"):
+        make_allocator(bad, *args_for("pinv"))  # type: ignore[arg-type]
