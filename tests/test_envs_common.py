@@ -392,6 +392,8 @@ def test_frame_list_follows_simulated_time() -> None:
         env.step(env.action_space.high * 0.3)
     frames = env.render()
     assert len(frames) == round(n * 1e-3 * fps)
+    assert all(isinstance(f, np.ndarray) and f.dtype == np.uint8 and f.ndim == 3 and f.shape[2] == 3
+               for f in frames)  # fmt: skip
     assert env.render() == []  # returned frames are gone
     env.close()
 
@@ -494,3 +496,181 @@ def test_reward_is_its_documented_formula_where_every_term_counts(env_id: str) -
         assert not (terminated or truncated)
     # each term is >= 1e-3 of the exponent (or a whole waypoint), against rel=1e-6 above
     assert biggest > 1e-3, biggest
+
+
+# ------------------------------------------------------- envs/_base helpers (issue 14)
+def test_attainable_box_is_interval_arithmetic_per_row() -> None:
+    """By hand: row 0 is 2 u1 + 0 u2 with u1 in [-1, 2]: [-2, 4] (0 * inf counts as 0);
+    row 1 is u1 + u2 with u2 in [0, inf]: [-1 + 0, 2 + inf] = [-1, inf]."""
+    from allocenvs.envs import attainable_box
+
+    lo, hi = attainable_box([[2, 0], [1, 1]], [-1, 0], [2, np.inf])
+    assert lo.shape == hi.shape == (2,)
+    np.testing.assert_array_equal(lo, [-2.0, -1.0])
+    np.testing.assert_array_equal(hi, [4.0, np.inf])
+    # 0 u1 + u2 with u1 in [-inf, inf], u2 in [0, 1]: [0, 1] (u1 has no effect)
+    lo, hi = attainable_box([[0.0, 1.0]], [-np.inf, 0.0], [np.inf, 1.0])
+    np.testing.assert_array_equal(lo, [0.0])
+    np.testing.assert_array_equal(hi, [1.0])
+    # a negative entry swaps the ends: -3 u with u in [1, 2] is [-6, -3]
+    lo, hi = attainable_box([[-3.0]], [1.0], [2.0])
+    np.testing.assert_array_equal(lo, [-6.0])
+    np.testing.assert_array_equal(hi, [-3.0])
+
+
+def test_attainable_box_is_float64_and_quiet_for_any_real_input() -> None:
+    """The result is float64 (``FloatArray``) whatever real dtype each argument has, and an
+    infinite bound against a 0 entry raises no warning (the 0 * inf is handled)."""
+    import warnings
+
+    from allocenvs.envs import attainable_box
+
+    ld = np.longdouble
+    if np.dtype(ld) == np.float64:
+        pytest.skip("long double is float64 on this platform")
+    B, lo, hi = np.array([[2.0, 0.0], [1.0, 1.0]]), np.array([-1.0, 0.0]), np.array([2.0, 3.0])
+    for args in ((B.astype(ld), lo, hi), (B, lo.astype(ld), hi), (B, lo, hi.astype(ld))):
+        out = attainable_box(*args)
+        assert out[0].dtype == np.float64 and out[1].dtype == np.float64
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        attainable_box([[0.0, 1.0]], [-np.inf, 0.0], [np.inf, 1.0])
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_allocator_options_are_the_presets_and_none_is_pinv(env_id: str) -> None:
+    """``allocator_options(name)`` is the preset's table entry for ``name`` (tuples as lists),
+    a copy; the alias ``"none"`` reads ``"pinv"``'s entry (registry.ALLOCATOR_ALIASES)."""
+    for preset in PRESETS:
+        base = make(env_id, None, preset=preset).unwrapped
+        table = type(base).PRESETS[preset].allocator_options
+        assert table, (env_id, preset)  # something to compare against
+        for name, opts in table.items():
+            got = base.allocator_options(name)
+            want = {k: list(v) if isinstance(v, tuple | list) else v for k, v in opts.items()}
+            assert got == want, (name, got, want)
+            got.clear()
+            assert base.allocator_options(name) == want  # a copy
+        assert base.allocator_options("none") == base.allocator_options("pinv")
+        assert base.allocator_options("no-such-method") == {}
+
+
+def test_diverged_is_the_envs_criterion_now() -> None:
+    """Quadrotor (docstring): lost when ||p_d - p|| > divergence_distance or |roll| or |pitch|
+    > divergence_angle; ``diverged()`` says so whether or not that ends the episode."""
+    env = make("Quadrotor-Alloc-v0", None, terminate_on_divergence=False)
+    base = env.unwrapped
+    _, info = env.reset(seed=0)
+    assert base.diverged() is False
+    lo, hi = base.actuator_limits
+    u = lo + np.array([1.0, 0.0, 1.0, 0.0]) * (hi - lo) * 0.6  # two rotors only: it flips
+    seen = []
+    for _ in range(3000):
+        *_, terminated, _, info = env.step(u)
+        s, ref = info["state"], info["reference"]
+        lim = base.divergence_angle
+        far = np.linalg.norm(np.asarray(ref[:3]) - s[:3]) > base.divergence_distance
+        lost = far or abs(s[3]) > lim or abs(s[4]) > lim
+        assert base.diverged() is bool(lost)
+        assert not terminated  # terminate_on_divergence=False
+        seen.append(lost)
+        if lost:
+            break
+    assert not seen[0] and seen[-1]  # it was flying, then lost
+
+
+# --------------------------------------------------- rendering: what the modes promise
+def _spy_renderer(monkeypatch: pytest.MonkeyPatch) -> dict[str, list]:
+    """Record what the env hands the renderer (its mode and ranges, each frame's trail and
+    wait); it draws as usual."""
+    from allocenvs.envs import _render
+
+    seen: dict[str, list] = {"init": [], "trail": [], "wait": []}
+    init, draw = _render.Renderer.__init__, _render.Renderer.draw
+
+    def spy_init(self, mode, scene, actuators, virtual, fps):
+        seen["init"].append((mode, actuators, virtual))
+        init(self, mode, scene, actuators, virtual, fps)
+
+    def spy_draw(self, frame, wait=0.0):
+        seen["trail"].append(np.array(frame["trail"], dtype=np.float64))
+        seen["wait"].append(wait)
+        return draw(self, frame, wait)
+
+    monkeypatch.setattr(_render.Renderer, "__init__", spy_init)
+    monkeypatch.setattr(_render.Renderer, "draw", spy_draw)
+    return seen
+
+
+def test_rgb_array_draws_on_render_only_with_the_trail_of_the_frame_instants(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``rgb_array``: nothing is drawn until ``render()``; the trail drawn is the robot's
+    position at every 1/render_fps s of simulation (0, 0.04, ..., 0.2 s), taken here from a
+    twin env that does not render; the virtual panel spans ``{B u}`` (its vertices' extremes)."""
+    import itertools
+
+    seen = _spy_renderer(monkeypatch)
+    env = make("ROV-Alloc-v0", None, render_mode="rgb_array")
+    twin = make("ROV-Alloc-v0", None)
+    base = env.unwrapped
+    dt, period = base.control_dt, 1.0 / env.metadata["render_fps"]
+    env.reset(seed=0)
+    _, info = twin.reset(seed=0)
+    lo, hi = base.actuator_limits
+    u = lo + np.array([0.9, 0.6, 0.8, 0.3]) * (hi - lo)  # it moves and turns
+    want = [info["state"][:2]]
+    n = round(0.2 / dt)
+    for k in range(1, n + 1):
+        env.step(u)
+        *_, info = twin.step(u)
+        if k % round(period / dt) == 0:
+            want.append(info["state"][:2])
+    assert seen["trail"] == []  # no frame was drawn by the steps
+    frame = env.render()
+    assert frame.ndim == 3 and frame.dtype == np.uint8
+    assert len(seen["trail"]) == 1
+    np.testing.assert_allclose(seen["trail"][0], np.array(want), rtol=0, atol=1e-12)
+    assert len(want) == 6 and np.linalg.norm(want[-1] - want[0]) > 1e-3  # a trail, not a dot
+    # the ranges the renderer was given: the actuators' and the attainable box of B u
+    ((mode, (a_lo, a_hi), (v_lo, v_hi)),) = seen["init"]
+    assert mode == "rgb_array"
+    np.testing.assert_array_equal(a_lo, lo)
+    np.testing.assert_array_equal(a_hi, hi)
+    B = base.effectiveness_matrix()
+    vertices = np.array([B @ np.array(v) for v in itertools.product(*zip(lo, hi, strict=True))])
+    np.testing.assert_allclose(v_lo, vertices.min(axis=0), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(v_hi, vertices.max(axis=0), rtol=1e-12, atol=1e-12)
+    env.close()
+
+
+def test_render_after_close_opens_a_new_renderer() -> None:
+    env = make("DiffDrive-Alloc-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    first = env.render()
+    env.close()
+    again = env.render()
+    assert again.shape == first.shape and again.dtype == np.uint8
+    np.testing.assert_array_equal(again, first)  # the same state, drawn afresh
+    env.close()
+
+
+def test_human_mode_shows_each_frame_for_one_frame_period(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``human`` paces the window to real time: the renderer is made in ``"human"`` mode and
+    every frame is drawn with ``wait`` = 1/render_fps s (``Renderer.draw``: "the frame period
+    (human mode)"); DiffDrive's step (0.1 s) holds one frame instant, so one frame per step.
+    (Wall-clock pacing itself is not timed here: on a loaded machine a headless draw takes
+    nearly a frame period, so a timing bound would not tell paced from unpaced.)"""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    seen = _spy_renderer(monkeypatch)
+    env = make("DiffDrive-Alloc-v0", None, render_mode="human")
+    period = 1.0 / env.metadata["render_fps"]
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.zeros(2))
+    assert env.render() is None
+    assert [m for m, *_ in seen["init"]] == ["human"]
+    assert seen["wait"] == [period] * 4  # the reset's frame and one per step
+    env.close()
