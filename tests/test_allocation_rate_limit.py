@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from oracles import (
+    bvls_qp,
+)
 from problems import (
     args_for,
     rov,
@@ -74,3 +77,71 @@ def test_rate_limited_update_checks_bounds_as_its_inner_method_does() -> None:
     np.testing.assert_array_equal(a.u_min, np.full(4, -10.0))  # unchanged
     assert a(np.array([1.0, 2.0, 0.1])).status == "optimal"
     assert isinstance(a, RateLimited) and isinstance(a.inner, PDIP)
+
+
+def test_rate_window_empty_collapses_onto_the_nearest_position_bound() -> None:
+    """The module docstring: an empty window (the position bounds moved more than rate*dt
+    away from u_prev) collapses onto the position bound nearest u_prev.
+
+    Actuator 0: u_prev = -9 below the new bounds [0, 2] (reach -9 +- 0.1): window [0, 0].
+    Actuator 1: u_prev = 9 above [0, 2]: window [2, 2].  Actuator 2: u_prev = 1, an ordinary
+    window [0.9, 1.1], untouched by its neighbours' collapse.
+    """
+    lo, hi = rate_window([-9.0, 9.0, 1.0], [0.0, 0.0, 0.0], [2.0, 2.0, 2.0], -1.0, 1.0, 0.1)
+    np.testing.assert_allclose(lo, [0.0, 2.0, 0.9], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(hi, [0.0, 2.0, 1.1], rtol=0, atol=1e-15)
+    assert lo.dtype == hi.dtype == np.float64
+
+
+def test_rate_limited_update_of_one_bound_or_b_moves_the_window() -> None:
+    """update(u_max=...) alone, update(u_min=...) alone and update(B=...): the position
+    bounds, B and the next call's window follow (window by hand; u against BVLS on it)."""
+    B = rov().B
+    a = make_allocator("wls", B, -10.0, 16.0, rate_min=-100.0, rate_max=100.0, dt=0.01,
+                       u_init=np.zeros(4))  # fmt: skip
+    assert isinstance(a, RateLimited)
+    nu_d = np.array([30.0, 10.0, 2.0])
+
+    a.update(u_max=np.full(4, 0.5))  # only u_max
+    np.testing.assert_array_equal(a.u_min, np.full(4, -10.0))
+    np.testing.assert_array_equal(a.u_max, np.full(4, 0.5))
+    res = a(nu_d)
+    # window around u_init = 0 with reach 1: [max(-10, -1), min(0.5, 1)] = [-1, 0.5]
+    np.testing.assert_array_equal(a.inner.u_min, np.full(4, -1.0))
+    np.testing.assert_array_equal(a.inner.u_max, np.full(4, 0.5))
+    np.testing.assert_allclose(res.u, bvls_qp(B, -np.ones(4), np.full(4, 0.5), nu_d, 1e6),
+                               atol=1e-8)  # fmt: skip
+
+    u_prev = res.u.copy()
+    a.update(u_min=np.full(4, -0.25))  # only u_min
+    np.testing.assert_array_equal(a.u_min, np.full(4, -0.25))
+    np.testing.assert_array_equal(a.u_max, np.full(4, 0.5))
+    res = a(-nu_d)
+    lo, hi = np.maximum(-0.25, u_prev - 1.0), np.minimum(0.5, u_prev + 1.0)
+    np.testing.assert_allclose(a.inner.u_min, lo, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(a.inner.u_max, hi, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(res.u, bvls_qp(B, lo, hi, -nu_d, 1e6), atol=1e-8)
+
+    u_prev = res.u.copy()
+    a.update(B=2.0 * B)
+    np.testing.assert_array_equal(a.B, 2.0 * B)
+    np.testing.assert_array_equal(a.inner.B, 2.0 * B)
+    np.testing.assert_array_equal(a.u_min, np.full(4, -0.25))  # bounds kept
+    np.testing.assert_array_equal(a.u_max, np.full(4, 0.5))
+    res = a(nu_d)
+    lo, hi = np.maximum(-0.25, u_prev - 1.0), np.minimum(0.5, u_prev + 1.0)
+    np.testing.assert_allclose(res.u, bvls_qp(2.0 * B, lo, hi, nu_d, 1e6), atol=1e-8)
+    np.testing.assert_allclose(res.nu, 2.0 * B @ res.u, rtol=1e-12, atol=1e-12)
+
+
+def test_rate_limited_errors_name_their_argument() -> None:
+    args = args_for("wls")
+    rates = {"rate_min": -1.0, "rate_max": 1.0}
+    with pytest.raises(ValueError, match=r"^u_init has shape \(2,\), expected \(\d+,\) \(one per"):
+        make_allocator("wls", *args, **rates, dt=0.1, u_init=[0.0, 0.0])
+    with pytest.raises(ValueError, match=r"^u_init must be finite"):
+        make_allocator("wls", *args, **rates, dt=0.1, u_init=np.full(args[0].shape[1], np.inf))
+    with pytest.raises(ValueError, match=r"^dt "):
+        make_allocator("wls", *args, **rates, dt=0.0)
+    with pytest.raises(TypeError, match=r"^inner must be an Allocator, got int$"):
+        RateLimited(3, **rates, dt=0.1)  # type: ignore[arg-type]

@@ -116,3 +116,37 @@ def test_wls_kkt_conditions() -> None:
             assert np.all(np.abs(g[free]) <= 1e-8 * gs)
             assert np.all(g[at_lo & ~at_hi] >= -1e-8 * gs)
             assert np.all(g[at_hi & ~at_lo] <= 1e-8 * gs)
+
+
+def test_a_bound_that_becomes_infinite_frees_its_actuator_from_the_warm_start() -> None:
+    """B = [1, 0.5], u in [-1, 1], gamma = 1e6.  nu_d = 3 puts both actuators at u_max
+    (the working set (+1, +1)).  Then u_max_0 = inf: with u_1 = 1 held, the cost
+    u_0^2 + 1 + gamma (u_0 + 0.5 - 3)^2 is least at u_0 = 2.5 gamma / (1 + gamma), and u_1
+    stays (its gradient 2 - 2.5 gamma / (1 + gamma) < 0 pushes it up).  By the module
+    docstring's method, a warm start from the old point with actuator 0 freed (a bound that
+    vanished cannot hold it) solves this in one iteration: the subproblem's step is feasible
+    and the one multiplier non-negative.  The same answer as a fresh allocator's; and the
+    mirror image for u_min."""
+    gamma = 1e6
+    B = np.array([[1.0, 0.5]])
+    u_star = 2.5 * gamma / (1.0 + gamma)
+    for sign, bound in ((1.0, "u_max"), (-1.0, "u_min")):
+        alloc = make_allocator("wls", B, -1.0, 1.0, gamma=gamma)
+        first = alloc(np.array([3.0 * sign]))
+        np.testing.assert_array_equal(first.u, [sign, sign])
+        np.testing.assert_array_equal(alloc.working_set, [sign, sign])
+        new = np.array([sign * np.inf, sign])
+        alloc.update(**{bound: new})
+        res = alloc(np.array([3.0 * sign]))
+        np.testing.assert_allclose(res.u, [sign * u_star, sign], rtol=1e-14, atol=0)
+        assert res.iterations == 1 and res.success
+        lo, hi = (np.array([-1.0, -1.0]), new) if sign > 0 else (new, np.array([1.0, 1.0]))
+        cold = make_allocator("wls", B, lo, hi, gamma=gamma)(np.array([3.0 * sign]))
+        np.testing.assert_allclose(res.u, cold.u, rtol=1e-14, atol=0)
+
+        # the other bounds vanish too, under no actuator: the warm start stays optimal
+        other = "u_min" if sign > 0 else "u_max"
+        alloc.update(**{other: np.full(2, -sign * np.inf)})
+        again = alloc(np.array([3.0 * sign]))
+        np.testing.assert_allclose(again.u, [sign * u_star, sign], rtol=1e-14, atol=0)
+        assert again.iterations == 1
