@@ -15,7 +15,8 @@
 #                  the throwaway copy lives in DIR/repo.  Rerunning with the same DIR
 #                  resumes: a module whose mutants all have a verdict is not run again
 #                  (delete DIR/repo to start over).  The module list is fixed when
-#                  DIR/repo is made: a later call may name a subset of it, not more.
+#                  DIR/repo is made (the priority list and the modules of that call):
+#                  a later call may name a subset of it, not more.
 #   --budget S     wall seconds per module (SIGINT after S; the verdicts reached so far
 #                  are kept, the rest stay "not checked"; default: none)
 #   --tests LIST   space-separated test files (default: tests/test_alloc*.py
@@ -71,6 +72,10 @@ case "$MODULES" in
   *) MODULES="${MODULES//,/ }" ;;
 esac
 read -r -a MODULE_LIST <<< "$(echo "$MODULES" | tr '\n' ' ')"
+# the files mutated in a new DIR/repo: the priority list and the ones named (so that a
+# loop of one-module calls on one DIR, as in docs/mutation.md, can start with any module)
+# shellcheck disable=SC2086  # (PRIORITY splits into its words on purpose)
+read -r -a MUTATE_LIST <<< "$(printf '%s\n' $PRIORITY "${MODULE_LIST[@]}" | sort -u | tr '\n' ' ')"
 
 SHA="$(git -C "$ROOT" rev-parse --verify "$REF^{commit}")"
 SHORT="$(git -C "$ROOT" rev-parse --short "$SHA")"
@@ -94,7 +99,7 @@ fi
 if [ ! -d "$REPO" ]; then
   git clone --quiet --no-checkout "$ROOT" "$REPO"
   git -C "$REPO" -c advice.detachedHead=false checkout --quiet "$SHA"
-  for m in "${MODULE_LIST[@]}"; do
+  for m in "${MUTATE_LIST[@]}"; do
     [ -f "$REPO/allocenvs/$m" ] || { echo "no such module at $SHORT: allocenvs/$m" >&2; exit 2; }
   done
   if [ -z "$TESTS" ]; then
@@ -104,7 +109,7 @@ if [ ! -d "$REPO" ]; then
   if [ "$JIT" = off ]; then
     # comment the decorator out, so mutmut (which skips decorated functions) mutates
     # the kernels; NUMBA_DISABLE_JIT=1 below keeps every other kernel in Python too
-    for m in "${MODULE_LIST[@]}"; do
+    for m in "${MUTATE_LIST[@]}"; do
       sed -i 's/^\([[:space:]]*\)@njit_cached[[:space:]]*$/\1pass  # @njit_cached: off for mutation testing/' \
         "$REPO/allocenvs/$m"
     done
@@ -134,7 +139,7 @@ PY
     echo "[tool.mutmut]"
     echo 'source_paths = ["allocenvs"]'
     printf 'only_mutate = ['
-    for m in "${MODULE_LIST[@]}"; do printf '"allocenvs/%s", ' "$m"; done
+    for m in "${MUTATE_LIST[@]}"; do printf '"allocenvs/%s", ' "$m"; done
     echo ']'
     # the tests may import the repo's other packages (agents/ at HEAD) and scripts
     printf 'also_copy = ["mutation_hypothesis.py", '
