@@ -257,7 +257,11 @@ def run_case(case: Case, method: str, gates: Gates | None = None) -> None:
             # whatever the demand.  OSQP's lifted form stalled at corner demands until
             # form="auto" asked the other form after max_iter (osqp_qp.py; measured in
             # docs/allocation.md, "OSQP's two forms"; test_osqp_corner_demand_in_range)
-            assert res.success, (method, kind, res, inner._rtol)
+            # except OSQP on a demand past its data limit (1e28 in its normalised rows;
+            # only an unbounded actuator lets one through the demand policy):
+            # documented as failed (docs/allocation.md; test_osqp_demand_past_its_data_limit)
+            past_osqp = method == "osqp" and kind == "huge" and not finite
+            assert res.success or (past_osqp and res.status == "failed"), (method, kind, res)
             gates[method, "qp_success"] += 1
             # the trade-off estimate holds without the box: interior u* only
             if in_box and kind == "interior":

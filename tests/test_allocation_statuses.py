@@ -302,6 +302,26 @@ def test_osqp_infeasibility_certificate_gives_the_safe_command() -> None:
     np.testing.assert_array_equal(res.u, np.clip(0.0, lo, hi))
 
 
+def test_osqp_demand_past_its_data_limit() -> None:
+    """With an unbounded actuator (demand limit 1e100) a demand of 1e28 passes OSQP's data
+    limit: failed, the safe command clip(0, u_min, u_max) (docs/allocation.md); a demand
+    1e10 times smaller on the same allocator is solved again (its closed form)."""
+    B = np.zeros((4, 6))
+    B[3, 5] = -1.0
+    lo = np.r_[np.zeros(5), -np.inf]
+    hi = np.r_[np.zeros(5), np.inf]
+    alloc = make_allocator("osqp", B, lo, hi)
+    res = _call(alloc, np.array([1e28, 1e28, 1e28, 1.5e28]))
+    assert res.status == "failed" and res.iterations == 0
+    np.testing.assert_array_equal(res.u, np.clip(0.0, lo, hi))
+    nu_d = np.array([1e18, 1e18, 1e18, 1.5e18])
+    res = _call(alloc, nu_d)
+    assert res.success
+    # one free actuator: min u5^2 + gamma (-u5 - 1.5e18)^2 gives u5 = -gamma 1.5e18 / (1 + gamma)
+    gamma = alloc.gamma
+    assert res.u[5] == pytest.approx(-gamma * 1.5e18 / (1 + gamma), rel=1e-5)
+
+
 # ------------------------------------------- failed resets the warm start
 
 

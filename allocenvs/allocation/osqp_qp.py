@@ -70,7 +70,10 @@ before it reaches OSQP, and OSQP's return codes are checked, so a rejected
 update is a ``"failed"`` status with the safe command, never the previous
 call's answer, and OSQP never prints (its C code prints on rejected data;
 the demand policy of :class:`~allocenvs.allocation.Allocator` and the
-normalisation above keep the data in range, so it is not rejected).
+normalisation above keep the data in range for bounded actuators, so it is
+not rejected).  With an unbounded actuator the demand limit is 1e100, and a
+demand whose rows in the normalised data pass 1e28 (``_LIMIT``, below OSQP's
+infinity) is answered ``"failed"`` with the safe command: OSQP cannot take it.
 Solution polishing is off by default because OSQP 1.x prints a line to
 stdout on every polished solve with no active bound, whatever ``verbose``
 says (osqp/osqp issue #785); ``polish=True`` turns it on.
