@@ -662,3 +662,34 @@ def test_an_option_read_on_the_class_is_its_descriptor() -> None:
     bare = PseudoInverse.__new__(PseudoInverse)  # the constructor has not stored it
     with pytest.raises(AttributeError, match="option 'rcond' is not set yet"):
         _ = bare.rcond
+
+
+@pytest.mark.parametrize("method", ["wls", "pdip", "osqp"])
+def test_fixing_or_freeing_an_actuator_updates_the_tolerance(method: str) -> None:
+    """docs/allocation.md: the QP tolerance ``q`` is recomputed when an actuator becomes
+    fixed or free, so after ``update`` it is a fresh allocator's on the same data."""
+    B = np.array([[1.0, 1.0, 0.2], [0.0, 1.0, -1.0]])
+    lo, hi = -np.ones(3), np.ones(3)
+    alloc = make_allocator(method, B, lo, hi, gamma=1e4)
+    fixed_lo, fixed_hi = lo.copy(), hi.copy()
+    fixed_lo[1] = fixed_hi[1] = 0.5  # actuator 1 stuck
+    for new_lo, new_hi in ((fixed_lo, fixed_hi), (lo, hi)):  # fixed, then free again
+        alloc.update(u_min=new_lo, u_max=new_hi)
+        fresh = make_allocator(method, B, new_lo, new_hi, gamma=1e4)
+        assert alloc.attain_tolerance == fresh.attain_tolerance
+    stuck = make_allocator(method, B, fixed_lo, fixed_hi, gamma=1e4)
+    assert stuck.attain_tolerance != alloc.attain_tolerance  # the two differ: the test can see it
+
+
+def test_error_messages_name_the_method_the_aliases_and_the_way_out() -> None:
+    from allocenvs.allocation import register_allocator
+    from allocenvs.allocation.pseudo_inverse import PseudoInverse
+
+    B = np.eye(2)
+    with pytest.raises(TypeError, match=r"^allocator 'wls'"):
+        make_allocator("wls", B, -1, 1, gama=1.0)
+    with pytest.raises(ValueError, match=r"\(aliases: none = pinv\)"):
+        make_allocator("zzzz", B, -1, 1)
+    clash = type("Clash", (PseudoInverse,), {"name": "wls"})
+    with pytest.raises(ValueError, match=r"or pass replace=True to replace it$"):
+        register_allocator(clash)

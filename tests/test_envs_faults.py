@@ -58,6 +58,10 @@ def test_loss_of_effectiveness_is_the_command_scaled_at_the_plant(env_id: str) -
         np.testing.assert_allclose(info_h["nu"], info["nu"], rtol=1e-12, atol=1e-9)
         # and it is not the healthy response to u: the fault changes the motion
         assert not np.allclose(info["nu"], B @ u, rtol=1e-6, atol=1e-6)
+        # the step's record (what the reproduction logs as the plant's B): nu = (B diag(g)) u
+        record = faulty.unwrapped.last_step
+        np.testing.assert_allclose(record.B, B * g, rtol=1e-15, atol=0.0)
+        assert info["alloc_status"] == "raw" and info["alloc_iterations"] == 0
 
 
 @pytest.mark.parametrize("env_id", IDS)
