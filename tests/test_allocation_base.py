@@ -233,7 +233,8 @@ def _qp_cost_less_demand(u: np.ndarray, B: np.ndarray, x: np.ndarray, gamma: flo
 _OSQP_FAR = pytest.mark.xfail(
     strict=True,
     reason="OSQP cold-started at demands near the limit stops up to ~10% of the span from "
-    "the optimum and reports saturated (reported to the lead)",
+    "the optimum and reports saturated (documented in docs/allocation.md, conditioning "
+    "ranges: far beyond the box OSQP resolves the split only to about eps of the cost)",
 )
 
 
