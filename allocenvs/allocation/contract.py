@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._base import FAILED, MAX_ITER, NO_SCALE, OPTIMAL, SATURATED, STATUSES, SUCCESS_STATUSES
+from ._finish import ZERO_NORM  # U-06's threshold: the one constant, not a copy
 
 __all__ = ["DE_ATOL", "NU_RTOL", "VCE_RTOL", "ZERO_NORM", "check_result"]
 
@@ -38,8 +39,6 @@ NU_RTOL = 1e-12
 VCE_RTOL = 1e-12
 #: ``de`` to this absolute accuracy (it lies in [0, 2])
 DE_ATOL = 1e-9
-#: U-06: a vector whose 2-norm is below this counts as zero in DE (docs/allocation.md)
-ZERO_NORM = 1e-12
 
 
 def _norm(x: np.ndarray) -> float:
