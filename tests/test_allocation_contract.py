@@ -74,6 +74,30 @@ def _floats(lo: float, hi: float) -> st.SearchStrategy[float]:
     )
 
 
+def _demand(
+    draw: Any, kind: str, B: np.ndarray, lo: np.ndarray, hi: np.ndarray, far_shift: float
+) -> np.ndarray:
+    """A demand of ``kind``, in unit scale, from ``B u*`` with ``u*`` drawn in ``[lo, hi]``
+    (finite bounds): ``interior`` / ``corner`` attainable, ``far`` scaled out of the
+    attainable set and shifted off it by at least ``far_shift``, ``huge`` 1e10..1e280
+    times it, ``zero``, ``random``."""
+    n, m = B.shape
+    t = np.array(draw(st.lists(_floats(0.05, 0.95), min_size=m, max_size=m)))
+    u_star = lo + t * (hi - lo)
+    if kind == "corner":
+        u_star = np.where(t > 0.5, hi, lo)
+    nu = B @ u_star
+    if kind == "far":
+        nu = nu * draw(_floats(1.5, 10)) + draw(_floats(far_shift, 3)) * np.ones(n)
+    elif kind == "huge":
+        nu = (nu + 1.0) * 10.0 ** draw(st.integers(10, 280))
+    elif kind == "zero":
+        nu = np.zeros(n)
+    elif kind == "random":
+        nu = np.array(draw(st.lists(_floats(-10, 10), min_size=n, max_size=n)))
+    return np.asarray(nu)
+
+
 @st.composite
 def cases(draw: Any, unbounded: bool = False) -> Case:
     n = draw(st.integers(1, 5))
@@ -109,20 +133,7 @@ def cases(draw: Any, unbounded: bool = False) -> Case:
     demands = []
     for _ in range(draw(st.integers(2, 4))):
         kind = draw(st.sampled_from(["interior", "corner", "far", "huge", "zero", "random"]))
-        t = np.array(draw(st.lists(_floats(0.05, 0.95), min_size=m, max_size=m)))
-        u_star = finite_lo + t * (finite_hi - finite_lo)
-        if kind == "corner":
-            u_star = np.where(t > 0.5, finite_hi, finite_lo)
-        nu = B @ u_star
-        if kind == "far":
-            nu = nu * draw(_floats(1.5, 10)) + draw(_floats(0.1, 3)) * np.ones(n)
-        elif kind == "huge":
-            nu = (nu + 1.0) * 10.0 ** draw(st.integers(10, 280))
-        elif kind == "zero":
-            nu = np.zeros(n)
-        elif kind == "random":
-            nu = np.array(draw(st.lists(_floats(-10, 10), min_size=n, max_size=n)))
-        demands.append((kind, nu))
+        demands.append((kind, _demand(draw, kind, B, finite_lo, finite_hi, far_shift=0.1)))
     update_at = draw(st.integers(-1, len(demands) - 1))
     what = draw(st.sampled_from(["B", "bounds", "both"]))
     update: dict[str, np.ndarray] = {}
@@ -168,19 +179,7 @@ def gate_cases(draw: Any) -> Case:
         "far",
         *draw(st.lists(st.sampled_from(["interior", "corner", "far", "random"]), max_size=2)),
     ]
-    demands = []
-    for kind in kinds:
-        t = np.array(draw(st.lists(_floats(0.05, 0.95), min_size=m, max_size=m)))
-        u_star = lo + t * (hi - lo)
-        if kind == "corner":
-            u_star = np.where(t > 0.5, hi, lo)
-        nu = B @ u_star
-        if kind == "far":
-            # beyond the attainable set: B u* scaled out of it and shifted off it
-            nu = nu * draw(_floats(1.5, 10)) + draw(_floats(0.5, 3)) * np.ones(n)
-        elif kind == "random":
-            nu = np.array(draw(st.lists(_floats(-10, 10), min_size=n, max_size=n)))
-        demands.append((kind, nu))
+    demands = [(kind, _demand(draw, kind, B, lo, hi, far_shift=0.5)) for kind in kinds]
     return Case(B, lo, hi, k_B, k_u, demands, -1, {}, False)
 
 
