@@ -15,10 +15,13 @@ call is checked against numpy (the metrics' formulas):
 * a demand ``B u*`` with ``u*`` in the box is met by the exact methods (simplex,
   dca, linf) where no two actuators are near-parallel; inside their documented
   exact range (tolerance below its cap, ``conditioning.in_exact_range``) the QP
-  methods solve their problem (OSQP: on demands inside the box) and meet
-  ``B u*`` for ``u*`` inside the box (docs/allocation.md).
+  methods solve their problem, whatever the demand, and meet ``B u*`` for ``u*``
+  inside the box (docs/allocation.md).
 
-The contract of one call is :func:`allocenvs.allocation.contract.check_result`.
+The contract of one call is :func:`allocenvs.allocation.contract.check_result`,
+the attainability promises
+:func:`allocenvs.allocation.contract.attainability_violations` (the same
+functions the contract tests use).
 
 It prints a table per method (calls, statuses, violations, slowest call) and
 the process' resident memory at the start and the end, and exits 1 on any
@@ -45,12 +48,15 @@ from typing import Any
 import numpy as np
 
 from allocenvs.allocation import ALLOCATORS, STATUSES, make_allocator
-from allocenvs.allocation.conditioning import QP_RTOL_CAP, columns_separated, in_exact_range
-from allocenvs.allocation.contract import check_result
+from allocenvs.allocation.contract import (
+    EXACT_METHODS,
+    QP_METHODS,
+    attainability_violations,
+    check_result,
+)
 from allocenvs.core.spatial import grasp_matrix
 
-EXACT = ("simplex", "dca", "linf")
-QP = ("wls", "pdip", "osqp")
+EXACT, QP = EXACT_METHODS, QP_METHODS
 
 
 def rss_mib() -> float:
@@ -118,33 +124,17 @@ def check(
 ) -> list[str]:  # fmt: skip
     """The contract of one call (``alloc``: the allocator whose data the call used).
 
-    :func:`allocenvs.allocation.contract.check_result`, then the attainability
-    gates: an exact method meets ``B u*`` (``u*`` in the box) where no two
-    columns are near-parallel; a QP method inside its documented exact range
-    solves its problem (OSQP: on interior demands; it may stop at ``max_iter``
-    on a demand at a vertex of the box or far out, see
-    tests/test_allocation_contract.py) and meets ``B u*`` for ``u*`` inside the box.
-    ``gates`` (if given) counts how often each of these checks ran.
+    :func:`allocenvs.allocation.contract.check_result`, then
+    :func:`~allocenvs.allocation.contract.attainability_violations` (``in_box``:
+    ``"interior"``/``"corner"`` for ``B u*`` with ``u*`` in the call's box, else
+    ``""``).  ``gates`` (if given) counts how often each check ran.
     """
     gates = Counter() if gates is None else gates
     bad = check_result(alloc, res, nu_d)
     gates["contract"] += 1
     if bad:
         return bad
-    if in_box and method in EXACT and columns_separated(alloc.B):
-        gates["exact_met"] += 1
-        if res.status != "optimal":
-            bad.append(f"attainable demand not met: {res.status}, vce {res.vce:.3g}")
-    if method in QP and alloc._rtol < QP_RTOL_CAP and in_exact_range(method, alloc):
-        if method != "osqp" or in_box == "interior":
-            gates["qp_success"] += 1
-            if not res.success:
-                bad.append(f"{res.status} inside the documented exact range")
-        if in_box == "interior" and res.success:
-            gates["qp_met"] += 1
-            if not res.attained:
-                bad.append(f"attainable demand not met by a QP: vce {res.vce:.3g}")
-    return bad
+    return attainability_violations(method, alloc, res, in_box, gates)
 
 
 def _run(method: str, make: Callable[[], Any], demands: list[tuple[str, np.ndarray]],

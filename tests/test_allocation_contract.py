@@ -44,12 +44,16 @@ from hypothesis import strategies as st
 from oracles import l1_distance
 
 from allocenvs.allocation import ALLOCATORS, make_allocator
-from allocenvs.allocation.conditioning import QP_RTOL_CAP, columns_separated, in_exact_range
-from allocenvs.allocation.contract import check_result
+from allocenvs.allocation.conditioning import QP_RTOL_CAP, in_exact_range
+from allocenvs.allocation.contract import (
+    EXACT_METHODS,
+    QP_METHODS,
+    attainability_violations,
+    check_result,
+)
 
 METHODS = sorted(m for m in ALLOCATORS if m != "sla")
-EXACT = ("simplex", "dca", "linf")  # LP optimisers: an attainable demand is met exactly
-QP = ("wls", "pdip", "osqp")
+EXACT, QP = EXACT_METHODS, QP_METHODS
 
 
 @dataclass
@@ -246,26 +250,18 @@ def run_case(case: Case, method: str, gates: Gates | None = None) -> None:
         window = lo_now / ku, hi_now / ku
         before_update = case.update_at < 0 or k < case.update_at
         in_box = kind in ("interior", "corner") and finite and not case.rate and before_update
-        if in_box and method in EXACT and columns_separated(inner.B):
-            # B u* with u* in the box: attainable (a fact); the exact methods meet it
-            assert res.status == "optimal", (method, kind, res)
-            gates[method, "exact_met"] += 1
-        if method in QP and inner._rtol < QP_RTOL_CAP and in_exact_range(method, inner):
-            # inside the documented exact range a QP method solves its problem
-            # (max_iter or failed there is a failure of the method or of the docs),
-            # whatever the demand.  OSQP's lifted form stalled at corner demands until
-            # form="auto" asked the other form after max_iter (osqp_qp.py; measured in
-            # docs/allocation.md, "OSQP's two forms"; test_osqp_corner_demand_in_range)
-            # except OSQP on a demand past its data limit (1e28 in its normalised rows;
-            # only an unbounded actuator lets one through the demand policy):
-            # documented as failed (docs/allocation.md; test_osqp_demand_past_its_data_limit)
-            past_osqp = method == "osqp" and kind == "huge" and not finite
-            assert res.success or (past_osqp and res.status == "failed"), (method, kind, res)
-            gates[method, "qp_success"] += 1
-            # the trade-off estimate holds without the box: interior u* only
-            if in_box and kind == "interior":
-                assert res.attained, (method, kind, res, inner._rtol)
-                gates[method, "qp_met"] += 1
+        # the attainability promises (contract.attainability_violations): an exact method
+        # meets B u* with u* in the box; inside its documented exact range a QP method
+        # solves its problem whatever the demand (OSQP's lifted form stalled at corner
+        # demands until form="auto" asked the other form after max_iter, osqp_qp.py and
+        # test_osqp_corner_demand_in_range; OSQP on a demand past its data limit is
+        # failed, test_osqp_demand_past_its_data_limit) and meets interior B u*
+        promise = kind if in_box or kind == "huge" else ""
+        ran: Counter[str] = Counter()
+        bad = attainability_violations(method, inner, res, promise, ran)
+        assert not bad, (method, kind, res, bad)
+        for gate, count in ran.items():
+            gates[method, gate] += count
         if kind in ("far", "random") and finite:
             unit_dist = l1_distance(unit_B, *window, nu_unit)
             dist = np.nan if unit_dist is None else unit_dist * kB * ku

@@ -30,8 +30,18 @@ from numpy.typing import ArrayLike
 
 from ._base import FAILED, MAX_ITER, NO_SCALE, OPTIMAL, SATURATED, STATUSES, SUCCESS_STATUSES
 from ._finish import ZERO_NORM  # U-06's threshold: the one constant, not a copy
+from .conditioning import QP_RTOL_CAP, columns_separated, in_exact_range
 
-__all__ = ["DE_ATOL", "NU_RTOL", "VCE_RTOL", "ZERO_NORM", "check_result"]
+__all__ = [
+    "DE_ATOL",
+    "EXACT_METHODS",
+    "NU_RTOL",
+    "QP_METHODS",
+    "VCE_RTOL",
+    "ZERO_NORM",
+    "attainability_violations",
+    "check_result",
+]
 
 #: ``nu = B u`` to this fraction of ``|B| |u|`` (rounding of a length-m sum)
 NU_RTOL = 1e-12
@@ -39,6 +49,10 @@ NU_RTOL = 1e-12
 VCE_RTOL = 1e-12
 #: ``de`` to this absolute accuracy (it lies in [0, 2])
 DE_ATOL = 1e-9
+#: the LP optimisers: an attainable demand is met exactly (docs/allocation.md)
+EXACT_METHODS = ("simplex", "dca", "linf")
+#: the QP methods, held to their documented exact range (``conditioning``)
+QP_METHODS = ("wls", "pdip", "osqp")
 
 
 def _norm(x: np.ndarray) -> float:
@@ -172,4 +186,48 @@ def check_result(
         bad.append(f"success={res.success} for status {status!r}")
     if status in (MAX_ITER, FAILED, NO_SCALE) and res.success:
         bad.append(f"status {status!r} reported as a success")
+    return bad
+
+
+def attainability_violations(
+    method: str, alloc: Any, res: Any, kind: str, gates: Any | None = None
+) -> list[str]:
+    """The documented promises about *meeting* a demand, for one call (docs/allocation.md).
+
+    ``kind`` says what the caller knows of the demand: ``"interior"`` or
+    ``"corner"``: it is ``B u*`` with ``u*`` inside, or at a corner of, the box of
+    this call (so it is attainable: a fact, not a solver's opinion); ``"huge"``:
+    far beyond the attainable set; anything else: nothing.  ``alloc`` is the
+    allocator whose data the call used.  Checked:
+
+    * an exact method (:data:`EXACT_METHODS`) meets an attainable demand
+      (``optimal``) where :func:`~allocenvs.allocation.conditioning.columns_separated`;
+    * a QP method (:data:`QP_METHODS`) whose tolerance is below its cap and whose
+      setup is :func:`~allocenvs.allocation.conditioning.in_exact_range` solves its
+      problem, whatever the demand (OSQP excepted on a huge demand with an
+      unbounded actuator, past its data limit: ``failed``), and meets ``B u*``
+      for ``u*`` inside the box.
+
+    ``gates`` (a ``collections.Counter`` or alike, if given) counts, under the keys
+    ``exact_met``, ``qp_success`` and ``qp_met``, how often each check ran.
+    """
+    bad: list[str] = []
+    if kind in ("interior", "corner") and method in EXACT_METHODS:
+        if columns_separated(alloc.B):
+            if gates is not None:
+                gates["exact_met"] += 1
+            if res.status != OPTIMAL:
+                bad.append(f"attainable demand not met: {res.status}, vce {res.vce:.3g}")
+    if method in QP_METHODS and alloc._rtol < QP_RTOL_CAP and in_exact_range(method, alloc):
+        finite = bool(np.all(np.isfinite(alloc.u_min)) and np.all(np.isfinite(alloc.u_max)))
+        past_osqp = method == "osqp" and kind == "huge" and not finite
+        if gates is not None:
+            gates["qp_success"] += 1
+        if not (res.success or (past_osqp and res.status == FAILED)):
+            bad.append(f"{res.status} inside the documented exact range")
+        if kind == "interior":
+            if gates is not None:
+                gates["qp_met"] += 1
+            if not res.attained:
+                bad.append(f"attainable demand not met by a QP: vce {res.vce:.3g}")
     return bad
