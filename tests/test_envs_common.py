@@ -13,6 +13,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
+from hypothesis import given
+from hypothesis import strategies as st
 
 import allocenvs
 from allocenvs.allocation import ALLOCATORS
@@ -674,3 +676,49 @@ def test_human_mode_shows_each_frame_for_one_frame_period(monkeypatch: pytest.Mo
     assert [m for m, *_ in seen["init"]] == ["human"]
     assert seen["wait"] == [period] * 4  # the reset's frame and one per step
     env.close()
+
+
+# ------------------------------------------------------------- the angle wrap
+def _atan2_wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def _check_wrap(a: float) -> None:
+    from allocenvs.core.spatial import wrap_angle
+
+    w = wrap_angle(a)
+    assert -math.pi < w <= math.pi, (a, w)
+    # the same angle as atan2's, to the float period's drift (module docstring of spatial)
+    gap = abs(math.remainder(w - _atan2_wrap(a), 2.0 * math.pi))
+    assert gap <= 4e-16 * (1.0 + abs(a)) + 1e-15, (a, w, _atan2_wrap(a))
+    # and atan2's own value away from the boundary
+    if abs(abs(_atan2_wrap(a)) - math.pi) > 1e-9:
+        assert abs(w - _atan2_wrap(a)) <= 4e-16 * (1.0 + abs(a)) + 1e-15, (a, w)
+
+
+def test_wrap_angle_matches_atan2_on_a_dense_grid() -> None:
+    for a in np.linspace(-30.0, 30.0, 60_001):
+        _check_wrap(float(a))
+
+
+@given(st.floats(min_value=-1e9, max_value=1e9, allow_nan=False))
+def test_wrap_angle_matches_atan2(a: float) -> None:
+    _check_wrap(a)
+
+
+def test_wrap_angle_at_the_boundary_and_far_out() -> None:
+    from allocenvs.core.spatial import wrap_angle
+
+    pi = math.pi
+    # the interval is half-open, (-pi, pi]: pi stays, -pi becomes pi (atan2 gives -pi there)
+    assert wrap_angle(pi) == pi
+    assert wrap_angle(-pi) == pi
+    assert _atan2_wrap(-pi) == -pi
+    assert wrap_angle(0.0) == 0.0 and wrap_angle(1.0) == 1.0
+    # 3 pi in floats is an odd multiple of the float pi within a rounding: either end
+    for a in (3.0 * pi, -3.0 * pi, 5.0 * pi, -7.0 * pi):
+        assert abs(abs(wrap_angle(a)) - pi) <= 1e-15, a
+        _check_wrap(a)
+    for a in (2.0 * pi, -2.0 * pi, 1e6, -1e6, 1e12, 12345.678):
+        _check_wrap(a)
+    assert math.isnan(wrap_angle(math.inf)) and math.isnan(wrap_angle(math.nan))

@@ -121,3 +121,25 @@ def grasp_matrix(r: ArrayLike, R_c: ArrayLike | None = None) -> FloatArray:
         G[:, 6 * i : 6 * i + 6] = np.eye(6)
         G[3:, 6 * i : 6 * i + 3] = hat(np.ascontiguousarray(R @ ri))
     return G
+
+
+@njit_cached
+def wrap_angle(a: float) -> float:
+    """The angle ``a`` (rad) wrapped to the half-open ``(-pi, pi]``.
+
+    ``a - 2 pi k`` for the one integer ``k`` that puts it there, computed
+    exactly in the float ``2 pi``: ``fmod`` is exact, and so is the one
+    correction by ``2 pi`` (Sterbenz's lemma).  It equals
+    ``atan2(sin(a), cos(a))`` but at the boundary: ``-pi`` wraps to ``pi``
+    (that formula gives ``-pi`` for ``a = -pi``, whose float sine is negative),
+    and for large ``|a|`` the float period ``2 pi`` departs from the true one
+    by about ``4e-17 |a|``.  A compiled kernel: callable from Python and from
+    other kernels; a non-finite ``a`` gives NaN.
+    """
+    two_pi = 2.0 * math.pi
+    r = np.fmod(a, two_pi)
+    if r > math.pi:
+        r -= two_pi
+    elif r <= -math.pi:
+        r += two_pi
+    return float(r)

@@ -10,6 +10,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from ..core.checks import positive
+from ..core.spatial import wrap_angle
 from ..plants import diffdrive as plant
 from ._base import FloatArray, Preset, RobotEnv
 
@@ -38,12 +39,6 @@ def waypoints(trajectory: int) -> FloatArray:
     x = np.arange(x0, x1 + 1e-9, step)
     y = np.where(x < -1.25, -1.0, np.where(x < 1.5, np.sin(x), 1.0))
     return np.column_stack([x, y])
-
-
-def _wrap(a: float) -> float:
-    """Angle in (-pi, pi]."""
-    w = math.remainder(a, 2.0 * math.pi)
-    return math.pi if w == -math.pi else w
 
 
 class DiffDriveEnv(RobotEnv):
@@ -236,10 +231,10 @@ class DiffDriveEnv(RobotEnv):
         g = self.waypoints[self.index]
         dx, dy = g[0] - x, g[1] - y
         theta = math.atan2(dy, dx)
-        alpha = _wrap(theta - psi)
+        alpha = wrap_angle(theta - psi)
         progress = self.index / max(1, len(self.waypoints) - 1)
         return np.array(
-            [x, y, _wrap(psi), g[0], g[1], math.hypot(dx, dy), alpha, theta, progress],
+            [x, y, wrap_angle(psi), g[0], g[1], math.hypot(dx, dy), alpha, theta, progress],
             dtype=np.float32,
         )
 

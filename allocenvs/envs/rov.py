@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from ..core.checks import positive
 from ..core.jit import njit_cached
+from ..core.spatial import wrap_angle
 from ..plants import rov as plant
 from ._base import FloatArray, Preset, RobotEnv
 from .reference import ReferenceTable
@@ -43,12 +44,6 @@ _PLANT_OF_PRESET = {"default": "physical", "thesis": "thesis"}
 
 
 @njit_cached
-def _wrap(a: float) -> float:
-    """Angle in (-pi, pi]."""
-    return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
-
-
-@njit_cached
 def _observe(x: np.ndarray, inertial: bool, row: np.ndarray, obs: np.ndarray) -> None:
     """Fill ``obs`` (layout of ``OBS_INDEX``) from the plant state and the reference row."""
     c = math.cos(x[2])
@@ -61,7 +56,7 @@ def _observe(x: np.ndarray, inertial: bool, row: np.ndarray, obs: np.ndarray) ->
         xd, yd, pd = c * us - s * vs, s * us + c * vs, x[5]
     obs[0] = x[0]
     obs[1] = x[1]
-    obs[2] = _wrap(x[2])
+    obs[2] = wrap_angle(x[2])
     obs[3] = xd
     obs[4] = yd
     obs[5] = pd
@@ -74,7 +69,7 @@ def _observe(x: np.ndarray, inertial: bool, row: np.ndarray, obs: np.ndarray) ->
         obs[18 + i] = row[i] - x[i]
         obs[21 + i] = row[3 + i] - obs[3 + i]
     # heading error wrapped to (-pi, pi]: the shortest turn (psi_r = 1 from 0 never wraps)
-    obs[20] = _wrap(obs[20])
+    obs[20] = wrap_angle(obs[20])
 
 
 @njit_cached
