@@ -137,7 +137,7 @@ def evaluate_grid(
     controller with :func:`agents.classical.controller_for`.
     """
     from .classical import controller_for
-    from .reporting import progress as bar
+    from .tabular import progress as bar
 
     trajs = list(trajectories)
     results = []

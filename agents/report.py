@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .reporting import markdown_table
+from .tabular import markdown_table
 from .thesis import ALGORITHMS, TABLES
 
 __all__ = ["Claim", "check_claims", "write_report"]

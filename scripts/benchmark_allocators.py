@@ -41,7 +41,7 @@ import osqp
 import scipy.sparse as sp
 from scipy.optimize import linprog, lsq_linear
 
-from agents.reporting import markdown_table, write_results
+from agents.tabular import markdown_table, write_results
 from allocenvs.allocation import ALLOCATORS, DCA, make_allocator
 from allocenvs.plants import quadrotor, rov
 

@@ -26,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.classical import controller_for
-from agents.reporting import markdown_table, progress, write_results
+from agents.tabular import markdown_table, progress, write_results
 from allocenvs.allocation import ALLOCATORS, AllocationResult, Allocator
 from allocenvs.envs import ENV_IDS, RobotEnv
 

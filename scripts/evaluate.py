@@ -24,7 +24,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.reporting import write_results
+from agents.tabular import write_results
 from agents.rl.cli import add_task_arguments, task_from_args
 from agents.rl.evaluation import evaluate, summary_table
 

@@ -16,7 +16,7 @@ import argparse
 from pathlib import Path
 
 from agents.evaluation import evaluate_grid
-from agents.reporting import markdown_table, write_results
+from agents.tabular import markdown_table, write_results
 from allocenvs.allocation import ALLOCATOR_ALIASES, ALLOCATORS
 from allocenvs.envs import ENV_IDS
 

@@ -32,7 +32,7 @@ import time
 from pathlib import Path
 
 from agents.executor import add_executor_arguments
-from agents.reporting import markdown_table, write_results
+from agents.tabular import markdown_table, write_results
 from agents.rl import results
 from allocenvs.envs import ENV_IDS
 

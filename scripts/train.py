@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 
 from agents.executor import add_executor_arguments
-from agents.reporting import markdown_table, write_results
+from agents.tabular import markdown_table, write_results
 from agents.rl.config import ALGOS, RunConfig, parse_env_kwargs
 from agents.rl.envs import ALLOCATOR_CHOICES
 from agents.rl.training import train_sweep

@@ -275,7 +275,7 @@ def summary_table(rows: list[dict[str, Any]]) -> str:
     """Markdown: per agent x allocator x trajectory, the mean (and spread) over the rows."""
     import numpy as np
 
-    from ..reporting import format_cell, markdown_table
+    from ..tabular import format_cell, markdown_table
 
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for r in rows:

@@ -259,7 +259,7 @@ def screen(
     """
     import json
 
-    from ..reporting import markdown_table, write_results
+    from ..tabular import markdown_table, write_results
     from .config import RunConfig
     from .training import train_sweep
 
@@ -435,7 +435,7 @@ def evaluate_grid(
 ) -> list[dict[str, Any]]:
     """Run :func:`evaluation_jobs`; write ``out/eval.csv`` (one row per episode)."""
     from ..executor import make_executor
-    from ..reporting import markdown_table, write_results
+    from ..tabular import markdown_table, write_results
 
     jobs = evaluation_jobs(out, envs, seeds, random_episodes, hyperparams)
     executor = make_executor(workers, ray)
@@ -470,7 +470,7 @@ def _read_csv(path: Path) -> list[dict[str, Any]]:
 
 
 def _cell(mean: float, lo: float, hi: float, n: int, digits: int = 3) -> str:
-    from ..reporting import format_cell
+    from ..tabular import format_cell
 
     if not math.isfinite(mean):
         return "—"
@@ -501,7 +501,7 @@ def report(
     (return, VCE, DE, saturation rate, divergences) over the three trajectories.
     Means over the seeds with [min, max].
     """
-    from ..reporting import markdown_table
+    from ..tabular import markdown_table
     from .envs import task_kwargs
 
     evals = _read_csv(out / "eval.csv")
