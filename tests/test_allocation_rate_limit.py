@@ -145,3 +145,35 @@ def test_rate_limited_errors_name_their_argument() -> None:
         make_allocator("wls", *args, **rates, dt=0.0)
     with pytest.raises(TypeError, match=r"^inner must be an Allocator, got int$"):
         RateLimited(3, **rates, dt=0.1)  # type: ignore[arg-type]
+
+
+def test_rate_limited_is_a_wrapper_with_what_callers_use() -> None:
+    """RateLimited holds its method (it is no Allocator itself); both have every member of
+    AllocatorLike, and its answers are the method's own on the window worked out by hand."""
+    from allocenvs.allocation import WLS, Allocator, AllocatorLike
+
+    p = rov()
+    a = make_allocator("wls", p.B, p.u_min, p.u_max, rate_min=-30.0, rate_max=20.0, dt=0.05,
+                       u_init=np.zeros(4))  # fmt: skip
+    assert isinstance(a, RateLimited) and not isinstance(a, Allocator)
+    assert isinstance(a.inner, WLS) and a.name == "rate_limited"
+    members = [m for m in dir(AllocatorLike) if not m.startswith("_")] + ["__call__"]
+    assert {"solve", "update", "reset", "B", "u_min", "u_max", "name"} <= set(members)
+    for obj in (a, a.inner):
+        assert isinstance(obj, AllocatorLike)
+        assert all(hasattr(obj, m) for m in members)
+    hand = WLS(p.B, p.u_min, p.u_max)
+    u_prev = np.zeros(4)
+    for nu_d in p.demands(np.random.default_rng(5), 15):
+        lo = np.maximum(p.u_min, u_prev - 30.0 * 0.05)
+        hi = np.minimum(p.u_max, u_prev + 20.0 * 0.05)
+        hand.update(u_min=lo, u_max=hi)
+        want = hand(nu_d)
+        got = a(nu_d)
+        np.testing.assert_array_equal(got.u, want.u)
+        assert got.status == want.status and got.iterations == want.iterations
+        u_prev = want.u
+    opts = a.options()
+    assert sorted(opts) == ["dt", "rate_max", "rate_min", "u_init"]
+    assert (opts["rate_min"], opts["rate_max"], opts["dt"]) == (-30.0, 20.0, 0.05)
+    np.testing.assert_array_equal(opts["u_init"], np.zeros(4))

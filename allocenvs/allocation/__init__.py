@@ -17,7 +17,9 @@ dissertation's ``none``, still accepted as an alias, :data:`ALLOCATOR_ALIASES`),
 weighted least squares), ``pdip`` (interior point), ``osqp`` (the same QP by
 OSQP), ``sla`` (static load allocation), ``linf`` (l-infinity load
 balancing), ``cgi`` (redistributed pseudo-inverse) and ``sequential``
-(PX4-style prioritised desaturation).  Rate limits wrap any of them.
+(PX4-style prioritised desaturation).  Rate limits wrap any of them
+(:class:`RateLimited`, what :func:`make_allocator` returns when given rate
+limits); :class:`AllocatorLike` is what both have.
 
 Statuses, the demand policy and each method's conditioning range: ``docs/allocation.md``.
 This layer depends on numpy, scipy, numba and OSQP only (no gymnasium).
@@ -35,6 +37,7 @@ from ._base import (
     SUCCESS_STATUSES,
     AllocationResult,
     Allocator,
+    AllocatorLike,
     Option,
 )
 from .cgi import CGI
@@ -84,6 +87,7 @@ __all__ = [
     "WLS",
     "AllocationResult",
     "Allocator",
+    "AllocatorLike",
     "LInf",
     "OSQPAllocator",
     "Option",

@@ -39,7 +39,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, ClassVar, Generic, TypeVar, overload
+from typing import Any, ClassVar, Generic, Protocol, TypeVar, overload, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -48,6 +48,8 @@ from ..core import checks
 from ._finish import finish, max_abs
 
 FloatArray = NDArray[np.float64]
+#: An array argument that may be left out (``update``'s ``B``, ``u_min``, ``u_max``).
+OptionalArray = ArrayLike | None
 
 # ----------------------------------------------------------------- statuses
 # A control loop always needs a ``u``, so saturation, an iteration limit or a
@@ -249,6 +251,33 @@ def preferred_control(u_pref: ArrayLike | None, m: int) -> FloatArray:
     return arr
 
 
+def check_demand(nu_d: ArrayLike, B: FloatArray) -> FloatArray:
+    """``nu_d`` as a new float64 ``(n,)`` array for ``B`` of shape ``(n, m)``."""
+    n = B.shape[0]
+    if type(nu_d) is np.ndarray and nu_d.dtype == np.float64 and nu_d.shape == (n,):
+        return nu_d.copy()  # the fast path; the result keeps its own copy
+    arr = checks.real_array("nu_d", nu_d)
+    if arr.shape != (n,):
+        raise ValueError(
+            f"nu_d has shape {arr.shape}, expected ({n},) to match B of shape {B.shape}"
+        )
+    return arr
+
+
+def updated_bounds(
+    lo: FloatArray,
+    hi: FloatArray,
+    u_min: OptionalArray,
+    u_max: OptionalArray,
+    check: Callable[[Any, Any], tuple[FloatArray, FloatArray]],
+) -> tuple[FloatArray, FloatArray]:
+    """The bounds ``(lo, hi)`` with ``u_min``/``u_max`` in their place (None keeps one),
+    through ``check``; ``(lo, hi)`` themselves when neither is given."""
+    if u_min is None and u_max is None:
+        return lo, hi
+    return check(lo if u_min is None else u_min, hi if u_max is None else u_max)
+
+
 # ----------------------------------------------------------------- options
 T = TypeVar("T")
 
@@ -346,8 +375,107 @@ def check_option_names(
         )
 
 
+# ------------------------------------------------------------ declared options
+class Configurable:
+    """A class whose keyword options are :class:`Option` class attributes.
+
+    The options are collected from the class and its bases, in declaration
+    order (:attr:`OPTIONS`); :meth:`_set_options` checks the given values in
+    that order and stores them as instance attributes, and :meth:`options`
+    returns them as given.  :class:`Allocator` and
+    :class:`~allocenvs.allocation.rate_limit.RateLimited` are configured so.
+    """
+
+    #: The options, in the order they are checked (collected from the class).
+    OPTIONS: ClassVar[tuple[Option[Any], ...]] = ()
+    _option_names: ClassVar[tuple[str, ...]] = ()
+    _given: dict[str, Any]
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        found: dict[str, Option[Any]] = {}
+        for klass in reversed(cls.__mro__):
+            for key, value in vars(klass).items():
+                if isinstance(value, Option):
+                    found.pop(key, None)
+                    found[key] = value
+        cls.OPTIONS = tuple(found.values())
+        cls._option_names = tuple(found)
+
+    @classmethod
+    def option_names(cls) -> tuple[str, ...]:
+        """The names of the options, in declaration order."""
+        return cls._option_names
+
+    def options(self) -> dict[str, Any]:
+        """The options as given (defaults filled in): enough to rebuild the object."""
+        return dict(self._given)
+
+    def _set_options(self, options: Mapping[str, Any]) -> None:
+        """Check every option of ``options`` (names already checked) and store it."""
+        given: dict[str, Any] = {}
+        for opt in self.OPTIONS:
+            value = options.get(opt.name, opt.default)
+            self.__dict__[opt.name] = opt.check(self, opt.name, value)
+            given[opt.name] = value
+        self._given = given
+
+
+# --------------------------------------------------------------- the protocol
+@runtime_checkable
+class AllocatorLike(Protocol):
+    """What the layers above use of an allocator: an :class:`Allocator` or a wrapper of one.
+
+    :class:`Allocator` (every registered method) and
+    :class:`~allocenvs.allocation.rate_limit.RateLimited` (a method behind a
+    rate window) have all of it; :func:`~allocenvs.allocation.make_allocator`
+    returns one or the other.
+    """
+
+    @property
+    def name(self) -> str:
+        """The registry name (``"rate_limited"`` for the wrapper)."""
+
+    @property
+    def B(self) -> FloatArray:
+        """The effectiveness matrix, ``(n, m)``."""
+
+    @property
+    def u_min(self) -> FloatArray:
+        """Lower actuator bounds, ``(m,)``."""
+
+    @property
+    def u_max(self) -> FloatArray:
+        """Upper actuator bounds, ``(m,)``."""
+
+    @property
+    def demand_limit(self) -> float:
+        """Largest ``max |nu_d_i|`` solved as given."""
+
+    @property
+    def attain_tolerance(self) -> tuple[float, float]:
+        """``(tol_abs, tol_rel)`` of "met"."""
+
+    def __call__(self, nu_d: ArrayLike) -> AllocationResult:
+        """Allocate ``nu_d`` after checking it."""
+
+    def solve(self, nu_d: FloatArray) -> AllocationResult:
+        """Allocate a float64 ``(n,)`` demand (no shape checks)."""
+
+    def update(
+        self, B: OptionalArray = None, u_min: OptionalArray = None, u_max: OptionalArray = None
+    ) -> None:
+        """Change ``B`` and/or the bounds between calls."""
+
+    def reset(self) -> None:
+        """Forget warm-start state."""
+
+    def options(self) -> dict[str, Any]:
+        """The options as given."""
+
+
 # --------------------------------------------------------------- the base class
-class Allocator(abc.ABC):
+class Allocator(Configurable, abc.ABC):
     """Base class of every allocator.
 
     Parameters
@@ -367,8 +495,6 @@ class Allocator(abc.ABC):
     """
 
     name: ClassVar[str] = ""
-    #: The method's options, in the order they are checked (collected from the class).
-    OPTIONS: ClassVar[tuple[Option[Any], ...]] = ()
     #: Whether the method needs finite bounds (LP, interior point, ...).
     requires_finite_bounds: ClassVar[bool] = True
     #: Relative tolerance of "met": ``vce <= attain_rtol * R`` with ``R`` the
@@ -376,20 +502,11 @@ class Allocator(abc.ABC):
     #: ``gamma`` trade-off to it.
     attain_rtol: ClassVar[float] = 1e-9
 
-    _option_names: ClassVar[tuple[str, ...]] = ()
     _rtol: float = -1.0  # the relative tolerance of "met", computed when B changes
     _free_mask: NDArray[np.bool_] = np.zeros(0, dtype=bool)
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        found: dict[str, Option[Any]] = {}
-        for klass in reversed(cls.__mro__):
-            for key, value in vars(klass).items():
-                if isinstance(value, Option):
-                    found.pop(key, None)
-                    found[key] = value
-        cls.OPTIONS = tuple(found.values())
-        cls._option_names = tuple(found)
         # a signature for help() and inspect: B and the bounds, then the options
         if "__init__" not in cls.__dict__:
             kind = inspect.Parameter.KEYWORD_ONLY
@@ -411,38 +528,15 @@ class Allocator(abc.ABC):
         self.B = check_matrix("B", B)
         self.n, self.m = self.B.shape
         self.u_min, self.u_max = self._check_bounds(u_min, u_max)
-        given: dict[str, Any] = {}
-        for opt in self.OPTIONS:
-            value = options.get(opt.name, opt.default)
-            self.__dict__[opt.name] = opt.check(self, opt.name, value)
-            given[opt.name] = value
-        self._given = given
+        self._set_options(options)
         self._setup()
         self._refresh_limits(True)
         self.reset()
 
-    @classmethod
-    def option_names(cls) -> tuple[str, ...]:
-        """The names of the method's options, in declaration order."""
-        return cls._option_names
-
-    def options(self) -> dict[str, Any]:
-        """The method's options as given (defaults filled in): enough to rebuild it."""
-        return dict(self._given)
-
     # ----------------------------------------------------------------- lifecycle
     def __call__(self, nu_d: ArrayLike) -> AllocationResult:
         """Allocate the demand ``nu_d`` (shape ``(n,)``), after checking it."""
-        if type(nu_d) is np.ndarray and nu_d.dtype == np.float64 and nu_d.shape == (self.n,):
-            arr = nu_d.copy()  # the fast path; the result keeps its own copy
-        else:
-            arr = checks.real_array("nu_d", nu_d)
-            if arr.shape != (self.n,):
-                raise ValueError(
-                    f"nu_d has shape {arr.shape}, expected ({self.n},) "
-                    f"to match B of shape {self.B.shape}"
-                )
-        return self.solve(arr)
+        return self.solve(check_demand(nu_d, self.B))
 
     def solve(self, nu_d: FloatArray) -> AllocationResult:
         """Allocate a float64 ``(n,)`` demand without the shape and type checks of a call.
@@ -460,10 +554,7 @@ class Allocator(abc.ABC):
         return self._finish(nu_d, u, status, iterations, extras)
 
     def update(
-        self,
-        B: ArrayLike | None = None,
-        u_min: ArrayLike | None = None,
-        u_max: ArrayLike | None = None,
+        self, B: OptionalArray = None, u_min: OptionalArray = None, u_max: OptionalArray = None
     ) -> None:
         """Change the effectiveness matrix and/or the bounds between calls.
 
@@ -479,17 +570,12 @@ class Allocator(abc.ABC):
         them at its own reset).
         """
         newB = self.B if B is None else check_matrix("B", B, (self.n, self.m))
-        bounds = u_min is not None or u_max is not None
-        lo, hi = self.u_min, self.u_max
-        if bounds:
-            lo, hi = self._check_bounds(
-                self.u_min if u_min is None else u_min, self.u_max if u_max is None else u_max
-            )
+        lo, hi = updated_bounds(self.u_min, self.u_max, u_min, u_max, self._check_bounds)
         self.B, self.u_min, self.u_max = newB, lo, hi
-        self._on_update(B is not None, bounds)
+        self._on_update(B is not None, u_min is not None or u_max is not None)
         self._refresh_limits(B is not None)
 
-    def reset(self) -> None:  # noqa: B027 - optional hook, most methods are stateless
+    def reset(self) -> None:
         """Forget warm-start state, so the next call answers as a new allocator would.
 
         It does not restore a ``B`` or bounds changed by :meth:`update`.
@@ -585,7 +671,7 @@ class Allocator(abc.ABC):
         """A command inside the bounds, as close to zero as possible."""
         return np.clip(np.zeros(self.m), self.u_min, self.u_max)
 
-    def _setup(self) -> None:  # noqa: B027 - optional hook
+    def _setup(self) -> None:
         """Hook: build whatever the method needs from ``B``, the bounds and its options."""
 
     def _on_update(self, B_changed: bool, bounds_changed: bool) -> None:

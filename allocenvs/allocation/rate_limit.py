@@ -5,9 +5,10 @@ becomes, for the next command, the box (Härkegård 2003; QCAT)
 
     max(u_min, u_prev + rate_min dt)  <=  u  <=  min(u_max, u_prev + rate_max dt).
 
-:class:`RateLimited` wraps any allocator: before each call it moves the inner
-allocator's bounds to that window (through ``update``, so warm starts stay
-valid), and after it remembers the command.  If the window is empty because
+:class:`RateLimited` wraps any allocator (it holds one; it is not a method
+itself): before each call it moves the inner allocator's bounds to that window
+(through ``update``, so warm starts stay valid), and after it remembers the
+command.  If the window is empty because
 the position bounds moved past the previous command faster than the rate
 allows (an actuator failure, say), the position bounds win: the window
 collapses onto the bound nearest the previous command.
@@ -15,7 +16,6 @@ collapses onto the bound nearest the previous command.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -25,9 +25,14 @@ from ..core import checks
 from ._base import (
     AllocationResult,
     Allocator,
+    Configurable,
     FloatArray,
     Option,
+    OptionalArray,
+    check_demand,
+    check_option_names,
     check_vector,
+    updated_bounds,
 )
 
 __all__ = ["RateLimited", "rate_window"]
@@ -85,8 +90,13 @@ def _u_init(alloc: Any, _name: str, value: Any) -> FloatArray | None:
     return arr
 
 
-class RateLimited(Allocator):
+class RateLimited(Configurable):
     """Any allocator with actuator rate limits; see the module docstring.
+
+    A wrapper, not an allocator method: it holds the inner allocator
+    (:attr:`inner`) and the position bounds, and every call goes to the inner
+    allocator's ``solve`` for the rate window of that call.  It has what
+    :class:`~allocenvs.allocation.AllocatorLike` names.
 
     Parameters
     ----------
@@ -101,7 +111,7 @@ class RateLimited(Allocator):
         by the position bounds only.
 
     The demand policy, the tolerance of "met" and the statuses are the inner
-    allocator's, for the rate window of the call.
+    allocator's, for its current bounds (the rate window of the last call).
     """
 
     name: ClassVar[str] = "rate_limited"
@@ -109,17 +119,23 @@ class RateLimited(Allocator):
     rate_max = _rate(1.0)
     dt = Option(None, _required, "Control period in seconds.", "float")
     u_init = Option(None, _u_init, "The command before the first call.", "ArrayLike | None")
-    requires_finite_bounds: ClassVar[bool] = False
 
     def __init__(self, inner: Allocator, **options: Any) -> None:
         if not isinstance(inner, Allocator):
             raise TypeError(f"inner must be an Allocator, got {type(inner).__name__}")
+        check_option_names(type(self).__name__, options, self._option_names)
         self.inner = inner
-        super().__init__(inner.B, inner.u_min, inner.u_max, **options)
+        self.B: FloatArray = inner.B
+        self.n, self.m = inner.n, inner.m
+        # the position bounds: the inner allocator's, as its own checks accept them (a copy)
+        self.u_min, self.u_max = inner._check_bounds(inner.u_min, inner.u_max)
+        self._set_options(options)
+        self._demand_limit = inner.demand_limit
+        self.reset()
 
-    def _check_bounds(self, u_min: Any, u_max: Any) -> tuple[FloatArray, FloatArray]:
-        # the inner method's requirements (finite bounds for the LP and PDIP methods)
-        return self.inner._check_bounds(u_min, u_max)
+    def __call__(self, nu_d: ArrayLike) -> AllocationResult:
+        """Allocate the demand ``nu_d`` (shape ``(n,)``), after checking it."""
+        return self.solve(check_demand(nu_d, self.B))
 
     def reset(self) -> None:
         """Forget the previous command (back to ``u_init``) and the inner warm start.
@@ -134,10 +150,17 @@ class RateLimited(Allocator):
         self.inner.reset()
 
     @property
+    def demand_limit(self) -> float:
+        """The inner allocator's demand limit when it was wrapped or last updated here."""
+        return self._demand_limit
+
+    @property
     def attain_tolerance(self) -> tuple[float, float]:
+        """The inner allocator's tolerance of "met" (for its current bounds)."""
         return self.inner.attain_tolerance
 
     def solve(self, nu_d: FloatArray) -> AllocationResult:
+        """The inner allocator's answer for the rate window around the previous command."""
         if self.u_prev is None:
             lo, hi = self.u_min, self.u_max
         else:
@@ -150,33 +173,21 @@ class RateLimited(Allocator):
         return res
 
     def update(
-        self,
-        B: ArrayLike | None = None,
-        u_min: ArrayLike | None = None,
-        u_max: ArrayLike | None = None,
+        self, B: OptionalArray = None, u_min: OptionalArray = None, u_max: OptionalArray = None
     ) -> None:
         """Change ``B`` or the *position* bounds; the rate window follows.
 
         Both are checked as the inner allocator checks them (a method that
         needs finite bounds refuses infinite ones here, not at the next call),
-        and the inner allocator's demand limit and tolerance follow the new
-        ``B`` at once.
+        everything before anything changes, and the inner allocator's demand
+        limit and tolerance follow the new ``B`` at once.
         """
-        lo, hi = self.u_min, self.u_max
-        if u_min is not None or u_max is not None:
-            lo, hi = self._check_bounds(
-                self.u_min if u_min is None else u_min, self.u_max if u_max is None else u_max
-            )
+        lo, hi = updated_bounds(self.u_min, self.u_max, u_min, u_max, self.inner._check_bounds)
         if B is not None:
             self.inner.update(B=B)
             self.B = self.inner.B
         self.u_min, self.u_max = lo, hi
-        self._refresh_limits(B is not None)
-
-    def _refresh_limits(self, B_changed: bool) -> None:
         self._demand_limit = self.inner.demand_limit
-        self._tol_abs, self._tol_rel = self.inner.attain_tolerance
-        self._rtol = 0.0
 
-    def _solve(self, nu_d: FloatArray) -> tuple[FloatArray, str, int, Mapping[str, Any]]:
-        raise NotImplementedError("RateLimited delegates every call to its inner allocator")
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.inner!r}, dt={self.dt:g})"

@@ -75,13 +75,16 @@ def allocator_class(name: str) -> type[Allocator]:
 
 def make_allocator(
     name: str, B: ArrayLike, u_min: ArrayLike, u_max: ArrayLike, **options: Any
-) -> Allocator:
+) -> Allocator | RateLimited:
     """Build the allocator registered as ``name`` for ``B`` and the bounds.
 
     ``options`` are the method's keyword options (see its class).  Every
-    method also takes actuator rate limits: ``rate_min``, ``rate_max`` and
-    ``dt`` (and optionally ``u_init``) wrap it in
-    :class:`~allocenvs.allocation.rate_limit.RateLimited`.
+    method also takes actuator rate limits: with ``rate_min``, ``rate_max``
+    and ``dt`` (and optionally ``u_init``) the result is not the method's
+    :class:`~allocenvs.allocation.Allocator` but a
+    :class:`~allocenvs.allocation.rate_limit.RateLimited` wrapping it (the
+    method is its ``inner``); without them it is the method itself.  Both
+    have what :class:`~allocenvs.allocation.AllocatorLike` names.
 
     Raises ``ValueError`` for an unknown name (suggesting the nearest one) and
     ``TypeError`` for an option the method does not take (listing those it does).
