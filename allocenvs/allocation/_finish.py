@@ -83,6 +83,19 @@ def affine(P: np.ndarray, x: np.ndarray, offset: np.ndarray) -> np.ndarray:
 
 
 @njit_cached
+def matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``A @ x`` summed in index order, compiled (callable from the other kernels)."""
+    k, n = A.shape
+    out = np.empty(k)
+    for i in range(k):
+        s = 0.0
+        for j in range(n):
+            s += A[i, j] * x[j]
+        out[i] = s
+    return out
+
+
+@njit_cached
 def max_abs(x: np.ndarray) -> float:
     """``max |x_i|`` of a 1-D array, or ``inf`` if an entry is not finite."""
     out = 0.0
@@ -112,7 +125,7 @@ def finish(
     (those entries are replaced by 0 before the clip).  ``attained`` is
     ``vce <= tol_abs + tol_rel ||nu_d||``.
     """
-    n, m = B.shape
+    m = B.shape[1]
     out = np.empty(m)
     finite = True
     for j in range(m):
@@ -121,12 +134,7 @@ def finish(
             finite = False
             v = 0.0
         out[j] = min(max(v, u_min[j]), u_max[j])
-    nu = np.zeros(n)
-    for i in range(n):
-        s = 0.0
-        for j in range(m):
-            s += B[i, j] * out[j]
-        nu[i] = s
+    nu = matvec(B, out)
     vce, de = vce_de(nu_d, nu)
     tol = tol_abs
     if tol_rel > 0.0:

@@ -67,6 +67,7 @@ from ._base import (
     preference_option,
     weight_option,
 )
+from ._finish import matvec
 from ._qp_common import qp_attain_rtol
 
 __all__ = ["WLS", "wls_active_set"]
@@ -93,11 +94,7 @@ def wls_active_set(
     r, m = A.shape
     n = nu_d.shape[0]
     b = np.empty(r)
-    for i in range(n):
-        s = 0.0
-        for k in range(n):
-            s += Wv_s[i, k] * nu_d[k]
-        b[i] = s
+    b[:n] = matvec(Wv_s, nu_d)
     for i in range(n, r):
         b[i] = b_tail[i - n]
 
