@@ -24,9 +24,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.tabular import write_results
 from agents.rl.cli import add_task_arguments, task_from_args
 from agents.rl.evaluation import evaluate, summary_table
+from agents.tabular import write_results
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -32,8 +32,10 @@ import time
 from pathlib import Path
 
 from agents.executor import add_executor_arguments
+from agents.rl import pipeline
+from agents.rl.results_report import write_rl_results_report
+from agents.rl.speed import ppo_speed
 from agents.tabular import markdown_table, write_results
-from agents.rl import results
 from allocenvs.envs import ENV_IDS
 
 STAGES = ("screen", "train", "evaluate", "report", "all", "speed")
@@ -43,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("stage", choices=STAGES)
     parser.add_argument("--out", type=Path, default=Path("results/rl"))
-    parser.add_argument("--envs", nargs="+", choices=sorted(ENV_IDS), default=list(results.GRID))
+    parser.add_argument("--envs", nargs="+", choices=sorted(ENV_IDS), default=list(pipeline.GRID))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     add_executor_arguments(parser)
     parser.add_argument(
@@ -65,14 +67,14 @@ def main(argv: list[str] | None = None) -> int:
         for stage in stages:
             t0 = time.perf_counter()
             if stage == "screen":
-                best = results.screen(
-                    args.out, envs=[e for e in args.envs if e in results.SCREENED], **par
+                best = pipeline.screen(
+                    args.out, envs=[e for e in args.envs if e in pipeline.SCREENED], **par
                 )
                 print(f"best other allocator: {best}")
             elif stage == "train":
-                results.train_grid(args.out, seeds=args.seeds, envs=args.envs, **par)
+                pipeline.train_grid(args.out, seeds=args.seeds, envs=args.envs, **par)
             elif stage == "evaluate":
-                results.evaluate_grid(
+                pipeline.evaluate_grid(
                     args.out,
                     envs=args.envs,
                     seeds=args.seeds,
@@ -80,12 +82,12 @@ def main(argv: list[str] | None = None) -> int:
                     **par,
                 )
             elif stage == "speed":
-                rows = results.speed(args.envs, hyperparams=args.hyperparams)
+                rows = ppo_speed(args.envs, hyperparams=args.hyperparams)
                 table = markdown_table(rows, list(rows[0]))
                 write_results(rows, table, args.out / "speed")
                 print(table)
             else:
-                md = results.report(
+                md = write_rl_results_report(
                     args.out, envs=args.envs, seeds=args.seeds, hyperparams=args.hyperparams
                 )
                 print(md)

@@ -23,10 +23,10 @@ import sys
 from pathlib import Path
 
 from agents.executor import add_executor_arguments
-from agents.tabular import markdown_table, write_results
 from agents.rl.config import ALGOS, RunConfig, parse_env_kwargs
 from agents.rl.envs import ALLOCATOR_CHOICES
 from agents.rl.training import train_sweep
+from agents.tabular import markdown_table, write_results
 from allocenvs.envs import ENV_IDS
 
 

@@ -44,7 +44,7 @@ from agents.rl.evaluation import (
     evaluate,
     load_agent,
 )
-from agents.rl.results import SCREEN_CANDIDATES, SCREENED
+from agents.rl.pipeline import SCREEN_CANDIDATES, SCREENED
 from agents.rl.training import build_model, make_vec_env, train
 from agents.runs import RunSpec, run
 from allocenvs.envs import ENV_IDS, RECOMMENDED_ALLOCATORS
