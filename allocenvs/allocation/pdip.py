@@ -44,7 +44,11 @@ redundant actuators too) within ~1e-7 of the span for ``kappa <= 1e8``, 4e-3 at
 1e12, and unreliable beyond 1e16.  The stopping rule is relative to the
 problem's largest terms, so an actuator whose weighted range
 ``Wu_j (u_max_j - u_min_j)`` is below ~1e-4 of the largest one's is resolved
-only roughly.  There is no warm start: every call starts at the centre, so the
+only roughly.  Past the measured range (``kappa`` above 1e16, on 68 of 45000
+calls of the soak's problems) the Newton matrix ``2 Bs^T Bs + diag(...)`` can
+be singular to rounding; its Cholesky factorisation then meets a pivot <= 0,
+and the call ends with status ``"failed"``, the safe command
+``clip(0, u_min, u_max)`` and 0 iterations.  There is no warm start: every call starts at the centre, so the
 answer never depends on the history.  Actuators with collapsed bounds
 (``u_min = u_max``) are removed from the problem and held at their bound.
 """
@@ -59,6 +63,7 @@ import numpy as np
 from ..core.jit import njit_cached
 from ..core.linalg import cholesky_solve
 from ._base import (
+    FAILED,
     MAX_ITER,
     NO_EXTRAS,
     OPTIMAL,
@@ -244,6 +249,9 @@ class PDIP(Allocator):
         if self._free.size == 0:
             return u, OPTIMAL, 0, NO_EXTRAS
         nu0 = self.Wv @ (nu_d - self._nu_fixed)
-        y, it, ok = pdip_box_qp(self._Bs, nu0, self._hd2, self._y0, self.tol, self.max_iter)
+        try:
+            y, it, ok = pdip_box_qp(self._Bs, nu0, self._hd2, self._y0, self.tol, self.max_iter)
+        except np.linalg.LinAlgError:  # the Newton matrix is singular to rounding
+            return self._fallback(), FAILED, 0, NO_EXTRAS
         u[self._free] += self._span * y
         return u, (OPTIMAL if ok else MAX_ITER), it, NO_EXTRAS

@@ -30,16 +30,16 @@ actuators' own units; the span cancels), measured against BVLS on random
 problems (tests/test_allocation_wls.py):
 
 * the error term is minimised to rounding at every ``kappa`` tested, up to
-  1e24 (columns of ``B`` 1e15 apart included: before the per-column
-  dependence test of ``core.linalg.lstsq_columns`` a unit column next to one
-  of norm 1e13 was dropped, and the answer missed attainable demands);
+  1e24, columns of ``B`` 1e15 apart included (the subproblems' least squares,
+  ``core.linalg.lstsq_columns``, tests each column's dependence against its
+  own norm);
 * the whole answer, the split of the load among redundant actuators included,
   equals BVLS's to ~1e-14 for ``kappa <= 1e12``; towards 1e16 the control term
   reaches the rounding of the error term (``1e-16`` of it), the multiplier test
   cannot see it, and the split may differ between a warm and a cold start
-  (after a warm start from a far-out demand the error term was seen off by
-  3e-7 of the demand at ``kappa = 1e16``).  Scale the actuators (``Wu = 1 / span``) or lower
-  ``gamma`` to stay inside.
+  (after a warm start from a far-out demand, the error term too, to ~3e-7 of
+  the demand at ``kappa = 1e16``; docs/allocation.md).  Scale the actuators
+  (``Wu = 1 / span``) or lower ``gamma`` to stay inside.
 
 Termination is finite; ``max_iter`` bounds it, and on the limit the last
 iterate (always feasible) is returned with status ``"max_iter"``.

@@ -24,8 +24,8 @@ def lstsq_columns(A: np.ndarray, d: np.ndarray, cols: np.ndarray, ncols: int) ->
     norm is treated as dependent on those and gets 0 (a minimum-effort answer
     instead of a blow-up).  The test is per column, so that columns of very
     different scales (``sqrt(gamma) B`` next to a unit weight) are not mistaken
-    for dependent ones: a threshold relative to the largest column zeroed a
-    unit column next to one of norm 1e13.
+    for dependent ones, as they would be by a threshold relative to the
+    largest column (a unit column next to one of norm 1e13).
     """
     r = A.shape[0]
     M = np.empty((r, ncols))
@@ -91,7 +91,14 @@ def lstsq_columns(A: np.ndarray, d: np.ndarray, cols: np.ndarray, ncols: int) ->
 
 @njit_cached
 def cholesky_solve(H: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Solve ``H x = rhs`` for symmetric positive definite ``H`` (copied)."""
+    """Solve ``H x = rhs`` for symmetric positive definite ``H`` (its lower triangle is read).
+
+    A pivot that is zero or negative (``H`` not positive definite, or singular
+    to rounding) raises ``numpy.linalg.LinAlgError``, as
+    ``numpy.linalg.cholesky`` does.  A NaN pivot does not: NaN or inf in ``H``
+    propagates into ``x``, so that a non-finite state in the plants' dynamics
+    reaches their divergence checks instead of raising here.
+    """
     m = H.shape[0]
     L = np.zeros((m, m))
     for j in range(m):
@@ -99,7 +106,7 @@ def cholesky_solve(H: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         for k in range(j):
             s -= L[j, k] * L[j, k]
         if s <= 0.0:
-            s = 1e-300
+            raise np.linalg.LinAlgError("cholesky_solve: H is not positive definite")
         L[j, j] = math.sqrt(s)
         for i in range(j + 1, m):
             t = H[i, j]
