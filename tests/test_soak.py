@@ -52,3 +52,30 @@ def test_an_unbounded_action_space_never_raises_on_what_it_contains() -> None:
                 lo, hi = env.unwrapped.plant_limits
                 assert np.all(info["u"] >= lo) and np.all(info["u"] <= hi)
                 assert np.isfinite(info["vce"]) and info["alloc_status"] != "optimal"
+
+
+def test_soak_table_is_the_documented_markdown() -> None:
+    """The report's table, from a hand-made tally, line by line (written out by hand)."""
+    from collections import Counter
+
+    from agents.soak import table
+    from allocenvs.allocation.soak import Tally
+
+    gates = Counter({"contract": 4, "qp_met": 2})
+    t = Tally(calls=4, statuses=Counter({"optimal": 3, "failed": 1}), violations=["x"],
+              slowest_us=12.6, seconds=20e-6, gates=gates)  # fmt: skip
+    plain = Tally(calls=1, statuses=Counter({"saturated": 1}), seconds=1e-6, slowest_us=1.0)
+    assert table({"wls": t, "pinv": plain}).splitlines() == [
+        "| method | calls | optimal | saturated | max_iter | no_scale | failed | violations "
+        "| mean µs | slowest µs |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+        "| wls | 4 | 3 | 0 | 0 | 0 | 1 | 1 | 5.0 | 13 |",
+        "| pinv | 1 | 0 | 1 | 0 | 0 | 0 | 0 | 1.0 | 1 |",
+        "",
+        "checks run (gates):",
+        "",
+        "| method | contract | exact_met | qp_success | qp_met |",
+        "|---|---|---|---|---|",
+        "| wls | 4 | 0 | 0 | 2 |",
+    ]
+    assert "checks run" not in table({"pinv": plain})
