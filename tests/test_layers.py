@@ -1,7 +1,10 @@
 """Imports point downward only: core < allocation, plants < envs < agents < scripts.
 
 Read from the source with ``ast`` (relative imports resolved), so a lazy import
-inside a function counts as much as one at the top of a module.
+inside a function counts as much as one at the top of a module.  A private
+(underscore) module or name of ``allocenvs`` is for its own package: a script
+or an ``agents`` module never imports one, and an ``allocenvs`` package never
+imports another one's (tests may).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ ALLOWED: dict[str, set[str]] = {
     "allocenvs.plants": {"allocenvs.core"},
     "allocenvs.envs": {"allocenvs.core", "allocenvs.allocation", "allocenvs.plants"},
     "agents": {"allocenvs"},
+    "scripts": {"allocenvs", "agents"},
 }
 #: third-party packages a layer must not use
 FORBIDDEN_THIRD_PARTY = {
@@ -38,15 +42,20 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
-def _imports(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text(), filename=str(path))
-    package = _module_name(path)
-    if path.name != "__init__.py":
-        package = package.rsplit(".", 1)[0]
-    out: set[str] = set()
+def _targets(source: str, module: str, is_package: bool) -> tuple[set[str], set[str]]:
+    """``(modules, names)`` that the source of ``module`` imports, relative ones resolved.
+
+    ``modules`` are the modules named by ``import m`` and ``from m import ...``;
+    ``names`` are ``m.x`` for each ``x`` of a ``from m import x`` (a submodule
+    or a name of ``m``).
+    """
+    tree = ast.parse(source)
+    package = module if is_package else module.rsplit(".", 1)[0]
+    modules: set[str] = set()
+    names: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            out.update(alias.name for alias in node.names)
+            modules.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package.split(".")
@@ -54,8 +63,36 @@ def _imports(path: Path) -> set[str]:
                 name = ".".join([*base, node.module] if node.module else base)
             else:
                 name = node.module or ""
-            out.add(name)
-    return out
+            modules.add(name)
+            names.update(f"{name}.{alias.name}" for alias in node.names)
+    return modules, names
+
+
+def _imports(path: Path) -> set[str]:
+    return _targets(path.read_text(), _module_name(path), path.name == "__init__.py")[0]
+
+
+def _is_private(part: str) -> bool:
+    return part.startswith("_") and not (part.startswith("__") and part.endswith("__"))
+
+
+def _private_violations(source: str, module: str, is_package: bool) -> list[str]:
+    """The private ``allocenvs`` modules and names ``module`` may not import.
+
+    A script, an ``agents`` module or ``allocenvs``'s top-level glue may import
+    none; an ``allocenvs`` layer package only its own.
+    """
+    modules, names = _targets(source, module, is_package)
+    own = _layer(module)
+    bad = []
+    for target in sorted(modules | names):
+        parts = target.split(".")
+        if parts[0] != "allocenvs" or not any(_is_private(p) for p in parts[1:]):
+            continue
+        if own is not None and own.startswith("allocenvs.") and _layer(target) == own:
+            continue  # a package's private modules are its own to use
+        bad.append(target)
+    return bad
 
 
 def _layer(module: str) -> str | None:
@@ -68,7 +105,7 @@ def _layer(module: str) -> str | None:
 def _files() -> list[Path]:
     return sorted(
         p
-        for top in ("allocenvs", "agents")
+        for top in ("allocenvs", "agents", "scripts")
         for p in (ROOT / top).rglob("*.py")
         if "__pycache__" not in p.parts
     )
@@ -79,7 +116,8 @@ def test_imports_point_downward(path: Path) -> None:
     module = _module_name(path)
     layer = _layer(module)
     imported = _imports(path)
-    assert not any(m == "scripts" or m.startswith("scripts.") for m in imported), module
+    if layer != "scripts":
+        assert not any(m == "scripts" or m.startswith("scripts.") for m in imported), module
     if layer is None:  # allocenvs/__init__.py and other top-level glue
         assert not any(m.startswith("agents") for m in imported), module
         return
@@ -97,3 +135,41 @@ def test_the_checker_sees_relative_imports() -> None:
     """The rule above can fail: the env base imports the allocation layer relatively."""
     imported = _imports(ROOT / "allocenvs" / "envs" / "_base.py")
     assert "allocenvs.allocation" in imported and "allocenvs.core.checks" in imported
+
+
+@pytest.mark.parametrize("path", _files(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_private_module_of_another_package(path: Path) -> None:
+    module = _module_name(path)
+    bad = _private_violations(path.read_text(), module, path.name == "__init__.py")
+    assert not bad, (
+        f"{module} imports private {bad}: import the public name instead "
+        "(allocenvs.allocation, allocenvs.core, allocenvs.envs, allocenvs.plants)"
+    )
+
+
+@pytest.mark.parametrize(
+    ("module", "is_package", "source", "expected"),
+    [
+        ("scripts.x", False, "from allocenvs.allocation import _qp_common",
+         ["allocenvs.allocation._qp_common"]),
+        ("scripts.x", False, "import allocenvs.envs._base as b", ["allocenvs.envs._base"]),
+        ("agents.x", False, "from allocenvs.envs._base import RobotEnv",
+         ["allocenvs.envs._base", "allocenvs.envs._base.RobotEnv"]),
+        ("agents.rl.x", False, "from allocenvs.allocation.pseudo_inverse import _pinv_weighted",
+         ["allocenvs.allocation.pseudo_inverse._pinv_weighted"]),
+        ("allocenvs.envs.x", False, "from ..allocation._base import Allocator",
+         ["allocenvs.allocation._base", "allocenvs.allocation._base.Allocator"]),
+        ("allocenvs", True, "from .envs import _base", ["allocenvs.envs._base"]),
+        ("allocenvs.envs.x", False, "from ._base import RobotEnv", []),
+        ("allocenvs.allocation.x", False, "from . import _simplex", []),
+        ("allocenvs.allocation", True, "from ._base import Allocator", []),
+        ("scripts.x", False, "from allocenvs.core.jit import njit_cached", []),
+        ("scripts.x", False, "from allocenvs import __version__", []),
+        ("agents.x", False, "from agents.classical._policy import ClassicalPolicy", []),
+    ],
+)  # fmt: skip
+def test_the_checker_sees_private_imports(
+    module: str, is_package: bool, source: str, expected: list[str]
+) -> None:
+    """The private-import rule can fail, and lets a package use its own private modules."""
+    assert _private_violations(source, module, is_package) == expected
