@@ -8,7 +8,7 @@ writes into ``out``:
 * ``results.csv``, one row per run (:mod:`agents.runs`);
 * ``logs/<run>.npz``, each run's decimated log;
 * ``report.md``, the dissertation's tables beside ours, its claims checked,
-  the open questions answered (:mod:`agents.report`);
+  the open questions answered (:mod:`agents.reproduction_report`);
 * ``figures/*.png`` (:mod:`agents.figures`).
 """
 
@@ -201,10 +201,10 @@ def reproduce(
         t1 = time.perf_counter()
         make_figures(out, rows, ex, every=not quick)
         timings["figures_s"] = time.perf_counter() - t1
-    from .report import write_report
+    from .reproduction_report import write_reproduction_report
 
     _stage("report")
-    write_report(out, rows, timings, quick=quick)
+    write_reproduction_report(out, rows, timings, quick=quick)
     return timings
 
 

@@ -19,8 +19,11 @@ import numpy as np
 import pytest
 from scriptload import load
 
+from agents.claims import check_claims
 from agents.executor import LocalExecutor
 from agents.reproduce import GRID_ALLOCATORS, ROV_FAULT, grid
+from agents.reproduction_report import write_reproduction_report
+from agents.result_rows import read_results
 from agents.runs import run
 from agents.thesis import ALGORITHMS, TABLES
 
@@ -248,3 +251,98 @@ def test_help_says_the_whole_sentence(capsys: pytest.CaptureFixture[str]) -> Non
     with pytest.raises(SystemExit):
         _script().main(["--help"])
     assert "the open questions answered. The project's main job." in capsys.readouterr().out
+
+
+# --------------------------------------------------------------- report and claims
+def test_the_report_from_results_csv_is_the_report_from_the_runs(
+    quick: Path, tmp_path: Path
+) -> None:
+    """results.csv read back typed gives report.md byte for byte as the runs' own rows did."""
+    import json
+
+    (tmp_path / "figures").symlink_to(quick / "figures")
+    rows = read_results(quick / "results.csv")
+    assert all(type(r["diverged"]) is bool and type(r["vce_mean"]) is float for r in rows)
+    timings = json.loads((quick / "timings.json").read_text())
+    path = write_reproduction_report(tmp_path, rows, timings, quick=True)
+    assert path.read_text() == (quick / "report.md").read_text()
+
+
+def _run(robot: str, allocator: str, k: int, **scores: object) -> dict[str, object]:
+    row: dict[str, object] = {"robot": robot, "preset": "thesis", "allocator": allocator,
+                              "trajectory": k, "scenario": "grid", "vce_max": 1.0,
+                              "vce_mean": 0.5, "de_max": 0.0, "de_mean": 0.0,
+                              "tracking_rmse": 0.1, "diverged": False}  # fmt: skip
+    return {**row, **scores}
+
+
+def test_claims_on_rows_whose_answers_are_known() -> None:
+    """The Roomba's claims on planted numbers, each verdict worked out by hand from them."""
+    rows = [
+        _run("DiffDrive", "dca", 1, vce_max=2.0), _run("DiffDrive", "dca", 2, vce_max=2.0,
+                                                       de_max=1e-3, diverged=True),
+        _run("DiffDrive", "simplex", 1, de_mean=0.3), _run("DiffDrive", "simplex", 2, de_mean=0.1),
+        _run("DiffDrive", "wls", 1, vce_max=1.5, de_mean=0.1),
+        _run("DiffDrive", "wls", 2, vce_max=1.5, de_mean=0.05),
+        _run("DiffDrive", "pdip", 1, vce_max=0.5, de_mean=0.2),
+        _run("DiffDrive", "pdip", 2, vce_max=0.5, de_mean=0.4),
+    ]  # fmt: skip
+    dca, simplex, stable = check_claims(rows)  # only the claims whose runs are there
+    assert (dca.text, dca.where, dca.result) == (
+        "DCA keeps DE = 0 but has the largest VCE on the Roomba", "§4.2, Tables 4.4-4.6",
+        "partly reproduced")  # fmt: skip
+    assert dca.evidence == ("t1: DCA DE max 0e+00, VCE max 2.00 vs at most 1.50; "
+                            "t2: DCA DE max 1e-03, VCE max 2.00 vs at most 1.50")  # fmt: skip
+    assert dca.reason == "the thesis' DCA maxima are a hardware transient (U-04)"
+    assert (simplex.text, simplex.result) == (
+        "Simplex has the largest direction error (DiffDrive)",
+        "partly reproduced",
+    )
+    assert (
+        simplex.evidence
+        == "t1: Simplex DE mean 0.30, pdip 0.20; t2: Simplex DE mean 0.10, pdip 0.40"
+    )
+    assert simplex.reason.startswith("larger DE for t2 (pdip): with every thruster saturated")
+    assert (stable.text, stable.result) == ("Only Simplex keeps every robot stable",
+                                            "partly reproduced")  # fmt: skip
+    assert stable.evidence == ("dca fails on DiffDrive dca t2; simplex fails on none; "
+                               "wls fails on none; pdip fails on none")  # fmt: skip
+    rows[2]["de_mean"] = rows[3]["de_mean"] = 0.5  # now Simplex's DE is the largest on both
+    assert check_claims(rows)[1].result == "reproduced" and check_claims(rows)[1].reason == ""
+    rows[4]["diverged"] = rows[7]["diverged"] = True  # WLS on t1 and PDIP on t2 lost as well
+    stable = check_claims(rows)[2]
+    assert (stable.result, stable.reason) == ("reproduced", "")
+    assert stable.evidence == ("dca fails on DiffDrive dca t2; simplex fails on none; wls fails "
+                               "on DiffDrive wls t1; pdip fails on DiffDrive pdip t2")  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("rmse", "result", "reason"),
+    [
+        ((0.1, 0.2, 5.0), "reproduced", ""),
+        ((0.1, 0.2, 0.3), "partly reproduced", "it keeps flying"),
+        ((5.0, 0.2, 5.0), "partly reproduced", "it fails earlier too (t1): keeping the direction"),
+        ((5.0, 5.0, 0.3), "not reproduced", "it keeps flying"),
+    ],
+)
+def test_the_third_trajectory_claim_explains_which_way_it_fails(
+    rmse: tuple[float, float, float], result: str, reason: str
+) -> None:
+    """DCA on the quadrotor: fails on 3 (RMS above 1 m), tracks 1 and 2, or which not."""
+    rows = [_run("Quadrotor", "dca", k + 1, tracking_rmse=e) for k, e in enumerate(rmse)]
+    (verdict,) = check_claims(rows)
+    assert (
+        verdict.text == "DCA fails on the Quadrotor's third trajectory (and tracks the first two)"
+    )
+    assert verdict.where == "§4.4, Table 4.17" and verdict.result == result
+    assert verdict.reason.startswith(reason)
+    assert verdict.evidence.startswith(f"t1: RMS {rmse[0]:.3g} m")
+
+
+def test_rows_read_as_text_are_refused(quick: Path, tmp_path: Path) -> None:
+    """Rows straight from csv.DictReader ("False" is a true string) are not judged."""
+    rows = _rows(quick)
+    with pytest.raises(TypeError, match="rows must be typed"):
+        check_claims(rows)
+    with pytest.raises(TypeError, match="rows must be typed"):
+        write_reproduction_report(tmp_path, rows, {}, quick=True)

@@ -54,8 +54,13 @@ def test_every_awkward_value_comes_back_as_written(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("column", "value", "kind"),
-    [("n", "3.5", "int"), ("n", "three", "int"), ("ok", "true", "bool"),
-     ("ok", "1", "bool"), ("x", "1,5", "float")],  # fmt: skip
+    [
+        ("n", "3.5", "int"),
+        ("n", "three", "int"),
+        ("ok", "true", "bool"),
+        ("ok", "1", "bool"),
+        ("x", "1,5", "float"),
+    ],
 )
 def test_a_cell_not_of_its_type_is_an_error_naming_line_and_column(
     tmp_path: Path, column: str, value: str, kind: str

@@ -1,0 +1,242 @@
+"""The qualitative claims of the dissertation's chapters 4 and 5, as a table, tested on our runs.
+
+Each entry of :data:`CLAIMS` is a :class:`Claim`: the statement, where the
+dissertation makes it, its test on the thesis-preset rows of the grid
+(``results.csv``, :mod:`agents.result_rows`), and the explanation printed
+when the rows do not bear it out in full (an id of ``docs/departures.md``).
+:func:`check_claims` walks the table and gives a :class:`Verdict` per claim.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from functools import partial
+
+from .result_rows import Row, check_typed, failed, find, grid_run
+from .tabular import as_float
+
+__all__ = ["CLAIMS", "Claim", "Finding", "GridRuns", "Verdict", "check_claims"]
+
+
+@dataclass(frozen=True)
+class Finding:
+    """What a claim's test found: one verdict per case, the numbers behind them, and the
+    cases that went against the claim (for the explanation)."""
+
+    oks: tuple[bool, ...]
+    evidence: str
+    against: tuple[str, ...] = ()
+
+
+class GridRuns:
+    """The grid's rows a claim is tested on, looked up by robot, allocator and trajectory."""
+
+    def __init__(self, rows: Sequence[Row]) -> None:
+        self.rows = rows
+        self.trajs = sorted({int(r["trajectory"]) for r in rows if r["scenario"] == "grid"})
+
+    def get(self, robot: str, allocator: str, k: int, preset: str = "thesis") -> Row | None:
+        """The grid run of ``robot`` through ``allocator`` on trajectory ``k`` (None if not run)."""
+        return grid_run(self.rows, robot=robot, preset=preset, allocator=allocator, trajectory=k)
+
+    def present(self, robot: str, *allocators: str) -> bool:
+        """Whether every one of ``allocators`` ran on every trajectory (thesis preset)."""
+        return all(self.get(robot, a, k) for a in allocators for k in self.trajs)
+
+    def thesis(self, robot: str, allocator: str) -> list[Row]:
+        """Every grid run of ``robot`` through ``allocator`` with the thesis preset."""
+        return find(self.rows, scenario="grid", robot=robot, preset="thesis", allocator=allocator)
+
+
+Test = Callable[[GridRuns], Finding | None]  # None: the rows lack the claim's runs
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One statement of chapters 4-5: its ``text``, its ``source`` in the dissertation
+    (table, figure, section), its ``test`` on the rows, and ``why_not``: the explanation
+    printed when the test does not hold in every case (text, or made from the finding)."""
+
+    text: str
+    source: str
+    test: Test
+    why_not: str | Callable[[Finding], str] = ""
+
+    def explain(self, finding: Finding) -> str:
+        """The explanation of ``finding``: empty where every case holds."""
+        if all(finding.oks):
+            return ""
+        return self.why_not(finding) if callable(self.why_not) else self.why_not
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A claim checked: ``result`` is reproduced, partly reproduced or not reproduced."""
+
+    text: str
+    where: str
+    result: str
+    evidence: str
+    reason: str = ""
+
+
+# ---------------------------------------------------------------------- the tests
+def _dca_largest_vce(g: GridRuns) -> Finding | None:
+    if not g.present("DiffDrive", "dca", "simplex", "wls", "pdip"):
+        return None
+    oks, ev = [], []
+    for k in g.trajs:
+        d = g.get("DiffDrive", "dca", k)
+        assert d is not None
+        top = max(as_float(r["vce_max"]) for a in ("simplex", "wls", "pdip")
+                  if (r := g.get("DiffDrive", a, k)))  # fmt: skip
+        oks.append(as_float(d["de_max"]) < 1e-9 and as_float(d["vce_max"]) > top)
+        ev.append(f"t{k}: DCA DE max {as_float(d['de_max']):.0e}, VCE max "
+                  f"{as_float(d['vce_max']):.2f} vs at most {top:.2f}")  # fmt: skip
+    return Finding(tuple(oks), "; ".join(ev))
+
+
+def _simplex_largest_de(robot: str, g: GridRuns) -> Finding | None:
+    if not g.present(robot, "simplex", "wls", "pdip"):
+        return None
+    oks, ev, lost = [], [], []
+    for k in g.trajs:
+        sx = g.get(robot, "simplex", k)
+        assert sx is not None
+        qp = {a: as_float(r["de_mean"]) for a in ("wls", "pdip") if (r := g.get(robot, a, k))}
+        rival = max(qp, key=lambda a: qp[a])
+        top = qp[rival]
+        ok = as_float(sx["de_mean"]) > top
+        oks.append(ok)
+        ev.append(f"t{k}: Simplex DE mean {as_float(sx['de_mean']):.2f}, {rival} {top:.2f}")
+        if not ok:
+            lost.append(f"t{k} ({rival})")
+    return Finding(tuple(oks), "; ".join(ev), tuple(lost))
+
+
+def _simplex_why_not(f: Finding) -> str:
+    return (
+        f"larger DE for {', '.join(f.against)}: with every thruster saturated PDIP "
+        "(no weights, I-22) trades the direction for magnitude; the ROV's numbers "
+        "are not the thesis' in magnitude (I-19) and its loop runs at 1 ms (D-01)"
+    )
+
+
+def _unmanaged_diverges(g: GridRuns) -> Finding | None:
+    if not g.present("Quadrotor", "none"):
+        return None
+    res = [g.get("Quadrotor", "none", k) for k in g.trajs]
+    oks = [failed(r) for r in res if r]
+    return Finding(tuple(oks), ", ".join(f"t{k}: {'fails' if f else 'tracks'}"
+                                         for k, f in zip(g.trajs, oks, strict=True)))  # fmt: skip
+
+
+def _qp_fails_raw(allocator: str, g: GridRuns) -> Finding | None:
+    if not g.present("Quadrotor", allocator):
+        return None
+    thesis = [r for k in g.trajs if (r := g.get("Quadrotor", allocator, k))]
+    oks = [failed(r) for r in thesis]
+    default = [r for k in g.trajs if (r := g.get("Quadrotor", allocator, k, "default"))]
+    flies = sum(not failed(r) for r in default)
+    evidence = (
+        f"thesis preset (raw Omega^2): {sum(oks)}/{len(oks)} runs fail; "
+        f"default preset (Wu = 1/u_max, I-33): {flies}/{len(default)} track"
+    )
+    return Finding(tuple(oks), evidence)
+
+
+def _dca_fails_third(robot: str, g: GridRuns) -> Finding | None:
+    """Against the claim: ``t3`` where the third does not fail, else the earlier that do."""
+    if 3 not in g.trajs or not g.present(robot, "dca"):
+        return None
+    dca = {k: r for k in g.trajs if (r := g.get(robot, "dca", k))}
+    outcome = {k: failed(r) for k, r in dca.items()}
+    oks = [outcome[3]] + [not outcome[k] for k in g.trajs if k != 3]
+    against = ["t3"] if not outcome[3] else [f"t{k}" for k in g.trajs if k != 3 and outcome[k]]
+    return Finding(tuple(oks), ", ".join(f"t{k}: RMS {as_float(dca[k]['tracking_rmse']):.3g} m"
+                                         f"{' (fails)' if f else ''}"
+                                         for k, f in outcome.items()), tuple(against))  # fmt: skip
+
+
+def _dca_third_why_not(f: Finding) -> str:
+    if "t3" in f.against:
+        return "it keeps flying: the tilt-compensated altitude law holds it (I-35, D-05)"
+    return (
+        f"it fails earlier too ({', '.join(f.against)}): keeping the direction, the DCA "
+        "scales the whole PD demand down while the start is out of reach, so it "
+        "lags the circle (D-01)"
+    )
+
+
+def _runs(rs: Sequence[Row]) -> str:
+    return ", ".join(f"{r['robot']} {r['allocator']} t{r['trajectory']}" for r in rs) or "none"
+
+
+def _only_simplex_stable(g: GridRuns) -> Finding | None:
+    vehicles = [v for v in ("DiffDrive", "ROV", "Quadrotor") if g.present(v, "simplex")]
+    if not vehicles:
+        return None
+    algs = ("dca", "simplex", "wls", "pdip")
+    fails = {a: [r for v in vehicles for r in g.thesis(v, a) if failed(r)] for a in algs}
+    oks = [not fails["simplex"]] + [bool(fails[a]) for a in algs if a != "simplex"]
+    return Finding(tuple(oks), "; ".join(f"{a} fails on {_runs(fails[a])}" for a in algs))
+
+
+def _larger_share_deviates(g: GridRuns) -> Finding | None:
+    arms = g.thesis("CoopManipulators", "sla")
+    if not arms:
+        return None
+    oks = [as_float(r["lift_1_mean"]) > as_float(r["lift_2_mean"]) for r in arms]
+    return Finding(tuple(oks), "; ".join(
+        f"t{r['trajectory']}: lift {as_float(r['lift_1_mean']) * 100:.1f} cm vs "
+        f"{as_float(r['lift_2_mean']) * 100:.1f} cm" for r in arms))  # fmt: skip
+
+
+# ---------------------------------------------------------------------- the table
+#: the claims, in the report's order
+CLAIMS: tuple[Claim, ...] = (
+    Claim("DCA keeps DE = 0 but has the largest VCE on the Roomba", "§4.2, Tables 4.4-4.6",
+          _dca_largest_vce, "the thesis' DCA maxima are a hardware transient (U-04)"),
+    Claim("Simplex has the largest direction error (DiffDrive)", "Tables 4.4-4.6",
+          partial(_simplex_largest_de, "DiffDrive"), _simplex_why_not),
+    Claim("Simplex has the largest direction error (ROV)", "Tables 4.10-4.12",
+          partial(_simplex_largest_de, "ROV"), _simplex_why_not),
+    Claim("Unmanaged saturation (no allocation) diverges on the quadrotor", "§4.4",
+          _unmanaged_diverges,
+          "trajectory 1 saturates only briefly at the start, and the tilt-compensated "
+          "altitude law (I-35) holds the height through it (U-15, D-05)"),
+    Claim("WLSAS fails on the quadrotor", "§4.4", partial(_qp_fails_raw, "wls"), "I-33"),
+    Claim("PDIP fails on the quadrotor", "§4.4", partial(_qp_fails_raw, "pdip"), "I-33"),
+    Claim("DCA fails on the ROV's third trajectory (and tracks the first two)",
+          "§4.3, Table 4.12", partial(_dca_fails_third, "ROV"), _dca_third_why_not),
+    Claim("DCA fails on the Quadrotor's third trajectory (and tracks the first two)",
+          "§4.4, Table 4.17", partial(_dca_fails_third, "Quadrotor"), _dca_third_why_not),
+    Claim("Only Simplex keeps every robot stable", "§4.6", _only_simplex_stable,
+          "on the ROV at 1 ms (D-01) the l1 LP saturates every thruster whenever the demand "
+          "is out of reach and loses the faster circles, where PDIP (interior answers) keeps "
+          "tracking; a run fails when lost or when its RMS error exceeds the task's size "
+          "(FAIL_RMSE in agents/result_rows.py)"),
+    Claim("The arm with the larger share (UR5_1, 60 %) deviates more", "§4.5, Fig. 4.31",
+          _larger_share_deviates),
+)  # fmt: skip
+
+
+def _verdict(oks: Sequence[bool]) -> str:
+    if oks and all(oks):
+        return "reproduced"
+    return "partly reproduced" if any(oks) else "not reproduced"
+
+
+def check_claims(rows: Sequence[Row], claims: Sequence[Claim] = CLAIMS) -> list[Verdict]:
+    """Each claim whose runs are in ``rows`` (typed, :mod:`agents.result_rows`), checked."""
+    check_typed(rows)
+    grid = GridRuns(rows)
+    out = []
+    for claim in claims:
+        finding = claim.test(grid)
+        if finding is None:
+            continue
+        out.append(Verdict(claim.text, claim.source, _verdict(finding.oks), finding.evidence,
+                           claim.explain(finding)))  # fmt: skip
+    return out

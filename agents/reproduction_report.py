@@ -1,0 +1,220 @@
+"""``report.md``: the dissertation's tables beside ours, its claims checked, chapter 5 answered.
+
+Everything here is computed from the runs' rows (``results.csv``, typed:
+:mod:`agents.result_rows`); the dissertation's numbers come from
+:mod:`agents.thesis`, its claims and their tests from :mod:`agents.claims`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from .claims import check_claims
+from .result_rows import Row, check_typed, failed, grid_run
+from .tabular import as_float, markdown_table
+from .thesis import ALGORITHMS, TABLES
+
+__all__ = ["write_reproduction_report"]
+
+
+# --------------------------------------------------------------------- tables
+def _table_section(rows: Sequence[Row], number: str) -> str:
+    t = TABLES[number]
+    lines = [f"### Table {number}: {t.robot}, trajectory {t.trajectory}", ""]
+    out = []
+    for alg, thesis in t.rows.items():
+        r = grid_run(rows, robot=t.robot, preset="thesis", allocator=ALGORITHMS[alg],
+                     trajectory=t.trajectory)  # fmt: skip
+        cells: Row = {"alg": f"{alg} (`{ALGORITHMS[alg]}`)"}
+        for (key, label), value in zip(
+            (("vce_max", "VCE max"), ("vce_mean", "VCE avg"), ("de_max", "DE max"),
+             ("de_mean", "DE avg")), thesis, strict=True,
+        ):  # fmt: skip
+            ours = as_float(r[key]) if r else math.nan
+            cells[label] = value
+            cells[label + " ours"] = ours
+            cells[label + " diff"] = ours - value
+        cells["diverged"] = ("yes" if r["diverged"] else "no") if r else "not run"
+        out.append(cells)
+    cols = {"alg": "algorithm"}
+    for label in ("VCE max", "VCE avg", "DE max", "DE avg"):
+        cols.update({label: f"{label} (thesis)", label + " ours": "ours", label + " diff": "diff"})
+    cols["diverged"] = "diverged (ours)"
+    lines.append(markdown_table(out, cols))
+    return "\n".join(lines)
+
+
+def _all_allocators(rows: Sequence[Row], robot: str) -> str:
+    grid = [r for r in rows if r["robot"] == robot and r["scenario"] == "grid"]
+    cols = {"preset": "preset", "allocator": "allocator", "trajectory": "traj",
+            "vce_max": "VCE max", "vce_mean": "VCE mean", "de_max": "DE max", "de_mean": "DE mean",
+            "tracking_rmse": "RMS error (m)", "saturation_rate": "saturated",
+            "diverged": "diverged", "wall_s": "wall (s)"}  # fmt: skip
+    fmt: dict[str, Callable[[Any], str]] = {"saturation_rate": lambda v: f"{as_float(v):.0%}"}
+    return markdown_table(grid, cols, fmt)
+
+
+# ------------------------------------------------------------ open questions
+def _open_questions(rows: Sequence[Row]) -> list[str]:
+    out: list[str] = []
+    cols_fault = {"robot": "robot", "allocator": "allocator", "scenario": "allocator told?",
+                  "vce_mean": "VCE mean after", "tracking_rmse": "RMS error after (m)",
+                  "de_mean": "DE mean after", "diverged": "diverged"}  # fmt: skip
+
+    # l-infinity
+    lin = [r for r in rows if r["allocator"] == "linf" and r["preset"] == "thesis"
+           and r["scenario"] in ("grid", "linf")]  # fmt: skip
+    if lin:
+        out += ["### l-infinity allocation on the four robots (§5.1)", "",
+                "Actuator effort per sample = the largest |u_j| over its range max(|u_min|, "
+                "|u_max|); its mean over the run (`effort_mean`) and the VCE mean, thesis "
+                "preset, against the l1 LP and the QP/SLA on the same tasks.", ""]  # fmt: skip
+        table = []
+        for r in lin:
+            robot, k = r["robot"], r["trajectory"]
+            row: Row = {"robot": robot, "trajectory": k, "linf effort": as_float(r["effort_mean"]),
+                        "linf VCE mean": as_float(r["vce_mean"])}  # fmt: skip
+            for a in ("simplex", "wls", "sla"):
+                p = grid_run(rows, robot=robot, preset="thesis", allocator=a, trajectory=k)
+                if p is not None:
+                    row[f"{a} effort"] = as_float(p["effort_mean"])
+                    row[f"{a} VCE mean"] = as_float(p["vce_mean"])
+            table.append(row)
+        keys = list(dict.fromkeys(k for t in table for k in t))
+        out += [markdown_table(table, keys), ""]
+        peers = [t for t in table if "simplex effort" in t]
+        lower = [t for t in peers if t["linf effort"] < t["simplex effort"] - 1e-9]
+        same_vce = [t for t in peers if abs(t["linf VCE mean"] - t["simplex VCE mean"])
+                    <= 1e-6 * (1 + abs(t["simplex VCE mean"]))]  # fmt: skip
+        out += [f"l-infinity's mean effort is below the l1 LP's on {len(lower)} of {len(peers)} "
+                f"runs, with the same VCE mean on {len(same_vce)} of them: among the l1-optimal "
+                "commands it takes the one with the smallest peak, so where the demand is "
+                "attainable it spreads the load at no cost in error; in closed loop the two "
+                "can part ways (another command, another trajectory).", ""]  # fmt: skip
+
+    # faults
+    for robot, what in (("ROV", "thruster 1 dead from t = 20 s, chi_d1 (thesis preset)"),
+                        ("Quadrotor", "rotor 1 at 50 % effectiveness from t = 2 s, trajectory 1 "
+                                      "(default preset)")):  # fmt: skip
+        f = [r for r in rows if r["robot"] == robot and str(r["scenario"]).startswith("fault")]
+        if not f:
+            continue
+        shown = [{**r, "scenario": "yes" if r["scenario"] == "fault_known" else "no"} for r in f]
+        out += [f"### Actuator fault on the {robot}: {what}", "",
+                "Scores from the fault's time on (D-09).", "",
+                markdown_table(shown, cols_fault), ""]  # fmt: skip
+        gains = []
+        for r in f:
+            if r["scenario"] != "fault_known":
+                continue
+            u = grid_run(rows, robot=robot, allocator=r["allocator"], scenario="fault_unknown")
+            if u is not None:
+                gains.append((r["allocator"], as_float(u["vce_mean"]), as_float(r["vce_mean"])))
+        if gains:
+            better = [a for a, unk, kn in gains if kn < unk]
+            out += [f"Telling the allocator lowers the VCE for {len(better)} of {len(gains)} "
+                    f"methods ({', '.join(better) or 'none'}).", ""]  # fmt: skip
+
+    # WLS / PDIP on the quadrotor: default vs thesis
+    q = [r for r in rows if r["robot"] == "Quadrotor" and r["scenario"] == "grid"
+         and r["allocator"] in ("wls", "pdip")]  # fmt: skip
+    if q:
+        out += ["### Do well-posed weights let WLS and PDIP fly the quadrotor? (§4.4, I-33)", "",
+                markdown_table(q, {"preset": "preset", "allocator": "allocator",
+                                   "trajectory": "traj", "vce_max": "VCE max",
+                                   "vce_mean": "VCE mean", "tracking_rmse": "RMS error (m)",
+                                   "diverged": "diverged"}), ""]  # fmt: skip
+        fly = [r for r in q if r["preset"] == "default" and not failed(r)]
+        fall = [r for r in q if r["preset"] == "thesis" and failed(r)]
+        out += [f"With the thesis' raw Omega^2 units {len(fall)} of "
+                f"{sum(r['preset'] == 'thesis' for r in q)} runs fail; with actuators weighted by "
+                f"1/u_max (the default preset) {len(fly)} of "
+                f"{sum(r['preset'] == 'default' for r in q)} track.", ""]  # fmt: skip
+
+    # gains
+    g = [r for r in rows if str(r["scenario"]).startswith("gains")]
+    if g:
+        table = []
+        for r in g:
+            base = grid_run(rows, robot=r["robot"], preset="thesis", allocator=r["allocator"],
+                            trajectory=r["trajectory"]) or {}  # fmt: skip
+            table.append({"robot": r["robot"], "allocator": r["allocator"],
+                          "gains": r["scenario"].replace("gains_", ""),
+                          "VCE mean": as_float(r["vce_mean"]),
+                          "VCE mean x1": as_float(base.get("vce_mean")),
+                          "DE mean": as_float(r["de_mean"]),
+                          "DE mean x1": as_float(base.get("de_mean")),
+                          "RMS error": as_float(r["tracking_rmse"]),
+                          "RMS x1": as_float(base.get("tracking_rmse"))})  # fmt: skip
+        out += ["### How the high-level controller's gains change each allocator's VCE/DE (§5.1)",
+                "", "Every gain of the controller scaled by 0.5 and 2 (trajectory 1, thesis "
+                "preset), against the dissertation's gains (x1).", "",
+                markdown_table(table, list(table[0])), ""]  # fmt: skip
+        up = [t for t in table if t["gains"] == "x2" and t["VCE mean"] > t["VCE mean x1"]]
+        n2 = sum(t["gains"] == "x2" for t in table)
+        out += [f"Doubling the gains raises the VCE mean in {len(up)} of {n2} cases: stiffer "
+                "control asks for more than the actuators give.", ""]  # fmt: skip
+    return out
+
+
+# ----------------------------------------------------------------------- all
+def write_reproduction_report(
+    out: Path, rows: Sequence[Row], timings: dict[str, Any], quick: bool
+) -> Path:
+    """Write ``out/report.md`` from ``rows`` (as the runs make them or
+    :func:`~agents.result_rows.read_results` reads them); return its path.
+
+    Raises:
+        TypeError: ``rows`` read as text (``diverged`` not a bool).
+    """
+    check_typed(rows)
+    lines = ["# Chapters 4 and 5 of the dissertation, regenerated", ""]
+    if quick:
+        lines += ["**Quick run** (`--quick`): short horizons, so the numbers are not the "
+                  "dissertation's; the structure and the checks are.", ""]  # fmt: skip
+    lines += [
+        "Generated by `python scripts/reproduce.py` from the runs in `results.csv` "
+        f"({timings['runs']} runs; the grid of {timings['grid_runs']} took "
+        f"{timings['grid_s']:.1f} s and all runs {timings['all_runs_s']:.1f} s of wall time on "
+        f"{timings['workers']} worker(s)).  The classical controllers of the dissertation drive "
+        "every robot; `thesis` is the dissertation's literal setup (raw demand, diverged runs "
+        "finish), `default` the well-posed one (docs/departures.md, D-07).  Ids such as I-19 "
+        "are entries of docs/departures.md.  Metrics: maximum and mean over the samples "
+        "(U-07); the ROV is scored every 0.05 s from 0.45 s on (D-01, D-10).  With the "
+        "`default` preset the demand is first clipped to twice the attainable box (D-03), so "
+        "its VCE is measured against the clipped demand and is much smaller than the thesis "
+        "preset's, which feeds the controller's raw demand.",
+        "",
+        "## The dissertation's tables beside ours (thesis preset)",
+        "",
+        "Fidelity expected from the text: the Roomba quantitatively (a kinematic simulation of a "
+        "hardware run, U-04); the ROV and the quadrotor qualitatively, because the tables' "
+        "magnitudes cannot follow from the stated model (I-19; I-33, I-35, U-15-U-19).",
+        "",
+    ]
+    for number in TABLES:
+        t = TABLES[number]
+        if grid_run(rows, robot=t.robot, preset="thesis", trajectory=t.trajectory) is None:
+            continue
+        lines += [_table_section(rows, number), ""]
+    lines += ["## The claims of chapters 4 and 5", ""]
+    verdicts = check_claims(rows)
+    table = [{"claim": v.text, "where": v.where, "result": v.result, "evidence": v.evidence,
+              "why not": v.reason} for v in verdicts]  # fmt: skip
+    lines += [markdown_table(table, list(table[0])) if table else "(no runs)", ""]
+    lines += ["## Chapter 5's open questions, answered with runs", "", *_open_questions(rows)]
+    lines += ["## Every run of the grid", ""]
+    for robot in dict.fromkeys(r["robot"] for r in rows):
+        lines += [f"### {robot}", "", _all_allocators(rows, robot), ""]
+        if (out / "figures" / f"{robot}_summary.png").exists():
+            lines += [f"![{robot}](figures/{robot}_summary.png)", ""]
+    figs = sorted(p.name for p in (out / "figures").glob("*.png")) if (out / "figures").exists() \
+        else []  # fmt: skip
+    if figs:
+        lines += ["## Figures", "", "In `figures/`: " + ", ".join(f"`{f}`" for f in figs), ""]
+    path = out / "report.md"
+    path.write_text("\n".join(lines))
+    return path

@@ -1,0 +1,95 @@
+"""The rows of ``results.csv``: read back typed, looked up, judged tracking or failed.
+
+One row per run of :func:`agents.reproduce.reproduce` (the columns of
+:func:`agents.runs.run`).  The report (:mod:`agents.reproduction_report`) and
+the claims (:mod:`agents.claims`) take rows as the runs make them or as
+:func:`read_results` reads them back: numbers as numbers, ``diverged`` a bool.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .tabular import as_float, read_rows
+
+__all__ = [
+    "FAIL_RMSE",
+    "RESULT_TYPES",
+    "Row",
+    "check_typed",
+    "failed",
+    "find",
+    "grid_run",
+    "read_results",
+]
+
+Row = dict[str, Any]
+
+#: the columns of ``results.csv`` and their types; ``trajectory`` is a label (1, 2, 3)
+RESULT_TYPES: dict[str, type] = {
+    "robot": str,
+    "preset": str,
+    "allocator": str,
+    "trajectory": str,
+    "scenario": str,
+    "vce_max": float,
+    "vce_mean": float,
+    "de_max": float,
+    "de_mean": float,
+    "tracking_rmse": float,
+    "diverged": bool,
+    "saturation_rate": float,
+    "effort_max": float,
+    "effort_mean": float,
+    "final_error": float,
+    "steps": int,
+    "sim_s": float,
+    "samples": int,
+    "faults": str,
+    "faults_known": bool,  # empty (None) for a run without faults
+    "gains": str,
+    "termination": str,
+    "lift_1_mean": float,
+    "lift_2_mean": float,
+    "wall_s": float,
+}
+
+#: a run "fails to track" when lost (the env's criterion) or when its RMS tracking error
+#: exceeds this, in m: the size of the task itself (the ROV circle's radius is 2.1-2.8 m,
+#: the quadrotor's path is 2 m wide, the Roomba's waypoints are 0.5-1 m apart)
+FAIL_RMSE = {"DiffDrive": 1.0, "ROV": 2.0, "Quadrotor": 1.0, "CoopManipulators": 0.2}
+
+
+def read_results(path: str | Path) -> list[Row]:
+    """The rows of a ``results.csv``, typed by :data:`RESULT_TYPES`."""
+    return read_rows(path, RESULT_TYPES)
+
+
+def check_typed(rows: Sequence[Row], name: str = "rows") -> None:
+    """Raise ``TypeError`` unless every row's ``diverged`` is a bool (rows not read as text)."""
+    for r in rows:
+        if not isinstance(r.get("diverged"), bool):
+            raise TypeError(
+                f"{name} must be typed (diverged a bool, as the runs make them or "
+                f"read_results reads them), got diverged={r.get('diverged')!r}"
+            )
+
+
+def find(rows: Sequence[Row], **want: Any) -> list[Row]:
+    """The rows whose columns equal ``want`` (compared as text: ``trajectory=1`` finds "1")."""
+    return [r for r in rows if all(str(r.get(k)) == str(v) for k, v in want.items())]
+
+
+def grid_run(rows: Sequence[Row], **want: Any) -> Row | None:
+    """The first row matching ``want``, among the grid's unless ``want`` names a scenario."""
+    found = find(rows, **want) if "scenario" in want else find(rows, scenario="grid", **want)
+    return found[0] if found else None
+
+
+def failed(r: Row) -> bool:
+    """Lost, or not tracking (module constant :data:`FAIL_RMSE`)."""
+    check_typed([r], "r")
+    rmse = as_float(r["tracking_rmse"])
+    return bool(r["diverged"]) or not (rmse <= FAIL_RMSE[str(r["robot"])])
