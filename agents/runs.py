@@ -1,14 +1,14 @@
 """One classical-controller run, described by a picklable :class:`RunSpec`, scored and logged.
 
 :func:`run` is what the reproduction grid sends to each worker
-(:mod:`agents.executor`): it builds the env and its controller from the spec,
-drives the episode through the env's own step (``step_without_info``, the
-same transition as ``step``), scores it with
-:class:`~agents.metrics.MetricAccumulator` and, if asked, keeps a decimated
-log for the figures and the checks: per logged step the demand ``nu_d``, the
-command ``u`` the plant applied, its limits then (faults included), the
-plant's ``B`` then (``nu = B u``), ``vce``, ``de``, the position and the
-reference.
+(:mod:`agents.executor`): it builds the env of the spec's :class:`~agents.episode.Task`
+and its controller, runs the episode with the one runner
+(:func:`agents.episode.run_episode`, the scores of :class:`~agents.episode.Score`)
+and, if asked, keeps through its ``on_step`` hook a decimated log for the
+figures and the checks (:class:`RunLog`): per logged step the demand
+``nu_d``, the command ``u`` the plant applied, its limits then (faults
+included), the plant's ``B`` then (``nu = B u``), ``vce``, ``de``, the
+position and the reference.
 """
 
 from __future__ import annotations
@@ -19,15 +19,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from allocenvs.envs import RobotEnv
 
 from .classical import controller_for
-from .metrics import MetricAccumulator
+from .episode import Task, run_episode
 
-__all__ = ["LOG_INTERVAL", "RunResult", "RunSpec", "robot_name", "run"]
+__all__ = ["LOG_INTERVAL", "RunLog", "RunResult", "RunSpec", "robot_name", "run"]
 
 #: seconds between logged samples, per robot (the figures' resolution)
 LOG_INTERVAL = {
@@ -43,6 +42,12 @@ _POSITION = {
     "Quadrotor-Alloc-v0": 3,
     "CoopManipulators-Alloc-v0": 3,
 }
+
+
+#: the score columns of a row, in ``results.csv``'s order (``termination``, ``return`` follow)
+_SCORES = ("vce_max", "vce_mean", "de_max", "de_mean", "tracking_rmse", "diverged",
+           "saturation_rate", "effort_max", "effort_mean", "final_error", "steps", "sim_s",
+           "samples")  # fmt: skip
 
 
 def robot_name(env_id: str) -> str:
@@ -97,6 +102,12 @@ class RunSpec:
         return [dict(f) for f in self.faults]
 
     @property
+    def task(self) -> Task:
+        """The run's :class:`~agents.episode.Task` (env, allocator, trajectory, faults)."""
+        return Task(self.env_id, self.allocator or "raw", self.trajectory, self.env_options(),
+                    self.preset, self.fault_list(), self.faults_known)  # fmt: skip
+
+    @property
     def label(self) -> str:
         """A file-name-safe name of the run."""
         parts = [robot_name(self.env_id), self.preset, self.allocator or "raw",
@@ -112,90 +123,89 @@ class RunResult:
     log: dict[str, np.ndarray] = field(default_factory=dict)
 
 
+class RunLog:
+    """The reproduction's ``on_step`` hook: every ``every``-th step of a run, as arrays.
+
+    Per logged step (the module docstring): ``t`` (when the demand was made),
+    ``nu_d``, ``nu``, ``u``, ``u_min``, ``u_max``, ``B``, ``vce``, ``de``,
+    ``position`` (the first ``n_position`` entries of ``info["state"]``),
+    ``reference`` and ``tracking_error``; for the arms also ``lift``, each end
+    effector's vertical deviation from its impedance reference (Fig. 4.31).
+    """
+
+    KEYS = ("t", "nu_d", "nu", "u", "u_min", "u_max", "B", "vce", "de", "position",
+            "reference", "tracking_error")  # fmt: skip
+
+    def __init__(self, every: int, n_position: int, keep: bool = True) -> None:
+        self.every = every
+        self.n_position = n_position
+        self.keep = keep
+        self.rec: dict[str, list[Any]] = {k: [] for k in self.KEYS}
+        self.lift: list[np.ndarray] = []
+
+    def __call__(self, k: int, robot: RobotEnv, info: dict[str, Any]) -> None:
+        if k % self.every:
+            return
+        if "impedance_deviation" in info:
+            self.lift.append(info["impedance_deviation"][:, 2].copy())
+        if not self.keep:
+            return
+        r = robot.last_step
+        lo, hi = robot.plant_limits
+        n = self.n_position
+        self.rec["t"].append(k * robot.control_dt)
+        for key, value in (("nu_d", r.nu_d), ("nu", r.nu), ("u", r.u), ("u_min", lo),
+                           ("u_max", hi), ("B", r.B), ("vce", r.vce), ("de", r.de),
+                           ("position", info["state"][:n]), ("reference", info["reference"][:n]),
+                           ("tracking_error", r.tracking_error)):  # fmt: skip
+            self.rec[key].append(np.array(value, dtype=np.float64))
+
+    def lift_means(self) -> tuple[float, float]:
+        """The mean lift of each end effector over the logged steps (NaN without arms)."""
+        if not self.lift:
+            return math.nan, math.nan
+        a, b = (float(x) for x in np.array(self.lift).mean(axis=0))
+        return a, b
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The log as arrays, ``lift`` among them for the arms (empty when not kept)."""
+        if not self.keep:
+            return {}
+        out = {k: np.array(v, dtype=np.float64) for k, v in self.rec.items() if v}
+        if self.lift:
+            out["lift"] = np.array(self.lift)
+        return out
+
+
 def run(spec: RunSpec) -> RunResult:
     """Run ``spec`` to the end of its episode (diverged runs finish, unless the env ends them)."""
     t_wall = time.perf_counter()
-    env = gym.make(f"allocenvs:{spec.env_id}", allocator=spec.allocator, preset=spec.preset,
-                   trajectory=spec.trajectory, **spec.env_options())  # fmt: skip
-    base = env.unwrapped
-    assert isinstance(base, RobotEnv)
+    task = spec.task
+    env = task.make_env()
+    robot = env.unwrapped
+    assert isinstance(robot, RobotEnv)
     ctrl = controller_for(env, **spec.gain_overrides())
-    acc = MetricAccumulator.for_env(env)
-    if spec.metric_start is not None:
-        acc = MetricAccumulator(base.control_dt, spec.metric_start, base.METRIC_INTERVAL)
-    options: dict[str, Any] = {"trajectory": spec.trajectory}
-    if spec.faults:
-        options.update(faults=spec.fault_list(), faults_known=spec.faults_known)
-    obs, info = base.reset(seed=spec.seed, options=options)
-    ctrl.reset()
-    log_every = max(1, round(LOG_INTERVAL[spec.env_id] / base.control_dt))
-    n_pos = _POSITION[spec.env_id]
-    rec: dict[str, list[Any]] = {k: [] for k in ("t", "nu_d", "nu", "u", "u_min", "u_max", "B",
-                                                   "vce", "de", "position", "reference",
-                                                   "tracking_error")}  # fmt: skip
-    effort_max, effort_sum = 0.0, 0.0
-    reach = np.maximum(np.abs(base.actuator_limits[0]), np.abs(base.actuator_limits[1]))
-    reach = np.where(reach > 0, reach, 1.0)
-    diverged, k, steps = False, 0, 0
-    terminated = truncated = False
-    while not (terminated or truncated):
-        action = ctrl.act_single(obs)
-        obs, _, terminated, truncated = base.step_without_info(action)
-        r = base.last_step
-        if acc.is_sample(k):
-            acc.add(r.vce, r.de, r.tracking_error, bool(r.saturated.any()))
-            effort = float(np.max(np.abs(r.u) / reach))
-            effort_max = max(effort_max, effort)
-            effort_sum += effort
-        if k % log_every == 0:
-            diverged = diverged or base.diverged()  # (lost is checked at the log's rate)
-        if spec.log and k % log_every == 0:
-            info = base.current_info()
-            if "impedance_deviation" in info:  # the arms: each end effector's lift (Fig. 4.31)
-                rec.setdefault("lift", []).append(info["impedance_deviation"][:, 2].copy())
-            lo, hi = base.plant_limits
-            rec["t"].append(k * base.control_dt)  # when the demand was made
-            for key, value in (("nu_d", r.nu_d), ("nu", r.nu), ("u", r.u), ("u_min", lo),
-                               ("u_max", hi), ("B", r.B),
-                               ("vce", r.vce), ("de", r.de),
-                               ("position", info["state"][:n_pos]),
-                               ("reference", info["reference"][:n_pos]),
-                               ("tracking_error", r.tracking_error)):  # fmt: skip
-                rec[key].append(np.array(value, dtype=np.float64))
-        k += 1
-        steps += 1
-    diverged = diverged or base.diverged() or r.termination is not None
-    scores = acc.result()
-    n = max(1, int(scores["samples"]))
+    every = max(1, round(LOG_INTERVAL[spec.env_id] / robot.control_dt))
+    log = RunLog(every, _POSITION[spec.env_id], keep=spec.log)
+    score = run_episode(ctrl, env, seed=spec.seed, options=task.reset_options(),
+                        metric_start=spec.metric_start, on_step=log)  # fmt: skip
+    env.close()
+    s = score.row()
+    lift_1, lift_2 = log.lift_means()
     row: dict[str, Any] = {
         "robot": robot_name(spec.env_id),
         "preset": spec.preset,
         "allocator": spec.allocator or "raw",
         "trajectory": spec.trajectory,
         "scenario": spec.scenario,
-        **{k: scores[k] for k in ("vce_max", "vce_mean", "de_max", "de_mean", "tracking_rmse")},
-        "diverged": bool(diverged),
-        "saturation_rate": scores["saturation_rate"],
-        "effort_max": effort_max,
-        "effort_mean": effort_sum / n,
-        "final_error": float(r.tracking_error),
-        "steps": steps,
-        "sim_s": steps * base.control_dt,
-        "samples": scores["samples"],
+        **{k: s[k] for k in _SCORES},
         "faults": "; ".join(f"{dict(f)}" for f in spec.faults),
         "faults_known": spec.faults_known if spec.faults else "",
         "gains": ", ".join(f"{k}={v}" for k, v in spec.gains),
-        "termination": r.termination or "",
-        "lift_1_mean": math.nan,
-        "lift_2_mean": math.nan,
+        "termination": s["termination"],
+        "lift_1_mean": lift_1,
+        "lift_2_mean": lift_2,
+        "return": s["return"],
         "wall_s": time.perf_counter() - t_wall,
     }
-    env.close()
-    if rec.get("lift"):
-        lift = np.array(rec["lift"])
-        row["lift_1_mean"], row["lift_2_mean"] = (float(x) for x in lift.mean(axis=0))
-    row["wall_s"] = time.perf_counter() - t_wall
-    log = {k: np.array(v) for k, v in rec.items() if v} if spec.log else {}
-    if log:
-        log["t"] = log["t"].astype(np.float64)
-    return RunResult(row=row, log=log)
+    return RunResult(row, log.arrays())

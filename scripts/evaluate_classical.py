@@ -15,14 +15,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from agents.evaluation import evaluate_grid
+from agents.evaluation import classical_grid
 from agents.tabular import markdown_table, write_results
 from allocenvs.allocation import ALLOCATOR_ALIASES, ALLOCATORS
 from allocenvs.envs import ENV_IDS
 
 DEFAULT_ALLOCATORS = ["pinv", "dca", "simplex", "wls", "pdip", "osqp"]
 COLUMNS = ["env_id", "preset", "allocator", "trajectory", "vce_max", "vce_mean", "de_max",
-           "de_mean", "rmse", "final_error", "saturated_fraction", "steps"]  # fmt: skip
+           "de_mean", "tracking_rmse", "final_error", "saturation_rate", "diverged",
+           "steps"]  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,10 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--output", type=Path, default=None)
     args = parser.parse_args(argv)
     envs = args.env or [e for e in ENV_IDS if e != "CoopManipulators-Alloc-v0"]
-    results = evaluate_grid(envs, args.allocator or DEFAULT_ALLOCATORS,
+    rows = classical_grid(envs, args.allocator or DEFAULT_ALLOCATORS,
                             args.trajectory or [1, 2, 3], preset=args.preset,
                             max_steps=args.max_steps, show_progress=True)  # fmt: skip
-    rows = [r.row() for r in results]
     table = markdown_table(rows, COLUMNS)
     print(table)
     if args.output is not None:

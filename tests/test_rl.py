@@ -20,7 +20,7 @@ import yaml
 from scriptload import load
 
 from agents.classical import controller_for
-from agents.evaluation import run_episode
+from agents.episode import SCORE_COLUMNS, run_episode
 from agents.rl.config import (
     ALGOS,
     RunConfig,
@@ -285,12 +285,17 @@ def test_train_save_load_evaluate_every_env(env_id: str, tmp_path: Path, tiny_pp
     assert len(rows) == 1 and rows[0]["agent"] == "ppo" and rows[0]["allocator"] == alloc
     assert rows[0]["trajectory"] == "2" and float(rows[0]["control_dt"]) == TASK_DT[env_id]
     # the row's return and length against the same episode stepped and summed by hand
-    # (the unnormalised rewards, through the policy's own env stack)
+    # (the unnormalised rewards, through the training's own vectorised stack and its
+    # frozen VecNormalize, not through the runner's NormalizedPolicy)
     agent = load_agent(str(out / "model.zip"))
-    venv, model = agent.make_env(agent.default_task(2), seed=int(rows[0]["seed"]))
+    assert isinstance(agent, PolicyAgent)
+    task = agent.default_task(2)
+    venv = make_vec_env(env_id, alloc, agent.config.hyperparams, n_envs=1,
+                        seed=int(rows[0]["seed"]), stats_path=agent.stats_path,
+                        env_kwargs={**task.env_kwargs, "trajectory": 2})  # fmt: skip
     obs, total, steps, done = venv.reset(), 0.0, 0, False
     while not done:
-        action, _ = model.predict(obs, deterministic=True)
+        action, _ = agent.model.predict(obs, deterministic=True)
         obs, reward, dones, _ = venv.step(action)
         raw = venv.get_original_reward() if hasattr(venv, "get_original_reward") else reward
         total, steps, done = total + float(raw[0]), steps + 1, bool(dones[0])
@@ -495,36 +500,42 @@ def test_evaluate_classical_row_is_the_reproduction_runners(
     _, rows = _csv(tmp_path / "eval.csv")
     ours = rows[0]
     theirs = run(RunSpec(env_id, "default", allocator, trajectory, log=False)).row
-    for key in (
-        "tracking_rmse",
-        "vce_mean",
-        "vce_max",
-        "de_mean",
-        "de_max",
-        "saturation_rate",
-        "final_error",
-    ):
-        assert float(ours[key]) == theirs[key], key
-    assert ours["diverged"] == str(theirs["diverged"]) and int(ours["steps"]) == theirs["steps"]
+    # column for column: every score column of eval.csv is results.csv's, to the last digit
+    assert set(SCORE_COLUMNS) <= set(ours) and set(SCORE_COLUMNS) <= set(theirs)
+    for key in SCORE_COLUMNS:
+        assert ours[key] == str(theirs[key]), key
     assert ours["agent"] == "classical"
 
 
 def test_sb3_evaluate_policy_scores_a_classical_controller() -> None:
+    """SB3's own loop over ``Monitor(EpisodeMetrics(env))`` gives the one runner's scores."""
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     def make() -> Any:
-        return Monitor(gym.make("allocenvs:DiffDrive-Alloc-v0", allocator="wls", trajectory=3))
+        env = gym.make("allocenvs:DiffDrive-Alloc-v0", allocator="wls", trajectory=3)
+        return Monitor(EpisodeMetrics(env), info_keywords=EPISODE_METRICS)
 
     ctrl = controller_for(make())
-    alone = run_episode(ctrl, make(), trajectory=3).episode_return
-    mean, _ = evaluate_policy(ctrl, make(), n_eval_episodes=1)
-    assert mean == pytest.approx(alone, abs=1e-5)
+    alone = run_episode(ctrl, gym.make("allocenvs:DiffDrive-Alloc-v0", allocator="wls"),
+                        options={"trajectory": 3})  # fmt: skip
+    finals: list[dict[str, Any]] = []
+
+    def collect(local: dict[str, Any], _: dict[str, Any]) -> None:
+        if local["done"]:
+            finals.append(local["info"])
+
+    mean, _ = evaluate_policy(ctrl, make(), n_eval_episodes=1, callback=collect)
+    assert mean == pytest.approx(alone.episode_return, abs=1e-5)  # Monitor rounds to 1e-6
+    row = alone.row()
+    for key in EPISODE_METRICS:
+        assert finals[0][key] == row[key], key
+    assert finals[0]["episode"]["l"] == alone.steps
     returns, _ = evaluate_policy(
         ctrl, DummyVecEnv([make, make]), n_eval_episodes=2, return_episode_rewards=True
     )
-    assert returns == pytest.approx([alone, alone], abs=1e-5)  # one state per env, batched
+    assert returns == pytest.approx([alone.episode_return] * 2, abs=1e-5)  # one state per env
 
 
 def test_classical_misuse_is_an_error(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

@@ -20,22 +20,10 @@ class ClassicalPolicy:
 
     def __init__(self) -> None:
         self._states: list[Any] = []
-        self._single: list[Any] = []
 
     def reset(self) -> None:
         """Forget every internal state (call at the start of an episode)."""
         self._states = []
-        self._single = []
-
-    def act_single(self, observation: NDArray[Any]) -> NDArray[np.float64]:
-        """The demand for one env's observation, float64 (the lean path of long runs).
-
-        Keeps its own internal state, apart from :meth:`predict`'s; :meth:`reset`
-        clears it.
-        """
-        if not self._single:
-            self._single.append(self.initial_state())
-        return self.act(np.asarray(observation, dtype=np.float64), self._single[0])
 
     def initial_state(self) -> Any:
         """A fresh internal state for one environment (``None`` if stateless)."""
@@ -55,9 +43,9 @@ class ClassicalPolicy:
 
         Returns ``(action, None)`` as SB3 does for non-recurrent policies; the
         controller's own internal states are kept inside the object.  The demand
-        stays float64, as :meth:`act_single` gives it: a float32 cast would make
-        a vectorised evaluation differ from the reproduction runner's run in the
-        last digits (SB3 and the envs take any float array).
+        stays float64: a float32 cast would make a vectorised evaluation differ
+        from a single env's run in the last digits (SB3 and the envs take any
+        float array).
         """
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
@@ -73,6 +61,6 @@ class ClassicalPolicy:
             starts = np.atleast_1d(np.asarray(episode_start, dtype=bool))
             for i in np.flatnonzero(starts[:n]):
                 self._states[i] = self.initial_state()
-        actions = np.stack([self.act(batch[i], self._states[i]) for i in range(n)])
-        out = actions[0] if single else actions
-        return out, None
+        if single:
+            return self.act(obs, self._states[0]), None
+        return np.stack([self.act(batch[i], self._states[i]) for i in range(n)]), None

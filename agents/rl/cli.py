@@ -12,9 +12,10 @@ from pathlib import Path
 
 from allocenvs.envs import ENV_IDS
 
+from ..episode import Task
 from .config import parse_env_kwargs
 from .envs import ALLOCATOR_CHOICES
-from .evaluation import Agent, PolicyAgent, Task, load_agent
+from .evaluation import Agent, PolicyAgent, load_agent
 
 __all__ = ["add_task_arguments", "task_from_args"]
 

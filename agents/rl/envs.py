@@ -30,7 +30,6 @@ keyword given to ``gym.make`` itself (``--env-kwargs``) wins over the wrapper's.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -38,10 +37,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import RescaleAction
 
-from allocenvs.allocation import ALLOCATORS
-from allocenvs.envs import ENV_IDS, RobotEnv
-
-from ..metrics import MetricAccumulator
+from ..episode import (
+    ALLOCATOR_CHOICES,
+    RAW,
+    EpisodeScorer,
+    allocator_kwarg,
+    check_env_id,
+    robot_env,
+)
 
 __all__ = [
     "ALLOCATOR_CHOICES",
@@ -55,10 +58,6 @@ __all__ = [
     "robot_env",
 ]
 
-#: the allocator name of the raw plant (``allocator=None``: the action is ``u``)
-RAW = "raw"
-#: what ``--allocator`` accepts: the registry's names, the alias ``pinv`` and ``raw``
-ALLOCATOR_CHOICES: tuple[str, ...] = (RAW, *sorted({*ALLOCATORS, "none", "pinv"}))
 #: the scores :class:`EpisodeMetrics` adds to the last info of an episode
 EPISODE_METRICS: tuple[str, ...] = (
     "tracking_rmse",
@@ -72,75 +71,36 @@ EPISODE_METRICS: tuple[str, ...] = (
 )
 
 
-def check_env_id(env_id: str) -> str:
-    """``env_id`` without an ``allocenvs:`` prefix, or a ValueError naming the ids."""
-    name = env_id.split(":", 1)[1] if env_id.startswith("allocenvs:") else env_id
-    if name not in ENV_IDS:
-        close = difflib.get_close_matches(name, list(ENV_IDS), n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ValueError(f"env must be one of {', '.join(ENV_IDS)}, got {env_id!r}{hint}")
-    return name
-
-
-def allocator_kwarg(allocator: str) -> str | None:
-    """The ``gym.make`` keyword for an ``--allocator`` name: None for :data:`RAW`."""
-    if not isinstance(allocator, str) or allocator not in ALLOCATOR_CHOICES:
-        close = difflib.get_close_matches(str(allocator), ALLOCATOR_CHOICES, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ValueError(
-            f"allocator must be one of {', '.join(ALLOCATOR_CHOICES)}, got {allocator!r}{hint}"
-        )
-    return None if allocator == RAW else allocator
-
-
-def robot_env(env: Any) -> RobotEnv:
-    """``env.unwrapped`` if it is an allocenvs robot, else a TypeError."""
-    base = getattr(env, "unwrapped", None)
-    if not isinstance(base, RobotEnv):
-        raise TypeError(f"env must be an allocenvs environment, got {type(base).__name__}")
-    return base
-
-
 class EpisodeMetrics(gym.Wrapper[Any, Any, Any, Any]):
-    """Adds the episode's scores (:data:`EPISODE_METRICS`) to the info of its last step.
+    """Adds the episode's scores to the info of its last step (SB3's ``Monitor`` reads them).
 
-    The same numbers as the reproduction runner's row (:func:`agents.runs.run`):
-    VCE and DE maxima and means, the RMS tracking error and the fraction of
-    samples with an actuator at a limit, over the env's samples
-    (``METRIC_START``, ``METRIC_INTERVAL``), and ``diverged`` (the robot was lost
-    at a sample or at the end, or the state blew up).  Put it inside SB3's
-    ``Monitor``, which reads ``info_keywords`` only at the end of an episode.
+    The scores of :class:`agents.episode.EpisodeScorer`, the one runner's, so
+    SB3's ``evaluate_policy``, the training logs and :func:`agents.episode.run_episode`
+    give the same numbers: every column of :data:`agents.episode.SCORE_COLUMNS`
+    but ``return`` (the ``Monitor``'s ``r``), of which :data:`EPISODE_METRICS`
+    are the numeric ones the callbacks log.  Put it inside SB3's ``Monitor``,
+    which reads ``info_keywords`` only at the end of an episode.
     """
 
     def __init__(self, env: gym.Env[Any, Any]) -> None:
         super().__init__(env)
         self._base = robot_env(env)
-        self._acc = MetricAccumulator.for_env(env)
-        self._k = 0
-        self._diverged = False
+        self._scorer = EpisodeScorer(self._base)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        self._acc = MetricAccumulator.for_env(self.env)
-        self._k = 0
-        self._diverged = False
-        return self.env.reset(**kwargs)
+        out = self.env.reset(**kwargs)
+        self._scorer = EpisodeScorer(self._base)
+        return out
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        if self._acc.is_sample(self._k):
-            sat = bool(np.any(info["saturated"]))
-            self._acc.add(info["vce"], info["de"], info["tracking_error"], sat)
-            self._diverged = self._diverged or self._base.diverged()
-        self._k += 1
+        self._scorer.add(float(reward))
         if terminated or truncated:
-            scores = self._acc.result()
-            for key in EPISODE_METRICS[:-2]:
-                info[key] = scores[key]
-            info["diverged"] = bool(
-                self._diverged or self._base.diverged() or "termination" in info
-            )
-            info["final_error"] = float(info["tracking_error"])
-            info["samples"] = scores["samples"]
+            row = self._scorer.score().row()
+            del row["return"]
+            if not row["termination"]:  # the key means the env ended the episode (RobotEnv)
+                del row["termination"]
+            info.update(row)
         return obs, reward, terminated, truncated, info
 
 

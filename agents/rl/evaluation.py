@@ -1,9 +1,9 @@
 """One evaluation for classical controllers and trained policies, on the same task.
 
-A :class:`Task` is the one description of what is scored: the env id, the
-allocator in the action path, the trajectory and the robot's constructor
-arguments (e.g. the control period).  Each agent builds its own env for the
-task:
+A :class:`~agents.episode.Task` is the one description of what is scored: the
+env id, the allocator in the action path, the trajectory and the robot's
+constructor arguments (e.g. the control period).  Each agent builds its own env
+for the task:
 
 * :class:`ClassicalAgent`: the physical env (``gym.make``, physical demand
   space and observations) with the dissertation's controller built for it by
@@ -13,10 +13,14 @@ task:
   wrappers: ``RescaleAction``; its frozen ``VecNormalize`` statistics), with
   the task's trajectory and constructor arguments.
 
-Both are scored by SB3's ``evaluate_policy`` (our controllers have its
-``predict``), the scores coming from :class:`~agents.rl.envs.EpisodeMetrics`,
-the reproduction runner's numbers (:func:`agents.runs.run`), and the return
-from ``Monitor`` (the env's own reward, never a normalised one).
+Both are run and scored by the one runner, :func:`agents.episode.run_episode`
+(the reproduction's numbers, :func:`agents.runs.run`): the policy acts on its
+env stack, a policy trained under ``VecNormalize`` through
+:class:`NormalizedPolicy` (its frozen statistics applied to each observation),
+and the return is the sum of the env's own reward, never a normalised one.
+SB3's ``evaluate_policy`` over ``Monitor(EpisodeMetrics(env))`` gives the same
+scores (:class:`~agents.rl.envs.EpisodeMetrics` keeps the runner's
+:class:`~agents.episode.EpisodeScorer`).
 """
 
 from __future__ import annotations
@@ -29,12 +33,14 @@ from typing import Any
 
 import gymnasium as gym
 
+from ..episode import SCORE_COLUMNS, Task, run_episode
 from .config import RunConfig, algo_class
-from .envs import EPISODE_METRICS, EpisodeMetrics, allocator_kwarg, check_env_id, task_kwargs
+from .envs import check_env_id, task_kwargs
 
 __all__ = [
     "EVAL_COLUMNS",
     "ClassicalAgent",
+    "NormalizedPolicy",
     "PolicyAgent",
     "Task",
     "evaluate",
@@ -57,28 +63,6 @@ EVAL_COLUMNS: tuple[str, ...] = (
 )
 
 
-@dataclass(frozen=True)
-class Task:
-    """What is scored: ``env_id`` through ``allocator`` on ``trajectory``.
-
-    ``env_kwargs`` are the robot's constructor arguments (``control_dt``, ...;
-    not ``allocator`` or ``trajectory``, which have their own fields).
-    """
-
-    env_id: str
-    allocator: str
-    trajectory: int | str = 1
-    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "env_id", check_env_id(self.env_id))
-        allocator_kwarg(self.allocator)
-        bad = sorted({"allocator", "trajectory"} & set(self.env_kwargs))
-        if bad:
-            raise TypeError(f"env_kwargs must not contain {bad}: Task has fields for them")
-        object.__setattr__(self, "env_kwargs", dict(self.env_kwargs))
-
-
 @dataclass
 class ClassicalAgent:
     """The dissertation's controller of the task's robot (``gains`` override its gains)."""
@@ -86,22 +70,39 @@ class ClassicalAgent:
     gains: Mapping[str, Any] = field(default_factory=dict)
     name: str = "classical"
 
-    def make_env(self, task: Task, seed: int) -> tuple[Any, Any]:
-        """``(vec_env, controller)``: the physical env of ``task`` and its controller."""
-        from stable_baselines3.common.monitor import Monitor
-        from stable_baselines3.common.vec_env import DummyVecEnv
+    def make_env(self, task: Task, seed: int) -> tuple[gym.Env[Any, Any], Any]:
+        """``(env, controller)``: the physical env of ``task`` and its controller.
 
+        ``seed`` is not used (the controller is deterministic; the runner seeds
+        the env's reset).
+        """
         from ..classical import controller_for
 
-        kwargs = {**task.env_kwargs, "trajectory": task.trajectory}
-        env = gym.make(
-            f"allocenvs:{task.env_id}", allocator=allocator_kwarg(task.allocator), **kwargs
-        )
-        controller = controller_for(env, **self.gains)  # refuses the raw plant
-        venv = DummyVecEnv([lambda: Monitor(EpisodeMetrics(env), info_keywords=EPISODE_METRICS)])
-        venv.seed(seed)
-        controller_for(venv)  # and anything between the env and the controller
-        return venv, controller
+        env = task.make_env()
+        return env, controller_for(env, **self.gains)  # refuses the raw plant
+
+
+@dataclass
+class NormalizedPolicy:
+    """A policy trained under ``VecNormalize``, acting on one env's raw observations.
+
+    ``predict`` applies the frozen statistics of ``vec_normalize``
+    (``normalize_obs``) and asks ``model``; the same numbers SB3's
+    ``VecNormalize`` would hand the model in a vectorised evaluation.
+    """
+
+    model: Any
+    vec_normalize: Any
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[Any, Any]:
+        obs = self.vec_normalize.normalize_obs(observation)
+        return self.model.predict(obs, state, episode_start, deterministic)
 
 
 @dataclass
@@ -127,12 +128,20 @@ class PolicyAgent:
         kw = task_kwargs(self.config.hyperparams)
         kw.pop("trajectory", None)
         kw.pop("rescale", None)
-        return Task(
-            self.config.env_id, self.config.allocator, trajectory, {**kw, **self.config.env_kwargs}
-        )
+        kw = {**kw, **self.config.env_kwargs}
+        preset = str(kw.pop("preset", "default"))
+        return Task(self.config.env_id, self.config.allocator, trajectory, kw, preset)
 
-    def make_env(self, task: Task, seed: int) -> tuple[Any, Any]:
-        """``(vec_env, model)``: the policy's training env stack on ``task``."""
+    def make_env(self, task: Task, seed: int) -> tuple[gym.Env[Any, Any], Any]:
+        """``(env, policy)``: the policy's training env stack on ``task``, and the policy.
+
+        The env is the stack one env of the training's vectorised env has
+        (``rl_task``'s wrappers); a ``VecNormalize`` above it becomes the
+        policy's :class:`NormalizedPolicy`.  ``seed`` seeds the stack's spaces
+        as in training (the runner seeds the reset).
+        """
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
         from .training import make_vec_env
 
         if task.env_id != self.config.env_id:
@@ -153,6 +162,8 @@ class PolicyAgent:
                 "missing: its observations cannot be normalised as in training"
             )
         kwargs = {**task.env_kwargs, "trajectory": task.trajectory}
+        if task.preset != "default":
+            kwargs["preset"] = task.preset
         venv = make_vec_env(
             task.env_id,
             task.allocator,
@@ -162,7 +173,15 @@ class PolicyAgent:
             env_kwargs=kwargs,
             stats_path=norm,
         )
-        return venv, self.model
+        policy: Any = self.model
+        if isinstance(venv, VecNormalize):
+            policy, venv = NormalizedPolicy(self.model, venv), venv.venv
+        if not isinstance(venv, DummyVecEnv):
+            raise ValueError(
+                f"the policy {self.path} was trained under {type(venv).__name__}, which the "
+                "evaluation does not apply (VecNormalize is the vectorised wrapper it knows)"
+            )
+        return venv.envs[0], policy
 
 
 Agent = ClassicalAgent | PolicyAgent
@@ -227,47 +246,32 @@ def _zoo_config(path: Path) -> RunConfig:
 def evaluate(agent: Agent, task: Task, episodes: int = 1, seed: int = 0) -> list[dict[str, Any]]:
     """Score ``agent`` on ``task`` for ``episodes`` episodes; one row per episode.
 
-    The rows start with :data:`EVAL_COLUMNS`; then ``de_max``, ``final_error``,
-    ``steps``, ``episode``, ``seed``, ``env_id``, ``control_dt`` and ``model``.
+    The rows start with :data:`EVAL_COLUMNS`, then the rest of
+    :data:`agents.episode.SCORE_COLUMNS` (``de_max``, ``effort_mean``, ...), then
+    ``episode``, ``seed``, ``env_id``, ``control_dt`` and ``model``.  The first
+    episode's reset is seeded with ``seed``, the next ones go on from its RNG
+    (as a vectorised env's automatic resets do).
     """
-    from stable_baselines3.common.evaluation import evaluate_policy
-
     if type(episodes) is not int or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    venv, predictor = agent.make_env(task, seed)
-    control_dt = float(venv.get_attr("control_dt")[0])
-    finals: list[dict[str, Any]] = []
-
-    def collect(local: dict[str, Any], _: dict[str, Any]) -> None:
-        info = local["info"]
-        if local["done"] and "episode" in info:
-            finals.append(info)
-
-    evaluate_policy(predictor, venv, n_eval_episodes=episodes, deterministic=True, callback=collect)
-    venv.close()
+    env, policy = agent.make_env(task, seed)
+    control_dt = float(env.unwrapped.control_dt)
     model = str(agent.path) if isinstance(agent, PolicyAgent) else ""
     rows = []
-    for k, info in enumerate(finals):
-        ep = info["episode"]
-        row: dict[str, Any] = {
-            "agent": agent.name,
-            "allocator": task.allocator,
-            "trajectory": task.trajectory,
-            "return": float(ep["r"]),
-        }
-        for key in EVAL_COLUMNS[4:]:
-            row[key] = ep[key]
-        row.update(
-            de_max=ep["de_max"],
-            final_error=ep["final_error"],
-            steps=int(ep["l"]),
-            episode=k,
-            seed=seed,
-            env_id=task.env_id,
-            control_dt=control_dt,
-            model=model,
-        )
-        rows.append(row)
+    try:
+        for k in range(episodes):
+            score = run_episode(policy, env, seed=seed if k == 0 else None,
+                                options=task.reset_options())  # fmt: skip
+            s = score.row()
+            row: dict[str, Any] = {"agent": agent.name, "allocator": task.allocator,
+                                   "trajectory": task.trajectory}  # fmt: skip
+            row.update({key: s[key] for key in EVAL_COLUMNS[3:]})
+            row.update({key: s[key] for key in SCORE_COLUMNS if key not in row})
+            row.update(episode=k, seed=seed, env_id=task.env_id, control_dt=control_dt,
+                       model=model)  # fmt: skip
+            rows.append(row)
+    finally:
+        env.close()
     return rows
 
 

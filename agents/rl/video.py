@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .evaluation import Agent, Task
+from ..episode import Task, robot_env, run_episode
+from .evaluation import Agent
 
 __all__ = ["record_episode", "write_video"]
 
@@ -32,25 +35,25 @@ def record_episode(
         task.allocator,
         task.trajectory,
         {**task.env_kwargs, "render_mode": "rgb_array_list"},
+        task.preset,
+        task.faults,
+        task.faults_known,
     )
-    venv, predictor = agent.make_env(video_task, seed)
-    env = venv.envs[0]
-    base = env.unwrapped
+    env, policy = agent.make_env(video_task, seed)
+    base = robot_env(env)
     # a frame at each 1/render_fps s of simulated time, but at most one per control step
     fps = min(float(base.metadata["render_fps"]), 1.0 / base.control_dt)
-    obs = venv.reset()
-    frames: list[NDArray[np.uint8]] = list(env.render())
-    start = np.ones(1, dtype=bool)
-    while True:
-        action, _ = predictor.predict(obs, episode_start=start, deterministic=True)
-        start[:] = False
-        obs, _, dones, _ = venv.step(action)
-        if dones[0]:  # the env was reset inside the step: its last frame went with it
-            break
-        frames.extend(env.render())
-        if seconds is not None and base.time >= seconds - 1e-9:
-            break
-    venv.close()
+    frames: list[NDArray[np.uint8]] = []
+
+    def grab(k: int, robot: Any, info: dict[str, Any]) -> None:
+        frames.extend(robot.render())  # the frames drawn since the last call (reset's first)
+
+    steps = None if seconds is None else max(1, math.ceil(seconds / base.control_dt - 1e-9))
+    try:
+        run_episode(policy, env, seed=seed, options=video_task.reset_options(), on_step=grab,
+                    max_steps=steps)  # fmt: skip
+    finally:
+        env.close()
     return frames, fps
 
 

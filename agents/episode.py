@@ -1,0 +1,323 @@
+"""The one episode runner: any ``predict``-able policy, any allocenvs env, one score record.
+
+Every score this project prints comes from here: the reproduction grid
+(:func:`agents.runs.run`), ``scripts/evaluate.py`` and the RL evaluation
+(:func:`agents.rl.evaluation.evaluate`), ``scripts/evaluate_classical.py``
+(:func:`agents.evaluation.evaluate_grid`), and, through
+:class:`EpisodeScorer`, the episode scores that
+:class:`~agents.rl.envs.EpisodeMetrics` hands to SB3's ``Monitor`` (so SB3's
+own ``evaluate_policy`` and the training logs report the same numbers).
+
+* :class:`Task`: what is run, the env's constructor arguments and its reset
+  options (trajectory, faults);
+* :func:`run_episode`: the loop, ``policy.predict`` then ``env.step``, with an
+  ``on_step`` hook that sees every step (the reproduction keeps its decimated
+  log through it);
+* :class:`EpisodeScorer`: the scores of one episode, step by step, read from
+  the robot's :attr:`~allocenvs.envs.RobotEnv.last_step`;
+* :class:`Score`: the typed record, whose :meth:`Score.row` gives the columns
+  ``results.csv`` and ``eval.csv`` share (:data:`SCORE_COLUMNS`).
+
+The definitions (one place, so they cannot drift apart):
+
+==================== ===================================================================
+column               meaning
+==================== ===================================================================
+``return``           sum of the rewards of the env the policy acts on (the robot's own)
+``tracking_rmse``    RMS of the tracking error over the samples (:mod:`agents.metrics`)
+``vce_mean/max``     mean and maximum VCE (eq. 2.56) over the samples
+``de_mean/max``      mean and maximum DE (eq. 2.57) over the samples
+``saturation_rate``  fraction of samples with an actuator at a limit
+``effort_mean/max``  mean and maximum over the samples of ``max_i |u_i| / reach_i``, the
+                     largest command relative to its nominal limit (``max(|u_min|, |u_max|)``)
+``diverged``         the robot was lost at some step (the env's divergence criterion,
+                     checked after every step), or the env ended the episode for it
+``termination``      why the env ended the episode ("diverged", "non-finite state"), or ""
+``final_error``      the tracking error after the last step
+``steps``            the demands made; ``sim_s`` = steps x control_dt
+``samples``          the steps the scores count (the env's ``METRIC_START``,
+                     ``METRIC_INTERVAL``; a run's ``metric_start`` may move the start)
+==================== ===================================================================
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from allocenvs.allocation import ALLOCATORS
+from allocenvs.envs import ENV_IDS, RobotEnv
+
+from .metrics import MetricAccumulator
+
+__all__ = [
+    "ALLOCATOR_CHOICES",
+    "RAW",
+    "SCORE_COLUMNS",
+    "EpisodeScorer",
+    "OnStep",
+    "Score",
+    "Task",
+    "allocator_kwarg",
+    "check_env_id",
+    "robot_env",
+    "run_episode",
+]
+
+#: the allocator name of the raw plant (``allocator=None``: the action is ``u``)
+RAW = "raw"
+#: the allocator names a task takes: the registry's names, the alias ``pinv`` and ``raw``
+ALLOCATOR_CHOICES: tuple[str, ...] = (RAW, *sorted({*ALLOCATORS, "none", "pinv"}))
+
+#: what ``on_step(k, robot, info)`` is given after the ``k``-th step (0-based)
+OnStep = Callable[[int, RobotEnv, dict[str, Any]], None]
+
+
+def check_env_id(env_id: str) -> str:
+    """``env_id`` without an ``allocenvs:`` prefix, or a ValueError naming the ids."""
+    name = env_id.split(":", 1)[1] if env_id.startswith("allocenvs:") else env_id
+    if name not in ENV_IDS:
+        close = difflib.get_close_matches(name, list(ENV_IDS), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ValueError(f"env must be one of {', '.join(ENV_IDS)}, got {env_id!r}{hint}")
+    return name
+
+
+def allocator_kwarg(allocator: str) -> str | None:
+    """The ``gym.make`` keyword for an allocator name: None for :data:`RAW`."""
+    if not isinstance(allocator, str) or allocator not in ALLOCATOR_CHOICES:
+        close = difflib.get_close_matches(str(allocator), ALLOCATOR_CHOICES, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ValueError(
+            f"allocator must be one of {', '.join(ALLOCATOR_CHOICES)}, got {allocator!r}{hint}"
+        )
+    return None if allocator == RAW else allocator
+
+
+def robot_env(env: Any) -> RobotEnv:
+    """The allocenvs robot beneath ``env``'s wrappers (a clear error for anything else)."""
+    base = getattr(env, "unwrapped", None)
+    if not isinstance(base, RobotEnv):
+        raise TypeError(f"env must be an allocenvs environment, got {type(base).__name__}")
+    return base
+
+
+@dataclass(frozen=True)
+class Task:
+    """What is run: ``env_id`` through ``allocator`` on ``trajectory``.
+
+    Attributes
+    ----------
+    env_id : str
+        An allocenvs id, e.g. ``"ROV-Alloc-v0"`` (an ``allocenvs:`` prefix is dropped).
+    allocator : str
+        A registry name (``"wls"``, ...), ``"none"``/``"pinv"``, or ``"raw"`` for
+        the raw plant (None is taken for ``"raw"``).
+    trajectory : int or str
+        The task (a reset option, and the env's constructor argument).
+    env_kwargs : mapping
+        Further constructor arguments (``control_dt``, ``duration``, ...); not
+        ``allocator``, ``trajectory`` or ``preset``, which have their fields.
+    preset : str
+        The env's preset.
+    faults : sequence of mappings
+        Actuator faults (reset option ``faults``), told to the allocator or not
+        (``faults_known``).
+    """
+
+    env_id: str
+    allocator: str
+    trajectory: int | str = 1
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    preset: str = "default"
+    faults: Sequence[Mapping[str, Any]] = ()
+    faults_known: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "env_id", check_env_id(self.env_id))
+        allocator = RAW if self.allocator is None else self.allocator
+        allocator_kwarg(allocator)
+        object.__setattr__(self, "allocator", allocator)
+        bad = sorted({"allocator", "trajectory", "preset"} & set(self.env_kwargs))
+        if bad:
+            raise TypeError(f"env_kwargs must not contain {bad}: Task has fields for them")
+        object.__setattr__(self, "env_kwargs", dict(self.env_kwargs))
+        object.__setattr__(self, "faults", tuple(dict(f) for f in self.faults))
+
+    def make_env(self) -> gym.Env[Any, Any]:
+        """``gym.make`` of the task (the robot with its allocator, Gymnasium's wrappers)."""
+        return gym.make(f"allocenvs:{self.env_id}", allocator=allocator_kwarg(self.allocator),
+                        preset=self.preset, trajectory=self.trajectory,
+                        **self.env_kwargs)  # fmt: skip
+
+    def reset_options(self) -> dict[str, Any]:
+        """The reset options of the task: its trajectory and faults."""
+        options: dict[str, Any] = {"trajectory": self.trajectory}
+        if self.faults:
+            options.update(faults=[dict(f) for f in self.faults], faults_known=self.faults_known)
+        return options
+
+
+@dataclass(frozen=True)
+class Score:
+    """The scores of one episode (module docstring); :meth:`row` names them as the CSVs do."""
+
+    episode_return: float
+    tracking_rmse: float
+    vce_mean: float
+    vce_max: float
+    de_mean: float
+    de_max: float
+    saturation_rate: float
+    effort_mean: float
+    effort_max: float
+    diverged: bool
+    termination: str
+    final_error: float
+    steps: int
+    sim_s: float
+    samples: int
+
+    def row(self) -> dict[str, Any]:
+        """The scores under their column names (:data:`SCORE_COLUMNS`, in that order)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["return"] = out.pop("episode_return")
+        return {k: out[k] for k in SCORE_COLUMNS}
+
+
+#: the score columns of ``results.csv`` and ``eval.csv`` (the same names and values)
+SCORE_COLUMNS: tuple[str, ...] = (
+    "return",
+    "tracking_rmse",
+    "vce_mean",
+    "vce_max",
+    "de_mean",
+    "de_max",
+    "saturation_rate",
+    "effort_mean",
+    "effort_max",
+    "diverged",
+    "termination",
+    "final_error",
+    "steps",
+    "sim_s",
+    "samples",
+)
+
+
+class EpisodeScorer:
+    """The scores of one episode of ``robot``, fed one step at a time (module docstring).
+
+    Call :meth:`add` after every ``step`` of the env (it reads
+    ``robot.last_step``), then :meth:`score`.  ``metric_start`` (s) replaces
+    the env's ``METRIC_START`` (e.g. from a fault on).
+    """
+
+    def __init__(self, robot: RobotEnv, metric_start: float | None = None) -> None:
+        self.robot = robot
+        start = robot.METRIC_START if metric_start is None else metric_start
+        self._acc = MetricAccumulator(robot.control_dt, start, robot.METRIC_INTERVAL)
+        lo, hi = robot.actuator_limits
+        reach = np.maximum(np.abs(lo), np.abs(hi))
+        self._reach = np.where(reach > 0, reach, 1.0)
+        self._k = 0
+        self._return = 0.0
+        self._effort_max = 0.0
+        self._effort_sum = 0.0
+        self._diverged = False
+
+    def add(self, reward: float) -> None:
+        """Score the step just taken (``reward``: what the env the policy acts on returned)."""
+        r = self.robot.last_step
+        self._return += float(reward)
+        if self._acc.is_sample(self._k):
+            self._acc.add(r.vce, r.de, r.tracking_error, bool(r.saturated.any()))
+            effort = float(np.max(np.abs(r.u) / self._reach))
+            self._effort_max = max(self._effort_max, effort)
+            self._effort_sum += effort
+        self._diverged = self._diverged or self.robot.diverged()
+        self._k += 1
+
+    def score(self) -> Score:
+        """The episode's scores so far."""
+        r = self.robot.last_step
+        s = self._acc.result()
+        n = int(s["samples"])
+        return Score(
+            episode_return=self._return,
+            tracking_rmse=s["tracking_rmse"],
+            vce_mean=s["vce_mean"],
+            vce_max=s["vce_max"],
+            de_mean=s["de_mean"],
+            de_max=s["de_max"],
+            saturation_rate=s["saturation_rate"],
+            effort_mean=self._effort_sum / max(1, n),
+            effort_max=self._effort_max,
+            diverged=bool(self._diverged or r.termination is not None),
+            termination=r.termination or "",
+            final_error=float(r.tracking_error),
+            steps=self._k,
+            sim_s=self._k * self.robot.control_dt,
+            samples=n,
+        )
+
+
+def run_episode(
+    policy: Any,
+    env: gym.Env[Any, Any],
+    *,
+    seed: int | None = None,
+    options: Mapping[str, Any] | None = None,
+    metric_start: float | None = None,
+    on_step: OnStep | None = None,
+    max_steps: int | None = None,
+    deterministic: bool = True,
+) -> Score:
+    """Run one episode of ``env`` with ``policy`` and score it (module docstring).
+
+    Parameters
+    ----------
+    policy
+        Anything with SB3's ``predict(observation, state, episode_start,
+        deterministic)``: a classical controller, an SB3 model (see
+        :class:`~agents.rl.evaluation.NormalizedPolicy` for one trained under
+        ``VecNormalize``).  ``policy.reset()`` is called first when it exists.
+    env : gymnasium.Env
+        An allocenvs env, with any Gymnasium wrappers (the policy acts on the
+        outermost one, the scores are read from the robot beneath).
+    seed, options
+        Given to ``env.reset``.
+    metric_start : float, optional
+        Scores count from this time on, s (default: the env's ``METRIC_START``).
+    on_step : callable, optional
+        ``on_step(k, robot, info)`` after the ``k``-th step (0-based), with that
+        step's ``info``.
+    max_steps : int, optional
+        Stop after this many steps even if the episode goes on.
+    deterministic : bool
+        Given to ``predict``.
+    """
+    robot = robot_env(env)
+    if max_steps is not None and (type(max_steps) is not int or max_steps < 1):
+        raise ValueError(f"max_steps must be a positive integer or None, got {max_steps!r}")
+    if hasattr(policy, "reset"):
+        policy.reset()
+    obs, _ = env.reset(seed=seed, options=dict(options or {}))
+    scorer = EpisodeScorer(robot, metric_start)
+    start, going = np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
+    k, done = 0, False
+    while not done:
+        action, _ = policy.predict(obs, episode_start=start if k == 0 else going,
+                                   deterministic=deterministic)  # fmt: skip
+        obs, reward, terminated, truncated, info = env.step(action)
+        scorer.add(float(reward))
+        if on_step is not None:
+            on_step(k, robot, info)
+        k += 1
+        done = terminated or truncated or (max_steps is not None and k >= max_steps)
+    return scorer.score()
