@@ -39,9 +39,9 @@ def row_scale(BS: FloatArray) -> FloatArray:
     """Per-row scale ``max_j |BS_ij|`` of the column-scaled ``B S``.
 
     A zero row gets the largest scale of the others (1 if all are zero), not 1:
-    a fixed 1 would be a unit, and next to rows of 1e-11 it made the others'
-    l1 weights fall below the simplex's dual tolerance (the LP then stopped at
-    its first basis, "optimal" after 0 iterations, with the error untouched).
+    a fixed 1 would be a unit, and next to rows of 1e-11 it would make the
+    others' l1 weights fall below the simplex's dual tolerance (the LP would
+    stop at its first basis, "optimal" after 0 iterations, the error untouched).
     """
     r = np.max(np.abs(BS), axis=1) if BS.shape[1] else np.zeros(BS.shape[0])
     top = float(r.max()) if r.size else 0.0

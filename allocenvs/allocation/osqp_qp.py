@@ -251,8 +251,8 @@ class OSQPAllocator(Allocator):
             "warm_starting": self.warm_start,
             "verbose": False,
             # The QP is always feasible and strictly convex, so any infeasibility
-            # certificate is spurious; at OSQP's default 1e-4 one appeared on badly
-            # scaled problems (B times the span ~1e4) and its x was garbage.
+            # certificate is spurious; at OSQP's default 1e-4 badly scaled problems
+            # (B times the span ~1e4) get one, with an x that solves nothing.
             "eps_prim_inf": 1e-12,
             "eps_dual_inf": 1e-12,
             **self.settings,
