@@ -162,8 +162,13 @@ def test_arguments_are_checked() -> None:
         ROVEnv(trajectory=4)
     with pytest.raises(ValueError, match="preset"):
         ROVEnv(preset="physical")
-    with pytest.raises(TypeError, match="B_variant"):
-        ROVEnv(B_variant="thesis_eq_4_4", params=plant.ROVParams())
+    # params with B_variant: the override replaces that field of params (the plant rule of
+    # allocenvs.envs._base), the other fields stay params'
+    env = ROVEnv(B_variant="thesis_eq_4_4", params=plant.ROVParams(m11=50.0))
+    assert env.params.B_variant == "thesis_eq_4_4" and env.params.m11 == 50.0
+    np.testing.assert_allclose(env.effectiveness_matrix(), plant.B_THESIS_EQ_4_4)
+    with pytest.raises(TypeError, match="params must be a ROVParams"):
+        ROVEnv(params={"frame": "body"})
     env = ROVEnv(preset="thesis", B_variant="thesis_eq_4_4")
     np.testing.assert_allclose(env.effectiveness_matrix(), plant.B_THESIS_EQ_4_4)
     assert env.params.frame == "inertial_literal"

@@ -722,3 +722,224 @@ def test_wrap_angle_at_the_boundary_and_far_out() -> None:
     for a in (2.0 * pi, -2.0 * pi, 1e6, -1e6, 1e12, 12345.678):
         _check_wrap(a)
     assert math.isnan(wrap_angle(math.inf)) and math.isnan(wrap_angle(math.nan))
+
+
+# ------------------------------------------------- presets end at the plant
+def _documented_plant(env_id: str, preset: str) -> dict[str, object]:
+    """What each env's docstring says its preset sets in the plant (written out here)."""
+    thesis = preset == "thesis"
+    return {
+        "DiffDrive-Alloc-v0": {},
+        # I-17: the body-frame plant, or the literal inertial one
+        "ROV-Alloc-v0": {"frame": "inertial_literal" if thesis else "body"},
+        # I-30, I-31: Table 4.13's inertia and the printed gyroscopic signs, or physical ones
+        "Quadrotor-Alloc-v0": {
+            "inertia": "thesis" if thesis else "physical",
+            "gyro_signs": "thesis" if thesis else "physical",
+        },
+        # the joint torque limits, which section 4.5 does not have
+        "CoopManipulators-Alloc-v0": {"torque_limit": not thesis},
+    }[env_id]
+
+
+def _params_class(env_id: str) -> type | None:
+    from allocenvs.plants import diffdrive, quadrotor, rov
+
+    return {
+        "DiffDrive-Alloc-v0": diffdrive.DiffDriveParams,
+        "ROV-Alloc-v0": rov.ROVParams,
+        "Quadrotor-Alloc-v0": quadrotor.QuadrotorParams,
+        "CoopManipulators-Alloc-v0": None,
+    }[env_id]
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("env_id", IDS)
+def test_the_preset_sets_the_plant(env_id: str, preset: str) -> None:
+    base = gym.make(f"allocenvs:{env_id}", preset=preset).unwrapped
+    want = _documented_plant(env_id, preset)
+    cls = _params_class(env_id)
+    if cls is None:  # the arms: the plant-side switch, and the stack that uses it
+        assert base.torque_limit is want["torque_limit"]
+        assert base.stack.torque_limit is want["torque_limit"]
+    else:
+        assert base.params == cls(**want)
+    # and the preset's own record of it says the same
+    assert dict(type(base).PRESETS[preset].plant) == {
+        **dict(type(base).PRESETS[preset].plant),
+        **want,
+    }
+    if cls is not None:
+        assert base.params == cls(**type(base).PRESETS[preset].plant)
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_params_and_a_fine_override_merge_by_one_rule(preset: str) -> None:
+    """``params`` is the base (the preset's plant is not used), each fine keyword given
+    replaces its field, and a keyword left None changes nothing."""
+    from allocenvs.plants import diffdrive, quadrotor, rov
+
+    mine = rov.ROVParams(m11=50.0, frame="body")
+    env = gym.make("allocenvs:ROV-Alloc-v0", preset=preset, params=mine,
+                   B_variant="thesis_eq_4_4").unwrapped  # fmt: skip
+    assert env.params == rov.ROVParams(m11=50.0, frame="body", B_variant="thesis_eq_4_4")
+    env = gym.make("allocenvs:ROV-Alloc-v0", preset=preset, params=mine).unwrapped
+    assert env.params == mine
+
+    mine_q = quadrotor.QuadrotorParams(mass=1.2, inertia="thesis", gyro_signs="physical")
+    env = gym.make("allocenvs:Quadrotor-Alloc-v0", preset=preset, params=mine_q,
+                   ground=True, rotor_dynamics=False).unwrapped  # fmt: skip
+    assert env.params == quadrotor.QuadrotorParams(
+        mass=1.2, inertia="thesis", gyro_signs="physical", ground=True, rotor_dynamics=False
+    )
+    env = gym.make("allocenvs:Quadrotor-Alloc-v0", preset=preset, params=mine_q).unwrapped
+    assert env.params == mine_q
+    # without params the base is the preset's plant, and the keyword replaces one field
+    env = gym.make("allocenvs:Quadrotor-Alloc-v0", preset=preset, gyro_signs="thesis").unwrapped
+    want = _documented_plant("Quadrotor-Alloc-v0", preset)
+    assert env.params == quadrotor.QuadrotorParams(**{**want, "gyro_signs": "thesis"})
+
+    wide = diffdrive.DiffDriveParams(wheel_speed_min=-0.5, wheel_speed_max=0.5)
+    env = gym.make("allocenvs:DiffDrive-Alloc-v0", preset=preset, params=wide).unwrapped
+    assert env.params == wide
+
+    flip = preset != "thesis"  # the opposite of the preset's torque limit
+    arms = gym.make("allocenvs:CoopManipulators-Alloc-v0", preset=preset,
+                    torque_limit=not flip).unwrapped  # fmt: skip
+    assert arms.torque_limit is (not flip) and arms.stack.torque_limit is (not flip)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_a_wrong_params_type_is_an_error_naming_params(env_id: str) -> None:
+    if _params_class(env_id) is None:  # the arms take no params
+        with pytest.raises(TypeError, match="params"):
+            gym.make(f"allocenvs:{env_id}", params=object())
+        return
+    with pytest.raises(TypeError, match=r"params must be a \w+Params or None, got dict"):
+        gym.make(f"allocenvs:{env_id}", params={"frame": "body"})
+
+
+# ------------------------------------------ the allocators that fit each robot
+def test_allocators_for_lists_what_fits_each_robot() -> None:
+    from allocenvs.envs import allocators_for
+
+    for env_id in IDS:
+        assert set(allocators_for(env_id)) == set(_methods(env_id)), env_id
+        assert allocators_for(f"allocenvs:{env_id}") == allocators_for(env_id)
+        assert RECOMMENDED_ALLOCATORS[env_id] in allocators_for(env_id)
+    with pytest.raises(ValueError, match="env_id must be one of"):
+        allocators_for("CartPole-v1")
+
+
+@pytest.mark.parametrize("env_id", [i for i in IDS if i != "CoopManipulators-Alloc-v0"])
+def test_sla_on_one_vehicle_is_an_error_naming_the_argument_and_what_fits(env_id: str) -> None:
+    from allocenvs.envs import allocators_for
+
+    robot = ENV_IDS[env_id].split(":")[1]
+    with pytest.raises(ValueError) as err:
+        gym.make(f"allocenvs:{env_id}", allocator="sla")
+    msg = str(err.value)
+    assert "allocator 'sla'" in msg and robot in msg
+    assert "shares a load among agents" in msg and "two arms" in msg
+    assert all(name in msg for name in allocators_for(env_id))
+    # the same through a bare env, and the alias of pinv still fits
+    with pytest.raises(ValueError, match="allocator 'sla' does not fit"):
+        AllocationWrapper(env_class_of(env_id)(), "sla")
+    gym.make(f"allocenvs:{env_id}", allocator="none")
+
+
+def env_class_of(env_id: str) -> type[RobotEnv]:
+    module, name = ENV_IDS[env_id].split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def test_sla_says_it_shares_the_load_among_agents() -> None:
+    from allocenvs.allocation import make_allocator
+
+    B = np.array([[1.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 1.0], [1.0, -1.0, 1.0, -1.0]])
+    with pytest.raises(ValueError, match=r"sla shares the load among agents of agent_dim "
+                                         r"columns each.*B has 4 columns, not a multiple "
+                                         r"of agent_dim = 3"):  # fmt: skip
+        make_allocator("sla", B, -np.ones(4), np.ones(4))
+    make_allocator("sla", B, -np.ones(4), np.ones(4), agent_dim=2)  # two agents of 2 columns
+
+
+# ------------------------------------------- the docstrings' space tables
+def _section(doc: str, title: str) -> str:
+    start = doc.index(f"## {title}")
+    end = doc.find("\n    ## ", start + 1)
+    return doc[start:end]
+
+
+def _tables(text: str) -> list[list[list[str]]]:
+    """The markdown tables of ``text``: rows of cells, header and rule left out."""
+    tables: list[list[list[str]]] = []
+    rows: list[list[str]] | None = None
+    for line in text.splitlines():
+        line = line.strip()
+        if not line.startswith("|"):
+            rows = None
+            continue
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if rows is None:  # the header
+            rows = []
+            tables.append(rows)
+        elif not set("".join(cells)) <= set("-: "):
+            rows.append(cells)
+    return tables
+
+
+def _entries(num: str) -> list[int]:
+    lo, _, hi = num.partition("-")
+    return list(range(int(lo), int(hi or lo) + 1))
+
+
+def _value(cell: str, n: int) -> list[float]:
+    """A Min/Max cell: one value for every entry, or one per entry, comma-separated."""
+    names = {"inf": math.inf, "-inf": -math.inf, "pi": math.pi, "-pi": -math.pi}
+    vals = [names.get(v.strip().lower(), None) for v in cell.split(",")]
+    out = [float(v.strip()) if x is None else x for v, x in zip(cell.split(","), vals, strict=True)]
+    return out * n if len(out) == 1 else out
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_action_space_tables_are_the_action_spaces(env_id: str) -> None:
+    doc = env_class_of(env_id).__doc__ or ""
+    alloc, raw = _tables(_section(doc, "Action Space"))
+    default = gym.make(f"allocenvs:{env_id}", preset="default")
+    thesis = gym.make(f"allocenvs:{env_id}", preset="thesis")
+    bare = gym.make(f"allocenvs:{env_id}", allocator=None)
+    for table, space, cols in (
+        (alloc, default.action_space, (2, 3)),
+        (raw, bare.action_space, (2, 3)),
+    ):
+        seen = [i for row in table for i in _entries(row[0])]
+        assert seen == list(range(space.shape[0])), (env_id, seen)
+        for row in table:
+            idx = _entries(row[0])
+            lo, hi = _value(row[cols[0]], len(idx)), _value(row[cols[1]], len(idx))
+            np.testing.assert_allclose(space.low[idx], lo, rtol=1e-3, err_msg=f"{env_id} {row}")
+            np.testing.assert_allclose(space.high[idx], hi, rtol=1e-3, err_msg=f"{env_id} {row}")
+    for row in alloc:  # the thesis preset feeds the raw demand
+        assert row[4] == "-Inf, Inf", row
+    assert np.all(thesis.action_space.low == -np.inf) and np.all(thesis.action_space.high == np.inf)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_observation_tables_bound_what_a_rollout_sees(env_id: str) -> None:
+    doc = env_class_of(env_id).__doc__ or ""
+    (table,) = _tables(_section(doc, "Observation Space"))
+    env = gym.make(f"allocenvs:{env_id}")
+    n = env.observation_space.shape[0]
+    assert [i for row in table for i in _entries(row[0])] == list(range(n)), env_id
+    lo, hi = np.full(n, np.nan), np.full(n, np.nan)
+    for row in table:
+        idx = _entries(row[0])
+        lo[idx], hi[idx] = _value(row[2], len(idx)), _value(row[3], len(idx))
+    env.action_space.seed(3)
+    obs, _ = env.reset(seed=3, options={"trajectory": "random"})
+    for _ in range(60):
+        assert np.all(obs >= lo - 1e-6) and np.all(obs <= hi + 1e-6), (env_id, obs)
+        obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            break

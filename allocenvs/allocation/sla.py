@@ -120,8 +120,8 @@ def _check_agent_dim(alloc: Any, name: str, value: Any) -> int:
     k = alloc.n if value is None else checks.count(name, value)
     if alloc.m % k:
         raise ValueError(
-            f"B has {alloc.m} columns, not a multiple of agent_dim = {k} "
-            "(one block of columns per agent)"
+            f"sla shares the load among agents of agent_dim columns each (one block of B's "
+            f"columns per agent): B has {alloc.m} columns, not a multiple of agent_dim = {k}"
         )
     return k
 

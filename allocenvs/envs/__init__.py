@@ -7,7 +7,14 @@ auto-registration; ``gym.make("allocenvs:Id-v0")`` imports it for you).
 from ._base import Preset, RobotEnv, attainable_box
 from .faults import Fault, FaultSchedule
 from .reference import ReferenceModel, ReferenceTable
-from .registration import ENV_IDS, RECOMMENDED_ALLOCATORS, make_alloc_env, register_envs
+from .registration import (
+    ENV_IDS,
+    RECOMMENDED_ALLOCATORS,
+    allocators_for,
+    env_class,
+    make_alloc_env,
+    register_envs,
+)
 from .wrappers import AllocationWrapper
 
 __all__ = [
@@ -20,7 +27,9 @@ __all__ = [
     "ReferenceModel",
     "ReferenceTable",
     "RobotEnv",
+    "allocators_for",
     "attainable_box",
+    "env_class",
     "make_alloc_env",
     "register_envs",
 ]

@@ -44,42 +44,68 @@ been made: ``u_cmd = u`` is the actuators' resting command, ``nu_d = nu = B u``
 and ``vce = de = 0``.
 
 Presets (:attr:`RobotEnv.PRESETS`): ``"default"`` is the well-posed setup and
-``"thesis"`` the dissertation's literal one; a preset sets the plant
-parameters, the allocator options per method, the demand bounds and
-termination on divergence together.  Every fine-grained keyword still
-overrides its preset.
+``"thesis"`` the dissertation's literal one; a :class:`Preset` sets the plant
+(:attr:`Preset.plant`), the allocator options per method, the demand bounds and
+termination on divergence together.  The plant's parameters follow one rule in
+every env (:meth:`RobotEnv._plant_params`): the base is ``params`` if given
+(it must be the plant's parameter dataclass, else a ``TypeError`` naming
+``params``), else the preset's plant; each fine-grained plant keyword that is
+given (not None) then replaces that field of the base
+(``dataclasses.replace``).  A robot without a parameter dataclass (the arms)
+reads its plant-side switches from :attr:`Preset.plant` by the same rule.
+
+An allocator enters the action path one way: :class:`~allocenvs.envs.wrappers.AllocationWrapper`,
+which ``gym.make`` applies (:mod:`allocenvs.envs.registration`); a robot takes
+the allocators of its :attr:`RobotEnv.ALLOCATORS`.  Rendering is
+:class:`~allocenvs.envs._render.RenderMixin`'s.
+
+The module is one unit: what it holds is the step's one path and what that
+path reads (the preset, the plant rule, the allocator slot, the faults in
+force, the reset that starts it) and the ``info`` it writes; choosing an
+allocator and its demand box is :mod:`allocenvs.envs.wrappers`', drawing is
+:mod:`allocenvs.envs._render`'s.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Literal, NamedTuple
+from typing import Any, ClassVar, Literal, NamedTuple, TypeVar
 
 import numpy as np
 from gymnasium import Env, spaces
 from numpy.typing import ArrayLike, NDArray
 
-from ..allocation import ALLOCATOR_ALIASES, Allocator, make_allocator
+from ..allocation import ALLOCATOR_ALIASES, ALLOCATORS, Allocator
 from ..core.checks import positive, real_array
 from ._fast import actuate, all_finite32, at_limit_mask, clip_demand, finite_command
+from ._render import RenderMixin
 from .faults import FaultSchedule
 
 __all__ = ["DemandBounds", "FloatArray", "Preset", "RobotEnv", "StepRecord", "attainable_box"]
 
 FloatArray = NDArray[np.float64]
 DemandBounds = Literal["attainable"] | tuple[ArrayLike, ArrayLike] | None
+P = TypeVar("P")
+
+#: the methods that share a load among agents: they fit a robot of several agents only
+LOAD_SHARING_ALLOCATORS = ("sla",)
 
 
 @dataclass(frozen=True)
 class Preset:
-    """What a preset sets, beyond the plant parameters each env reads from its name.
+    """What a preset sets: the plant, the allocators' options, the demand box, termination.
 
     Attributes
     ----------
     description : str
         One line for the docs.
+    plant : mapping
+        What the preset sets in the plant: field values of the plant's parameter
+        dataclass (the base of the rule in the module docstring), or for a robot
+        without one its plant-side switches (the arms' joint torque limit).
     allocator_options : mapping
         Options per allocator name, the starting point of ``allocator_kwargs``.
     demand_bounds : "attainable" or None
@@ -91,14 +117,20 @@ class Preset:
     """
 
     description: str
+    plant: Mapping[str, Any] = field(default_factory=dict)
     allocator_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     demand_bounds: Literal["attainable"] | None = "attainable"
     terminate_on_divergence: bool = True
 
     @classmethod
-    def literal(cls, description: str, allocator_options: Mapping[str, Any]) -> Preset:
+    def literal(
+        cls,
+        description: str,
+        allocator_options: Mapping[str, Any],
+        plant: Mapping[str, Any] | None = None,
+    ) -> Preset:
         """A ``"thesis"`` preset: the raw demand, and diverged runs that finish (D-07)."""
-        return cls(description, allocator_options, demand_bounds=None,
+        return cls(description, dict(plant or {}), allocator_options, demand_bounds=None,
                    terminate_on_divergence=False)  # fmt: skip
 
 
@@ -134,7 +166,7 @@ class StepRecord(NamedTuple):
     B: FloatArray  # the plant's B of the step (faults included): nu = B u
 
 
-class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
+class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
     """Base of the robot environments; see the module docstring.
 
     Subclasses call ``super().__init__`` first, then set ``_u_min``, ``_u_max``,
@@ -171,6 +203,10 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
     PRESETS: ClassVar[dict[str, Preset]] = {}
     #: the allocator ``gym.make`` attaches when none is named
     RECOMMENDED_ALLOCATOR: ClassVar[str] = "wls"
+    #: the library's allocators that fit this robot (``AllocationWrapper`` refuses the others)
+    ALLOCATORS: ClassVar[tuple[str, ...]] = tuple(
+        name for name in ALLOCATORS if name not in LOAD_SHARING_ALLOCATORS
+    )
     #: slices of the observation vector by name (controllers read it through this)
     OBS_INDEX: ClassVar[dict[str, slice]] = {}
     #: metrics (VCE/DE maxima and means) count from this time, s
@@ -227,21 +263,39 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
             else bool(terminate_on_divergence)
         )
         self.render_mode = render_mode
-        self._renderer: Any = None
+        self._init_render()
         self.allocator: Allocator | None = None
         self._demand_lo: FloatArray | None = None
         self._demand_hi: FloatArray | None = None
         self._faults = FaultSchedule.empty()
         self._k = 0
         self._broken: tuple[NDArray[np.float32], float, bool, bool] | None = None
-        self._frames: list[NDArray[np.uint8]] = []
-        self._next_frame = 0.0
-        self._trail: list[FloatArray] = []
 
     @property
     def dt(self) -> float:
         """The control period, s (alias of :attr:`control_dt`)."""
         return self.control_dt
+
+    def _plant_fields(self, **fine: Any) -> dict[str, Any]:
+        """The preset's plant (:attr:`Preset.plant`), each ``fine`` keyword given (not None)
+        replacing its entry: the rule of the module docstring without ``params``."""
+        given = {name: value for name, value in fine.items() if value is not None}
+        return {**self.PRESETS[self.preset].plant, **given}
+
+    def _plant_params(self, params_type: type[P], params: object, **fine: Any) -> P:
+        """The plant parameters by the rule of the module docstring: ``params`` if given (a
+        ``params_type``), else ``params_type(**preset.plant)``; then each ``fine`` keyword
+        that is given replaces its field (``dataclasses.replace``)."""
+        if params is None:
+            base = params_type(**self.PRESETS[self.preset].plant)
+        elif isinstance(params, params_type):
+            base = params
+        else:
+            raise TypeError(
+                f"params must be a {params_type.__name__} or None, got {type(params).__name__}"
+            )
+        given = {name: value for name, value in fine.items() if value is not None}
+        return dataclasses.replace(base, **given) if given else base  # type: ignore[type-var]
 
     def _init_spaces(self) -> None:
         """The raw plant's action space; call once ``_u_min``/``_u_max`` are set."""
@@ -260,59 +314,13 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
                                     0, {}, None, math.nan, np.zeros((0, 0)))  # fmt: skip
 
     # ------------------------------------------------------------- allocation
-    def attach_allocator(
-        self,
-        allocator: str | Allocator,
-        allocator_kwargs: Mapping[str, Any] | None = None,
-        demand_bounds: DemandBounds | Literal["preset"] = "preset",
-        demand_margin: float = 2.0,
-    ) -> Allocator:
-        """Put an allocator in the action path; the action becomes ``nu_d``.
-
-        Called by :class:`~allocenvs.envs.wrappers.AllocationWrapper` (and so by
-        ``gym.make``).  ``allocator`` is a registry name, whose options start
-        from this env's preset and are updated by ``allocator_kwargs``, or a
-        ready :class:`~allocenvs.allocation.Allocator` whose ``B`` and bounds
-        must be the plant's.  ``demand_bounds``: ``"attainable"`` (the box
-        bounding ``{B u}``, widened by ``demand_margin`` about its centre),
-        explicit ``(low, high)``, None (unbounded), or ``"preset"``.
-        """
-        if self.allocator is not None:
-            raise ValueError(
-                f"{type(self).__name__} already has an allocator "
-                f"({type(self.allocator).__name__}); an AllocationWrapper on an env that "
-                "already allocates would allocate twice"
-            )
-        B = self.effectiveness_matrix()
-        if isinstance(allocator, Allocator):
-            if allocator_kwargs:
-                raise TypeError(
-                    "allocator_kwargs given with a ready allocator; set its options there"
-                )
-            if allocator.B.shape != B.shape or not np.allclose(allocator.B, B, rtol=1e-12, atol=0):
-                raise ValueError("allocator.B must equal the env's effectiveness_matrix()")
-            if not (
-                np.array_equal(allocator.u_min, self._u_min)
-                and np.array_equal(allocator.u_max, self._u_max)
-            ):
-                raise ValueError("allocator.u_min/u_max must equal the env's actuator_limits")
-            alloc = allocator
-        elif isinstance(allocator, str):
-            opts = {**self.allocator_options(allocator), **dict(allocator_kwargs or {})}
-            alloc = make_allocator(allocator, B, self._u_min, self._u_max, **opts)
-        else:
-            raise TypeError(
-                f"allocator must be a registry name, an Allocator or None, got "
-                f"{type(allocator).__name__}"
-            )
-        if isinstance(demand_bounds, str) and demand_bounds == "preset":
-            demand_bounds = self.PRESETS[self.preset].demand_bounds
-        low, high = self._demand_box(B, demand_bounds, demand_margin)
-        self.allocator = alloc
+    def _set_allocator(self, allocator: Allocator, low: FloatArray, high: FloatArray) -> None:
+        """Put ``allocator`` in the action path, the action space becoming the demand box
+        ``[low, high]``; :class:`~allocenvs.envs.wrappers.AllocationWrapper` calls this."""
+        self.allocator = allocator
         self._demand_lo, self._demand_hi = low, high
         self.action_space = spaces.Box(low=low.astype(np.float32), high=high.astype(np.float32),
                                        dtype=np.float32)  # fmt: skip
-        return alloc
 
     def allocator_options(self, name: str) -> dict[str, Any]:
         """This env's preset options for the allocator ``name`` (a copy)."""
@@ -320,34 +328,6 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         name = ALLOCATOR_ALIASES.get(name, name)
         return {k: (list(v) if isinstance(v, tuple | list) else v)
                 for k, v in opts.get(name, {}).items()}  # fmt: skip
-
-    def _demand_box(
-        self, B: FloatArray, demand_bounds: DemandBounds, margin: float
-    ) -> tuple[FloatArray, FloatArray]:
-        n = B.shape[0]
-        if demand_bounds is None:
-            return np.full(n, -np.inf), np.full(n, np.inf)
-        if isinstance(demand_bounds, str):
-            if demand_bounds != "attainable":
-                raise ValueError(
-                    "demand_bounds must be 'attainable', 'preset', (low, high) or None, "
-                    f"got {demand_bounds!r}"
-                )
-            margin = positive("demand_margin", margin)
-            lo, hi = attainable_box(B, self._u_min, self._u_max)
-            mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-            return mid - margin * half, mid + margin * half
-        try:
-            low_raw, high_raw = demand_bounds
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"demand_bounds must be 'attainable', (low, high) or None, got {demand_bounds!r}"
-            ) from None
-        low = np.broadcast_to(np.asarray(low_raw, dtype=np.float64), (n,)).copy()
-        high = np.broadcast_to(np.asarray(high_raw, dtype=np.float64), (n,)).copy()
-        if np.any(np.isnan(low)) or np.any(np.isnan(high)) or np.any(low > high):
-            raise ValueError(f"demand_bounds must satisfy low <= high, got {low} and {high}")
-        return low, high
 
     # ----------------------------------------------------------- public API
     @property
@@ -527,65 +507,12 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
                                   u_min=lo, u_max=hi)  # fmt: skip
 
     # ------------------------------------------------------------- rendering
-    def render(self) -> Any:
-        if self.render_mode is None:
-            return None
-        if self.render_mode == "rgb_array_list":
-            frames, self._frames = self._frames, []
-            return frames
-        if self.render_mode == "rgb_array":
-            return self._renderer_now().draw(self._render_state(), wait=0.0)
-        return None  # human: frames are shown as the simulation reaches them
-
-    def _renderer_now(self) -> Any:
-        if self._renderer is None:
-            from ._render import Renderer
-
-            lo, hi = attainable_box(self.effectiveness_matrix(), self._u_min, self._u_max)
-            self._renderer = Renderer(
-                self.render_mode or "rgb_array",
-                self._render_scene(),
-                actuators=(self._u_min, self._u_max),
-                virtual=(lo, hi),
-                fps=float(self.metadata["render_fps"]),
-            )
-        return self._renderer
-
-    def _start_render(self) -> None:
-        self._frames = []
-        self._next_frame = 0.0
-        if self._renderer is not None:  # the scene (path, limits) belongs to the old task
-            self._renderer.close()
-            self._renderer = None
-        self._trail = []
-        if self.render_mode is not None:
-            self._maybe_capture()
-
-    def _maybe_capture(self) -> None:
-        """At each frame instant (every ``1/render_fps`` s of simulation) extend the trail,
-        and draw a frame in the modes that collect or show them."""
-        t = self.time
-        if t + 1e-9 < self._next_frame:
-            return
-        period = 1.0 / float(self.metadata["render_fps"])
-        self._next_frame += period * (1 + math.floor((t - self._next_frame) / period + 1e-9))
-        self._trail.append(np.asarray(self._render_frame()["position"], dtype=np.float64))
-        if self.render_mode == "rgb_array":
-            return  # drawn on demand, by render()
-        frame = self._renderer_now().draw(self._render_state(), wait=period)
-        if frame is not None:
-            self._frames.append(frame)
-
-    def _render_state(self) -> dict[str, Any]:
-        r = self.last_step
-        frame = self._render_frame()
-        frame.update(u=r.u, nu_d=r.nu_d, nu=r.nu, trail=np.array(self._trail))
-        return frame
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+    def _render_ranges(
+        self,
+    ) -> tuple[tuple[FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+        """The renderer's ranges: the actuators' and the attainable virtual control's."""
+        lo, hi = attainable_box(self.effectiveness_matrix(), self._u_min, self._u_max)
+        return (self._u_min, self._u_max), (lo, hi)
 
     # ------------------------------------------------------- for subclasses
     def _reset_task(self, options: dict[str, Any]) -> None:
@@ -610,12 +537,6 @@ class RobotEnv(Env[NDArray[np.float32], NDArray[np.float32]]):
         return False
 
     def _task_info(self) -> dict[str, Any]:
-        raise NotImplementedError
-
-    def _render_scene(self) -> dict[str, Any]:
-        raise NotImplementedError
-
-    def _render_frame(self) -> dict[str, Any]:
         raise NotImplementedError
 
 

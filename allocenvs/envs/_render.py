@@ -13,15 +13,26 @@ restores that background, moves the animated artists
 milliseconds instead of a fresh figure.  ``rgb_array`` modes draw off-screen on
 the Agg canvas; ``human`` shows a window (where the backend has one) and waits
 so that frames come at real-time pace.
+
+:class:`RenderMixin` is the environments' side: ``render()``, the frame clock
+(one frame per ``1/render_fps`` s of simulated time), the travelled trail and
+the renderer's lifetime (one per task, closed by ``close()`` and by the next
+reset).  The env supplies the scene and each frame through its hooks.
 """
 
 from __future__ import annotations
 
+import math
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from ._base import StepRecord
+
+FloatArray = NDArray[np.float64]
 
 _SAT = "tab:red"
 _OK = "tab:blue"
@@ -172,3 +183,100 @@ class Renderer:
     def close(self) -> None:
         if self.plt is not None:
             self.plt.close(self.fig)
+
+
+class RenderMixin:
+    """Rendering of a :class:`~allocenvs.envs._base.RobotEnv`; see the module docstring.
+
+    The env calls :meth:`_init_render` in its constructor, :meth:`_start_render` at
+    each reset and :meth:`_maybe_capture` after each step (when ``render_mode`` is
+    set), and implements :meth:`_render_scene`, :meth:`_render_frame` and
+    :meth:`_render_ranges`.
+    """
+
+    render_mode: str | None
+    metadata: dict[str, Any]
+    last_step: StepRecord
+
+    @property
+    def time(self) -> float:
+        raise NotImplementedError
+
+    def _init_render(self) -> None:
+        self._renderer: Renderer | None = None
+        self._frames: list[NDArray[np.uint8]] = []
+        self._next_frame = 0.0
+        self._trail: list[FloatArray] = []
+
+    def render(self) -> Any:
+        if self.render_mode is None:
+            return None
+        if self.render_mode == "rgb_array_list":
+            frames, self._frames = self._frames, []
+            return frames
+        if self.render_mode == "rgb_array":
+            return self._renderer_now().draw(self._render_state(), wait=0.0)
+        return None  # human: frames are shown as the simulation reaches them
+
+    def _renderer_now(self) -> Renderer:
+        if self._renderer is None:
+            actuators, virtual = self._render_ranges()
+            self._renderer = Renderer(
+                self.render_mode or "rgb_array",
+                self._render_scene(),
+                actuators=actuators,
+                virtual=virtual,
+                fps=float(self.metadata["render_fps"]),
+            )
+        return self._renderer
+
+    def _start_render(self) -> None:
+        self._frames = []
+        self._next_frame = 0.0
+        if self._renderer is not None:  # the scene (path, limits) belongs to the old task
+            self._renderer.close()
+            self._renderer = None
+        self._trail = []
+        if self.render_mode is not None:
+            self._maybe_capture()
+
+    def _maybe_capture(self) -> None:
+        """At each frame instant (every ``1/render_fps`` s of simulation) extend the trail,
+        and draw a frame in the modes that collect or show them."""
+        t = self.time
+        if t + 1e-9 < self._next_frame:
+            return
+        period = 1.0 / float(self.metadata["render_fps"])
+        self._next_frame += period * (1 + math.floor((t - self._next_frame) / period + 1e-9))
+        self._trail.append(np.asarray(self._render_frame()["position"], dtype=np.float64))
+        if self.render_mode == "rgb_array":
+            return  # drawn on demand, by render()
+        frame = self._renderer_now().draw(self._render_state(), wait=period)
+        if frame is not None:
+            self._frames.append(frame)
+
+    def _render_state(self) -> dict[str, Any]:
+        r = self.last_step
+        frame = self._render_frame()
+        frame.update(u=r.u, nu_d=r.nu_d, nu=r.nu, trail=np.array(self._trail))
+        return frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ------------------------------------------------------- for the env
+    def _render_scene(self) -> dict[str, Any]:
+        """The static part: ``xlim``, ``ylim``, ``title``, ``path``, ``virtual_names``, ..."""
+        raise NotImplementedError
+
+    def _render_frame(self) -> dict[str, Any]:
+        """The moving part now: ``position``, ``body``, ``reference``, ``text``, ..."""
+        raise NotImplementedError
+
+    def _render_ranges(
+        self,
+    ) -> tuple[tuple[FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+        """``((u_min, u_max), (nu_lo, nu_hi))``: the actuator and virtual-control panels' ranges."""
+        raise NotImplementedError

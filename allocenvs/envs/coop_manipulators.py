@@ -166,30 +166,51 @@ class CoopManipulatorsEnv(RobotEnv):
 
     ## Action Space
 
-    With an allocator: the object wrench ``h_c`` (6), bounded by the preset.
-    Raw plant: ``Box(-b, b, (12,))``, ``b = [49.05 x3, 4.905 x3]`` per arm.
+    With an allocator (the default of ``gym.make``) the action is the virtual
+    control ``nu_d``.  The ``"default"`` preset bounds it by the attainable box
+    (per axis, ``{B u : u_min <= u <= u_max}``) widened 2x about its centre
+    (``demand_margin``); ``"thesis"`` leaves it unbounded; demands outside are
+    clipped (:mod:`allocenvs.envs.wrappers`).  ``B = G(R_c)`` changes with the box's
+    orientation; the box is that of ``G(I)``, the starting orientation.
+
+    | Num | Action | Min (default) | Max (default) | Min, Max (thesis) | Unit |
+    |-----|--------|---------------|---------------|-------------------|------|
+    | 0-2 | f_c, net force on the box (world frame) | -196.2 | 196.2 | -Inf, Inf | N |
+    | 3 | n_c,x, moment about the box centre | -19.62 | 19.62 | -Inf, Inf | N m |
+    | 4-5 | n_c,y, n_c,z, moments about the box centre | -39.24 | 39.24 | -Inf, Inf | N m |
+
+    Raw plant (``allocator=None``): the action is the actuator command ``u``,
+    ``Box(-b, b, (12,), float32)``:
+
+    | Num | Actuator | Min | Max | Unit |
+    |-----|----------|-----|-----|------|
+    | 0-2 | f_1, force of end effector 1 on the box | -49.05 | 49.05 | N |
+    | 3-5 | n_1, moment of end effector 1 on the box | -4.905 | 4.905 | N m |
+    | 6-8 | f_2, force of end effector 2 on the box | -49.05 | 49.05 | N |
+    | 9-11 | n_2, moment of end effector 2 on the box | -4.905 | 4.905 | N m |
 
     ## Observation Space
 
     ``Box(-inf, inf, (48,), float32)``, slices by name in :data:`OBS_INDEX`;
-    orientations are rotation vectors (``log`` of the rotation, ``|w| <= pi``):
+    orientations are rotation vectors (``log`` of the rotation, ``|w| <= pi``).
+    Min and Max are the range each entry takes (the space itself is unbounded):
 
-    | Num | Observation | Unit |
-    |-----|-------------|------|
-    | 0-2 | box position ``p_c`` | m |
-    | 3-5 | box orientation ``log(R_c)`` | rad |
-    | 6-8 | box velocity | m/s |
-    | 9-11 | box angular velocity | rad/s |
-    | 12-14 | reference position ``p_d`` | m |
-    | 15-17 | reference velocity | m/s |
-    | 18-20 | reference acceleration | m/s^2 |
-    | 21-23 | reference orientation ``log(R_d)`` (0 for the thesis tasks) | rad |
-    | 24-26 | reference angular velocity | rad/s |
-    | 27-29 | reference angular acceleration | rad/s^2 |
-    | 30-32 | position error ``p_d - p_c`` | m |
-    | 33-35 | orientation error ``log(R_d R_c^T)`` | rad |
-    | 36-41 | measured wrench of end effector 1 on the box ``h_f,1`` | N, N m |
-    | 42-47 | measured wrench of end effector 2 on the box ``h_f,2`` | N, N m |
+    | Num | Observation | Min | Max | Unit |
+    |-----|-------------|-----|-----|------|
+    | 0-2 | box position ``p_c`` | -Inf | Inf | m |
+    | 3-5 | box orientation ``log(R_c)`` | -pi | pi | rad |
+    | 6-8 | box velocity | -Inf | Inf | m/s |
+    | 9-11 | box angular velocity | -Inf | Inf | rad/s |
+    | 12-14 | reference position ``p_d`` | -Inf | Inf | m |
+    | 15-17 | reference velocity | -Inf | Inf | m/s |
+    | 18-20 | reference acceleration | -Inf | Inf | m/s^2 |
+    | 21-23 | reference orientation ``log(R_d)`` (0 for the thesis tasks) | -pi | pi | rad |
+    | 24-26 | reference angular velocity | -Inf | Inf | rad/s |
+    | 27-29 | reference angular acceleration | -Inf | Inf | rad/s^2 |
+    | 30-32 | position error ``p_d - p_c`` | -Inf | Inf | m |
+    | 33-35 | orientation error ``log(R_d R_c^T)`` | -pi | pi | rad |
+    | 36-41 | measured wrench of end effector 1 on the box ``h_f,1`` | -Inf | Inf | N, N m |
+    | 42-47 | measured wrench of end effector 2 on the box ``h_f,2`` | -Inf | Inf | N, N m |
 
     ## Rewards
 
@@ -237,7 +258,7 @@ class CoopManipulatorsEnv(RobotEnv):
     | shares | (0.6, 0.4) | shares for the ``internal_moment`` diagnostic without an SLA |
     | contact | ContactParams() | grasp stiffness and damping |
     | grasp | None | "bilateral", "unilateral" (eq. 3.88 on the normal), None: ``contact``'s |
-    | torque_limit | preset | clip the joint torques to ``UR5Params.tau_max`` |
+    | torque_limit | None | clip the joint torques to ``UR5Params.tau_max``; None: the preset's |
     | payload, payload_lever_arm | 5.0, 0.1 | kg, m: the per-arm wrench limits |
     | control | CoopControlParams() | impedance, CLIK and PID gains (Tables 4.20, 4.21) |
     | object_params | ObjectParams() | the box (Table 4.19) |
@@ -254,6 +275,8 @@ class CoopManipulatorsEnv(RobotEnv):
     """
 
     RECOMMENDED_ALLOCATOR: ClassVar[str] = "sla"
+    #: every method, sla (one block of 6 columns per arm) included
+    ALLOCATORS: ClassVar[tuple[str, ...]] = (*RobotEnv.ALLOCATORS, "sla")
     OBS_INDEX: ClassVar[dict[str, slice]] = OBS_INDEX
     time_varying_effectiveness: ClassVar[bool] = True
     TASKS: ClassVar[tuple[Any, ...]] = (1, 2, 3, "random", "hold")
@@ -268,11 +291,13 @@ class CoopManipulatorsEnv(RobotEnv):
     PRESETS: ClassVar[dict[str, Preset]] = {
         "default": Preset(
             "UR5 joint torque limits, the attainable demand box, termination when the box is lost",
+            plant={"torque_limit": True},
             allocator_options=_ALLOC,
         ),
         "thesis": Preset.literal(
             "no joint torque limits (§4.5 has none), raw demand, runs to the end",
             allocator_options=_ALLOC,
+            plant={"torque_limit": False},
         ),
     }
 
@@ -328,7 +353,7 @@ class CoopManipulatorsEnv(RobotEnv):
             raise ValueError(
                 f"object_params must have 2 contacts, got {self.object_params.n_contacts}"
             )
-        self.torque_limit = (preset == "default") if torque_limit is None else bool(torque_limit)
+        self.torque_limit = bool(self._plant_fields(torque_limit=torque_limit)["torque_limit"])
         self.internal_weight = float(internal_weight)
         if not (math.isfinite(self.internal_weight) and self.internal_weight >= 0):
             raise ValueError(f"internal_weight must be a number >= 0, got {internal_weight!r}")

@@ -61,23 +61,39 @@ class DiffDriveEnv(RobotEnv):
 
     ## Action Space
 
-    With an allocator: ``[v_d, omega_d]``, bounded by the preset (see
-    :class:`~allocenvs.envs.wrappers.AllocationWrapper`).  Raw plant
-    (``allocator=None``): ``Box(-0.2, 0.2, (2,))``, wheel speeds in m/s.
+    With an allocator (the default of ``gym.make``) the action is the virtual
+    control ``nu_d``.  The ``"default"`` preset bounds it by the attainable box
+    (per axis, ``{B u : u_min <= u <= u_max}``) widened 2x about its centre
+    (``demand_margin``); ``"thesis"`` leaves it unbounded; demands outside are
+    clipped (:mod:`allocenvs.envs.wrappers`).
+
+    | Num | Action | Min (default) | Max (default) | Min, Max (thesis) | Unit |
+    |-----|--------|---------------|---------------|-------------------|------|
+    | 0 | v_d, forward speed | -0.4 | 0.4 | -Inf, Inf | m/s |
+    | 1 | omega_d, turn rate | -3.404 | 3.404 | -Inf, Inf | rad/s |
+
+    Raw plant (``allocator=None``): the action is the actuator command ``u``,
+    ``Box(-0.2, 0.2, (2,), float32)``:
+
+    | Num | Actuator | Min | Max | Unit |
+    |-----|----------|-----|-----|------|
+    | 0 | v_r, right wheel speed | -0.2 | 0.2 | m/s |
+    | 1 | v_l, left wheel speed | -0.2 | 0.2 | m/s |
 
     ## Observation Space
 
-    ``Box(-inf, inf, (9,), float32)``, slices by name in :data:`OBS_INDEX`:
+    ``Box(-inf, inf, (9,), float32)``, slices by name in :data:`OBS_INDEX`; Min
+    and Max are the range each entry takes (the space itself is unbounded):
 
-    | Num | Observation | Unit |
-    |-----|-------------|------|
-    | 0-1 | position x, y | m |
-    | 2 | heading psi, wrapped to (-pi, pi] | rad |
-    | 3-4 | target waypoint x_g, y_g | m |
-    | 5 | distance to the target r | m |
-    | 6 | alpha = wrap(theta - psi), the target's bearing from the robot | rad |
-    | 7 | theta = atan2(y_g - y, x_g - x) (goal heading 0, U-03) | rad |
-    | 8 | waypoint index / (number of waypoints - 1) | - |
+    | Num | Observation | Min | Max | Unit |
+    |-----|-------------|-----|-----|------|
+    | 0-1 | position x, y | -Inf | Inf | m |
+    | 2 | heading psi, wrapped to (-pi, pi] | -pi | pi | rad |
+    | 3-4 | target waypoint x_g, y_g | -Inf | Inf | m |
+    | 5 | distance to the target r | 0 | Inf | m |
+    | 6 | alpha = wrap(theta - psi), the target's bearing from the robot | -pi | pi | rad |
+    | 7 | theta = atan2(y_g - y, x_g - x) (goal heading 0, U-03) | -pi | pi | rad |
+    | 8 | waypoint index / (number of waypoints - 1) | 0 | 1 | - |
 
     ## Rewards
 
@@ -156,9 +172,7 @@ class DiffDriveEnv(RobotEnv):
     ) -> None:
         pdt = control_dt if physics_dt is None else physics_dt
         super().__init__(preset, control_dt, pdt, duration, terminate_on_divergence, render_mode)
-        self.params = plant.DiffDriveParams() if params is None else params
-        if not isinstance(self.params, plant.DiffDriveParams):
-            raise TypeError(f"params must be a DiffDriveParams, got {type(params).__name__}")
+        self.params = self._plant_params(plant.DiffDriveParams, params)
         self.epsilon = positive("epsilon", epsilon)
         self.divergence_distance = positive("divergence_distance", divergence_distance)
         self.terminate_at_goal = bool(terminate_at_goal)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Any, ClassVar, Literal
 
@@ -110,26 +109,44 @@ class QuadrotorEnv(RobotEnv):
 
     ## Action Space
 
-    With an allocator: ``[T, tau_phi, tau_theta, tau_psi]``, bounded by the
-    preset.  Raw plant: ``Box(0, 52900, (4,))``, rotor commands ``Omega_i^2``.
+    With an allocator (the default of ``gym.make``) the action is the virtual
+    control ``nu_d``.  The ``"default"`` preset bounds it by the attainable box
+    (per axis, ``{B u : u_min <= u <= u_max}``) widened 2x about its centre
+    (``demand_margin``); ``"thesis"`` leaves it unbounded; demands outside are
+    clipped (:mod:`allocenvs.envs.wrappers`).
+
+    | Num | Action | Min (default) | Max (default) | Min, Max (thesis) | Unit |
+    |-----|--------|---------------|---------------|-------------------|------|
+    | 0 | T, total thrust | -9.209 | 27.63 | -Inf, Inf | N |
+    | 1 | tau_phi, roll moment | -1.400 | 1.400 | -Inf, Inf | N m |
+    | 2 | tau_theta, pitch moment | -1.400 | 1.400 | -Inf, Inf | N m |
+    | 3 | tau_psi, yaw moment | -2.960 | 2.960 | -Inf, Inf | N m |
+
+    Raw plant (``allocator=None``): the action is the actuator command ``u``,
+    ``Box(0, 52900, (4,), float32)``:
+
+    | Num | Actuator | Min | Max | Unit |
+    |-----|----------|-----|-----|------|
+    | 0-3 | Omega_1^2..Omega_4^2, rotor commands | 0 | 52900 | rad^2/s^2 |
 
     ## Observation Space
 
     ``Box(-inf, inf, (33,), float32)``, slices by name in :data:`OBS_INDEX`
-    (``chi = (x, y, z, psi)``):
+    (``chi = (x, y, z, psi)``); Min and Max are the range each entry takes
+    (the space itself is unbounded):
 
-    | Num | Observation | Unit |
-    |-----|-------------|------|
-    | 0-2 | position x, y, z (inertial, z up) | m |
-    | 3-5 | Euler angles phi, theta, psi (ZYX, not wrapped) | rad |
-    | 6-8 | velocity (inertial) | m/s |
-    | 9-11 | body rates w_x, w_y, w_z | rad/s |
-    | 12-15 | rotor speeds Omega_1..Omega_4 | rad/s |
-    | 16-19 | reference chi_d | m, rad |
-    | 20-23 | reference rate chi_d_dot | m/s, rad/s |
-    | 24-27 | reference acceleration chi_d_ddot | m/s^2, rad/s^2 |
-    | 28-31 | error chi_d - chi | m, rad |
-    | 32 | k_att, the bandwidth of the controller's phi/theta filters | 1/s |
+    | Num | Observation | Min | Max | Unit |
+    |-----|-------------|-----|-----|------|
+    | 0-2 | position x, y, z (inertial, z up) | -Inf | Inf | m |
+    | 3-5 | Euler angles phi, theta, psi (ZYX, not wrapped) | -Inf | Inf | rad |
+    | 6-8 | velocity (inertial) | -Inf | Inf | m/s |
+    | 9-11 | body rates w_x, w_y, w_z | -Inf | Inf | rad/s |
+    | 12-15 | rotor speeds Omega_1..Omega_4 (from rest or hover) | 0 | 230 | rad/s |
+    | 16-19 | reference chi_d | -Inf | Inf | m, rad |
+    | 20-23 | reference rate chi_d_dot | -Inf | Inf | m/s, rad/s |
+    | 24-27 | reference acceleration chi_d_ddot | -Inf | Inf | m/s^2, rad/s^2 |
+    | 28-31 | error chi_d - chi | -Inf | Inf | m, rad |
+    | 32 | k_att, the bandwidth of the controller's phi/theta filters | 20 | 50 | 1/s |
 
     ``k_att`` is ten times the position bandwidth (30, 40, 50; §4.4): those
     filters act on the controller's own outer-loop output, so they belong to
@@ -162,8 +179,8 @@ class QuadrotorEnv(RobotEnv):
     | preset | "default" | "default" (physical inertia, gyroscopic signs) or "thesis" (I-30, I-31) |
     | control_dt, physics_dt | 0.001, 0.001 | s; physics_dt must divide control_dt |
     | duration | 10.0 | s |
-    | params | None | :class:`~allocenvs.plants.quadrotor.QuadrotorParams` instead of the preset's |
-    | rotor_dynamics, inertia, gyro_signs, ground | None | override single plant parameters |
+    | params | None | a :class:`~allocenvs.plants.quadrotor.QuadrotorParams`, not the preset's |
+    | rotor_dynamics, inertia, gyro_signs, ground | None | each replaces its field (of params) |
     | terminate_on_divergence | preset | default True, thesis False |
     | divergence_distance, divergence_angle | 5.0, pi/2 | m, rad |
     | render_mode | None | "human", "rgb_array" or "rgb_array_list" (top view) |
@@ -178,14 +195,10 @@ class QuadrotorEnv(RobotEnv):
     RESET_OPTIONS: ClassVar[tuple[str, ...]] = (
         "trajectory", "initial_state", "faults", "faults_known",
     )  # fmt: skip
-    #: plant parameters per preset (I-30, I-31)
-    PLANT_PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
-        "default": {"inertia": "physical", "gyro_signs": "physical"},
-        "thesis": {"inertia": "thesis", "gyro_signs": "thesis"},
-    }
     PRESETS: ClassVar[dict[str, Preset]] = {
         "default": Preset(
             "physical inertia and gyroscopic signs, actuators weighted by 1/u_max (I-33)",
+            plant={"inertia": "physical", "gyro_signs": "physical"},  # I-30, I-31
             allocator_options={
                 "wls": {"gamma": 1e6, "Wv": [1.0] * 4, "Wu": [1.0 / _U_MAX] * 4},
                 "pdip": {"gamma": 1e4, "Wu": [1.0 / _U_MAX] * 4},
@@ -201,6 +214,7 @@ class QuadrotorEnv(RobotEnv):
                 "osqp": {"gamma": 1e6, "Wu": [1.0] * 4},
                 "simplex": {"Wv": [1.0] * 4},
             },
+            plant={"inertia": "thesis", "gyro_signs": "thesis"},
         ),
     }
 
@@ -224,23 +238,10 @@ class QuadrotorEnv(RobotEnv):
         super().__init__(
             preset, control_dt, physics_dt, duration, terminate_on_divergence, render_mode
         )
-        overrides: dict[str, Any] = {
-            name: value
-            for name, value in (
-                ("rotor_dynamics", rotor_dynamics),
-                ("inertia", inertia),
-                ("gyro_signs", gyro_signs),
-                ("ground", ground),
-            )
-            if value is not None
-        }
-        if params is None:
-            base = plant.QuadrotorParams(**self.PLANT_PRESETS[preset])
-        elif isinstance(params, plant.QuadrotorParams):
-            base = params
-        else:
-            raise TypeError(f"params must be a QuadrotorParams, got {type(params).__name__}")
-        self.params = dataclasses.replace(base, **overrides) if overrides else base
+        self.params = self._plant_params(
+            plant.QuadrotorParams, params, rotor_dynamics=rotor_dynamics, inertia=inertia,
+            gyro_signs=gyro_signs, ground=ground,
+        )  # fmt: skip
         self.divergence_distance = positive("divergence_distance", divergence_distance)
         self.divergence_angle = positive("divergence_angle", divergence_angle)
         self._check_trajectory(trajectory)

@@ -5,7 +5,11 @@ the env class of that id and the robot's recommended allocator (the id's
 ``allocator`` keyword, visible in ``env.spec.kwargs``): the action is the
 virtual control ``nu_d``.  ``allocator=None`` gives the raw plant, whose
 action is the actuator command ``u``; any registry name or a ready allocator
-replaces the recommended one.  Episodes end by time inside the env
+replaces the recommended one, if it fits the robot (:func:`allocators_for`
+lists those that do; another of the library's methods is a ``ValueError``
+naming ``allocator``).  The allocator is attached by
+:class:`~allocenvs.envs.wrappers.AllocationWrapper`, the one way it enters
+an env.  Episodes end by time inside the env
 (``duration``, in simulated seconds, so that a different ``control_dt`` keeps
 the episode's length), hence no ``max_episode_steps`` here.
 """
@@ -22,7 +26,14 @@ from ..allocation import Allocator
 from ._base import DemandBounds, RobotEnv
 from .wrappers import AllocationWrapper
 
-__all__ = ["ENV_IDS", "RECOMMENDED_ALLOCATORS", "make_alloc_env", "register_envs"]
+__all__ = [
+    "ENV_IDS",
+    "RECOMMENDED_ALLOCATORS",
+    "allocators_for",
+    "env_class",
+    "make_alloc_env",
+    "register_envs",
+]
 
 #: id -> env class path ("module:Class")
 ENV_IDS: dict[str, str] = {
@@ -47,6 +58,21 @@ def _load(path: str) -> type[RobotEnv]:
     if not (isinstance(cls, type) and issubclass(cls, RobotEnv)):
         raise TypeError(f"{path} is not a RobotEnv subclass")
     return cls
+
+
+def env_class(env_id: str) -> type[RobotEnv]:
+    """The env class of a registered id (``"ROV-Alloc-v0"``; an ``"allocenvs:"`` prefix is
+    accepted), or ``ValueError`` naming ``env_id`` and listing the ids."""
+    key = env_id.removeprefix("allocenvs:") if isinstance(env_id, str) else env_id
+    if key not in ENV_IDS:
+        raise ValueError(f"env_id must be one of {list(ENV_IDS)}, got {env_id!r}")
+    return _load(ENV_IDS[key])
+
+
+def allocators_for(env_id: str) -> tuple[str, ...]:
+    """The library's allocators that fit the robot of ``env_id`` (its class's ``ALLOCATORS``;
+    ``None``, the raw plant, fits every robot)."""
+    return env_class(env_id).ALLOCATORS
 
 
 def make_alloc_env(

@@ -40,8 +40,6 @@ OBS_INDEX: dict[str, slice] = {
 }
 N_OBS = 24
 
-_PLANT_OF_PRESET = {"default": "physical", "thesis": "thesis"}
-
 
 @njit_cached
 def _observe(x: np.ndarray, inertial: bool, row: np.ndarray, obs: np.ndarray) -> None:
@@ -115,23 +113,40 @@ class ROVEnv(RobotEnv):
 
     ## Action Space
 
-    With an allocator: ``[f_x, f_y, tau_psi]``, bounded by the preset.  Raw plant:
-    ``Box(-10, 16, (4,))``, thrusts in N.
+    With an allocator (the default of ``gym.make``) the action is the virtual
+    control ``nu_d``.  The ``"default"`` preset bounds it by the attainable box
+    (per axis, ``{B u : u_min <= u <= u_max}``) widened 2x about its centre
+    (``demand_margin``); ``"thesis"`` leaves it unbounded; demands outside are
+    clipped (:mod:`allocenvs.envs.wrappers`).
+
+    | Num | Action | Min (default) | Max (default) | Min, Max (thesis) | Unit |
+    |-----|--------|---------------|---------------|-------------------|------|
+    | 0 | f_x, force along x | -73.54 | 73.54 | -Inf, Inf | N |
+    | 1 | f_y, force along y | -65.05 | 82.02 | -Inf, Inf | N |
+    | 2 | tau_psi, yaw moment | -23.53 | 26.72 | -Inf, Inf | N m |
+
+    Raw plant (``allocator=None``): the action is the actuator command ``u``,
+    ``Box(-10, 16, (4,), float32)``:
+
+    | Num | Actuator | Min | Max | Unit |
+    |-----|----------|-----|-----|------|
+    | 0-3 | f_1..f_4, thruster forces | -10 | 16 | N |
 
     ## Observation Space
 
-    ``Box(-inf, inf, (24,), float32)``, slices by name in :data:`OBS_INDEX`:
+    ``Box(-inf, inf, (24,), float32)``, slices by name in :data:`OBS_INDEX`; Min
+    and Max are the range each entry takes (the space itself is unbounded):
 
-    | Num | Observation | Unit |
-    |-----|-------------|------|
-    | 0-2 | eta = [x, y, psi] (psi wrapped to (-pi, pi]) | m, m, rad |
-    | 3-5 | eta_dot (inertial) | m/s, m/s, rad/s |
-    | 6-8 | nu_b = [u_s, v_s, r] (body frame, = J(psi)^T eta_dot) | m/s, m/s, rad/s |
-    | 9-11 | reference chi_d | m, m, rad |
-    | 12-14 | reference rate chi_d_dot | m/s, m/s, rad/s |
-    | 15-17 | reference acceleration chi_d_ddot | m/s^2, m/s^2, rad/s^2 |
-    | 18-20 | error chi_d - eta (heading wrapped) | m, m, rad |
-    | 21-23 | error rate chi_d_dot - eta_dot | m/s, m/s, rad/s |
+    | Num | Observation | Min | Max | Unit |
+    |-----|-------------|-----|-----|------|
+    | 0-2 | eta = [x, y, psi], psi wrapped | -Inf, -Inf, -pi | Inf, Inf, pi | m, m, rad |
+    | 3-5 | eta_dot (inertial) | -Inf | Inf | m/s, m/s, rad/s |
+    | 6-8 | nu_b = [u_s, v_s, r] (body frame, = J(psi)^T eta_dot) | -Inf | Inf | m/s, m/s, rad/s |
+    | 9-11 | reference chi_d (psi_r not wrapped) | -Inf | Inf | m, m, rad |
+    | 12-14 | reference rate chi_d_dot | -Inf | Inf | m/s, m/s, rad/s |
+    | 15-17 | reference acceleration chi_d_ddot | -Inf | Inf | m/s^2, m/s^2, rad/s^2 |
+    | 18-20 | error chi_d - eta (heading wrapped) | -Inf, -Inf, -pi | Inf, Inf, pi | m, m, rad |
+    | 21-23 | error rate chi_d_dot - eta_dot | -Inf | Inf | m/s, m/s, rad/s |
 
     ## Rewards
 
@@ -159,8 +174,8 @@ class ROVEnv(RobotEnv):
     |---|---|---|
     | trajectory | 1 | 1, 2, 3 (A_n = 2.1, 2.5, 2.8) or "random"; the reset option overrides |
     | preset | "default" | "default" (body-frame plant) or "thesis" (inertial_literal, I-17) |
-    | B_variant | None | "geometry" or "thesis_eq_4_4"; None: geometry |
-    | params | None | a full :class:`~allocenvs.plants.rov.ROVParams` instead of the preset's |
+    | params | None | :class:`~allocenvs.plants.rov.ROVParams` instead of the preset's plant |
+    | B_variant | None | "geometry" or "thesis_eq_4_4" replaces its field (of params) |
     | control_dt | 0.001 | control period, s (D-01) |
     | physics_dt | 0.001 | RK4 step, s |
     | duration | 60.0 | s |
@@ -186,6 +201,7 @@ class ROVEnv(RobotEnv):
         # every QP method (this library's PDIP takes Wv) and the library's tolerances.
         "default": Preset(
             "body-frame plant (I-17), the attainable demand box, termination on divergence",
+            plant={"frame": "body", "B_variant": "geometry"},
             allocator_options={
                 "wls": {"gamma": 1e3, "Wv": [10.0, 10.0, 25.0]},
                 "pdip": {"gamma": 1e3, "Wv": [10.0, 10.0, 25.0]},
@@ -212,6 +228,7 @@ class ROVEnv(RobotEnv):
                 },
                 "simplex": {"Wv": [1.0, 1.0, 1.0]},
             },
+            plant={"frame": "inertial_literal", "B_variant": "geometry"},
         ),
     }
 
@@ -232,13 +249,7 @@ class ROVEnv(RobotEnv):
         super().__init__(
             preset, control_dt, physics_dt, duration, terminate_on_divergence, render_mode
         )
-        if params is None:
-            changes = {} if B_variant is None else {"B_variant": B_variant}
-            params = plant.ROVParams.preset(_PLANT_OF_PRESET[preset], **changes)
-        elif not isinstance(params, plant.ROVParams):
-            raise TypeError(f"params must be an ROVParams, got {type(params).__name__}")
-        elif B_variant is not None:
-            raise TypeError("give B_variant or params, not both (set params.B_variant)")
+        params = self._plant_params(plant.ROVParams, params, B_variant=B_variant)
         self.params = params
         self.psi_weight = positive("psi_weight", psi_weight)
         self.divergence_distance = positive("divergence_distance", divergence_distance)
