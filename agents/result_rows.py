@@ -53,6 +53,7 @@ RESULT_TYPES: dict[str, type] = {
     "termination": str,
     "lift_1_mean": float,
     "lift_2_mean": float,
+    "return": float,
     "wall_s": float,
 }
 
