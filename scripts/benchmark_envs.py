@@ -27,7 +27,7 @@ import numpy as np
 
 from agents.classical import controller_for
 from agents.tabular import markdown_table, progress, write_results
-from allocenvs.allocation import ALLOCATORS, AllocationResult, Allocator
+from allocenvs.allocation import ALLOCATORS, AllocationResult, AllocatorLike
 from allocenvs.envs import ENV_IDS, RobotEnv
 
 VEHICLE_ALLOCATORS = [None, *[a for a in sorted(ALLOCATORS) if a != "sla"]]
@@ -37,7 +37,7 @@ ARM_ALLOCATORS = [None, "sla", "wls", "osqp", "pdip", "pinv"]
 class TimedAllocator:
     """Wraps an allocator's ``solve`` (what the env calls) and adds up its wall time."""
 
-    def __init__(self, inner: Allocator) -> None:
+    def __init__(self, inner: AllocatorLike) -> None:
         self.inner = inner
         self.seconds = 0.0
 
@@ -61,7 +61,7 @@ def bench(env_id: str, allocator: str | None, steps: int) -> dict[str, Any]:
     timed = None
     if base.allocator is not None:
         timed = TimedAllocator(base.allocator)
-        base.allocator = timed  # type: ignore[assignment]  # duck-typed: solve/update/reset
+        base.allocator = timed  # duck-typed: solve/update/reset (the rest through __getattr__)
     # raw plant: send the pseudo-inverse of the demand (computed once, outside the timing)
     P = np.linalg.pinv(base.effectiveness_matrix())
     obs, _ = env.reset(seed=0, options={"trajectory": 1})

@@ -943,3 +943,22 @@ def test_observation_tables_bound_what_a_rollout_sees(env_id: str) -> None:
         obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
         if terminated or truncated:
             break
+
+
+def test_a_ready_rate_limited_allocator_goes_in_through_the_wrapper() -> None:
+    from allocenvs.allocation import RateLimited, make_allocator
+
+    base = env_class_of("ROV-Alloc-v0")()
+    lo, hi = base.actuator_limits
+    ready = make_allocator("wls", base.effectiveness_matrix(), lo, hi, rate_min=np.full(4, -100.0),
+                           rate_max=np.full(4, 100.0),
+                           dt=base.control_dt)  # fmt: skip
+    assert isinstance(ready, RateLimited)
+    env = AllocationWrapper(base, ready)
+    assert env.get_wrapper_attr("allocator") is ready is base.allocator
+    env.reset(seed=0)
+    _, _, _, _, first = env.step(np.array([10.0, 0.0, 0.0], dtype=np.float32))
+    _, _, _, _, second = env.step(np.array([-10.0, 0.0, 0.0], dtype=np.float32))
+    # one 1 ms step moves each thruster at most rate_max * dt = 0.1 N
+    step = np.abs(second["u_cmd"] - first["u_cmd"])
+    assert np.all(step <= 0.1 + 1e-12) and np.any(step > 0.09), step

@@ -78,7 +78,7 @@ import numpy as np
 from gymnasium import Env, spaces
 from numpy.typing import ArrayLike, NDArray
 
-from ..allocation import ALLOCATOR_ALIASES, ALLOCATORS, Allocator
+from ..allocation import ALLOCATOR_ALIASES, ALLOCATORS, AllocatorLike
 from ..core.checks import positive, real_array
 from ._fast import actuate, all_finite32, at_limit_mask, clip_demand, finite_command
 from ._render import RenderMixin
@@ -264,7 +264,7 @@ class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
         )
         self.render_mode = render_mode
         self._init_render()
-        self.allocator: Allocator | None = None
+        self.allocator: AllocatorLike | None = None
         self._demand_lo: FloatArray | None = None
         self._demand_hi: FloatArray | None = None
         self._faults = FaultSchedule.empty()
@@ -314,7 +314,7 @@ class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
                                     0, {}, None, math.nan, np.zeros((0, 0)))  # fmt: skip
 
     # ------------------------------------------------------------- allocation
-    def _set_allocator(self, allocator: Allocator, low: FloatArray, high: FloatArray) -> None:
+    def _set_allocator(self, allocator: AllocatorLike, low: FloatArray, high: FloatArray) -> None:
         """Put ``allocator`` in the action path, the action space becoming the demand box
         ``[low, high]``; :class:`~allocenvs.envs.wrappers.AllocationWrapper` calls this."""
         self.allocator = allocator

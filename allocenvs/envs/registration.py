@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 import gymnasium as gym
 
-from ..allocation import Allocator
+from ..allocation import AllocatorLike
 from ._base import DemandBounds, RobotEnv
 from .wrappers import AllocationWrapper
 
@@ -77,7 +77,7 @@ def allocators_for(env_id: str) -> tuple[str, ...]:
 
 def make_alloc_env(
     env_cls: str | type[RobotEnv],
-    allocator: str | Allocator | None,
+    allocator: str | AllocatorLike | None,
     allocator_kwargs: Mapping[str, Any] | None = None,
     demand_bounds: DemandBounds | Literal["preset"] = "preset",
     demand_margin: float = 2.0,

@@ -29,7 +29,14 @@ import numpy as np
 from gymnasium import Wrapper
 from numpy.typing import NDArray
 
-from ..allocation import ALLOCATOR_ALIASES, ALLOCATORS, Allocator, make_allocator
+from ..allocation import (
+    ALLOCATOR_ALIASES,
+    ALLOCATORS,
+    Allocator,
+    AllocatorLike,
+    RateLimited,
+    make_allocator,
+)
 from ..core.checks import positive
 from ._base import LOAD_SHARING_ALLOCATORS, DemandBounds, FloatArray, RobotEnv, attainable_box
 
@@ -44,12 +51,12 @@ class AllocationWrapper(Wrapper[NDArray[np.float32], NDArray[np.float32], Any, A
     env : gymnasium.Env
         An environment whose ``unwrapped`` is a :class:`RobotEnv` without an
         allocator (a second one is a ``ValueError``).
-    allocator : str or Allocator
+    allocator : str, Allocator or RateLimited
         A registry name (``"wls"``, ``"dca"``, ...; see
         :data:`allocenvs.allocation.ALLOCATORS`) that fits the robot (its
         ``ALLOCATORS``; another of the library's methods is a ``ValueError``),
-        whose options start from the env's preset, or a ready allocator whose
-        ``B`` and bounds are the env's.
+        whose options start from the env's preset, or a ready allocator (an
+        ``Allocator`` or a ``RateLimited`` one) whose ``B`` and bounds are the env's.
     allocator_kwargs : dict, optional
         Options for :func:`~allocenvs.allocation.make_allocator`, over the preset's.
     demand_bounds : "preset", "attainable", (low, high) or None
@@ -62,7 +69,7 @@ class AllocationWrapper(Wrapper[NDArray[np.float32], NDArray[np.float32], Any, A
     def __init__(
         self,
         env: Any,
-        allocator: str | Allocator,
+        allocator: str | AllocatorLike,
         allocator_kwargs: Mapping[str, Any] | None = None,
         demand_bounds: DemandBounds | Literal["preset"] = "preset",
         demand_margin: float = 2.0,
@@ -79,7 +86,8 @@ class AllocationWrapper(Wrapper[NDArray[np.float32], NDArray[np.float32], Any, A
         super().__init__(env)
         B = base.effectiveness_matrix()
         u_min, u_max = base.actuator_limits
-        if isinstance(allocator, Allocator):
+        alloc: AllocatorLike
+        if isinstance(allocator, Allocator | RateLimited):
             if allocator_kwargs:
                 raise TypeError(
                     "allocator_kwargs given with a ready allocator; set its options there"
@@ -106,7 +114,7 @@ class AllocationWrapper(Wrapper[NDArray[np.float32], NDArray[np.float32], Any, A
         self._base = base
 
     @property
-    def allocator(self) -> Allocator:
+    def allocator(self) -> AllocatorLike:
         """The allocator in the action path (the env's own)."""
         assert self._base.allocator is not None
         return self._base.allocator
