@@ -49,6 +49,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker
 
 from allocenvs.allocation import ALLOCATORS
 from allocenvs.envs import ENV_IDS, RobotEnv
@@ -74,8 +75,12 @@ RAW = "raw"
 #: the allocator names a task takes: the registry's names, the alias ``pinv`` and ``raw``
 ALLOCATOR_CHOICES: tuple[str, ...] = (RAW, *sorted({*ALLOCATORS, "none", "pinv"}))
 
-#: what ``on_step(k, robot, info)`` is given after the ``k``-th step (0-based)
-OnStep = Callable[[int, RobotEnv, dict[str, Any]], None]
+#: ``on_step(k, robot)`` after the ``k``-th step (0-based): the robot's ``last_step`` is
+#: that step, ``robot.current_info()`` its ``info``
+OnStep = Callable[[int, RobotEnv], None]
+#: wrappers that only check calls (``gym.make`` adds them): stepping the robot beneath
+#: them is the same transition
+_PASS_THROUGH = (OrderEnforcing, PassiveEnvChecker)
 
 
 def check_env_id(env_id: str) -> str:
@@ -267,6 +272,15 @@ class EpisodeScorer:
         )
 
 
+def _only_checks_above(env: gym.Env[Any, Any]) -> bool:
+    """Whether every wrapper above the robot only checks calls (:data:`_PASS_THROUGH`)."""
+    while isinstance(env, gym.Wrapper):
+        if type(env) not in _PASS_THROUGH:
+            return False
+        env = env.env
+    return True
+
+
 def run_episode(
     policy: Any,
     env: gym.Env[Any, Any],
@@ -288,15 +302,20 @@ def run_episode(
         :class:`~agents.rl.evaluation.NormalizedPolicy` for one trained under
         ``VecNormalize``).  ``policy.reset()`` is called first when it exists.
     env : gymnasium.Env
-        An allocenvs env, with any Gymnasium wrappers (the policy acts on the
-        outermost one, the scores are read from the robot beneath).
+        An allocenvs env, with any Gymnasium wrappers: the policy acts on the
+        outermost one, the scores are read from the robot beneath.  Beneath
+        only ``gym.make``'s checking wrappers (``OrderEnforcing``,
+        ``PassiveEnvChecker``) the robot is stepped with
+        :meth:`~allocenvs.envs.RobotEnv.step_without_info`, the same transition
+        without building an ``info`` no one reads.
     seed, options
         Given to ``env.reset``.
     metric_start : float, optional
         Scores count from this time on, s (default: the env's ``METRIC_START``).
     on_step : callable, optional
-        ``on_step(k, robot, info)`` after the ``k``-th step (0-based), with that
-        step's ``info``.
+        ``on_step(k, robot)`` after the ``k``-th step (0-based): ``robot.last_step``
+        holds that step's allocation numbers, ``robot.current_info()`` gives its
+        ``info``.
     max_steps : int, optional
         Stop after this many steps even if the episode goes on.
     deterministic : bool
@@ -309,15 +328,20 @@ def run_episode(
         policy.reset()
     obs, _ = env.reset(seed=seed, options=dict(options or {}))
     scorer = EpisodeScorer(robot, metric_start)
-    start, going = np.ones(1, dtype=bool), np.zeros(1, dtype=bool)
+    lean = _only_checks_above(env)
+    start: np.ndarray | None = np.ones(1, dtype=bool)  # then None: no episode starts
     k, done = 0, False
     while not done:
-        action, _ = policy.predict(obs, episode_start=start if k == 0 else going,
-                                   deterministic=deterministic)  # fmt: skip
-        obs, reward, terminated, truncated, info = env.step(action)
-        scorer.add(float(reward))
+        action, _ = policy.predict(obs, episode_start=start, deterministic=deterministic)
+        start = None
+        if lean:
+            obs, reward, terminated, truncated = robot.step_without_info(action)
+            scorer.add(reward)
+        else:
+            obs, wrapped_reward, terminated, truncated, _ = env.step(action)
+            scorer.add(float(wrapped_reward))
         if on_step is not None:
-            on_step(k, robot, info)
+            on_step(k, robot)
         k += 1
         done = terminated or truncated or (max_steps is not None and k >= max_steps)
     return scorer.score()

@@ -143,9 +143,10 @@ class RunLog:
         self.rec: dict[str, list[Any]] = {k: [] for k in self.KEYS}
         self.lift: list[np.ndarray] = []
 
-    def __call__(self, k: int, robot: RobotEnv, info: dict[str, Any]) -> None:
+    def __call__(self, k: int, robot: RobotEnv) -> None:
         if k % self.every:
             return
+        info = robot.current_info()
         if "impedance_deviation" in info:
             self.lift.append(info["impedance_deviation"][:, 2].copy())
         if not self.keep:

@@ -100,7 +100,7 @@ def test_rov_is_scored_on_its_thesis_samples() -> None:
     _check(score, hand)
     vce: list[float] = []
     run_episode(ctrl, env, seed=0, options={"trajectory": 1},
-                on_step=lambda k, robot, info: vce.append(info["vce"]))  # fmt: skip
+                on_step=lambda k, robot: vce.append(robot.current_info()["vce"]))  # fmt: skip
     assert len(vce) == 3000 and max(vce[:450]) > score.vce_max  # what the window drops
 
 
@@ -131,8 +131,8 @@ def test_diverged_means_lost_at_any_step() -> None:
 
     errors: list[float] = []
 
-    def record(k: int, robot: Any, info: dict[str, Any]) -> None:
-        errors.append(info["tracking_error"])
+    def record(k: int, robot: Any) -> None:
+        errors.append(robot.last_step.tracking_error)
 
     for speed in (0.2, -0.2):  # one of the two directions leads away from the goal
         errors.clear()

@@ -48,19 +48,19 @@ class ClassicalPolicy:
         float array).
         """
         obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        batch = obs[None] if single else obs
-        if batch.ndim != 2:
+        if obs.ndim == 1:  # one env: the lean path of long runs
+            if len(self._states) != 1 or (episode_start is not None and np.any(episode_start)):
+                self._states = [self.initial_state()]
+            return self.act(obs, self._states[0]), None
+        if obs.ndim != 2:
             raise ValueError(
                 f"observation must have shape (obs_dim,) or (n_envs, obs_dim), got {obs.shape}"
             )
-        n = batch.shape[0]
+        n = obs.shape[0]
         if len(self._states) != n:
             self._states = [self.initial_state() for _ in range(n)]
         if episode_start is not None:
             starts = np.atleast_1d(np.asarray(episode_start, dtype=bool))
             for i in np.flatnonzero(starts[:n]):
                 self._states[i] = self.initial_state()
-        if single:
-            return self.act(obs, self._states[0]), None
-        return np.stack([self.act(batch[i], self._states[i]) for i in range(n)]), None
+        return np.stack([self.act(obs[i], self._states[i]) for i in range(n)]), None

@@ -33,7 +33,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from ..episode import SCORE_COLUMNS, Task, run_episode
+from ..episode import SCORE_COLUMNS, Task, robot_env, run_episode
 from .config import RunConfig, algo_class
 from .envs import check_env_id, task_kwargs
 
@@ -255,7 +255,7 @@ def evaluate(agent: Agent, task: Task, episodes: int = 1, seed: int = 0) -> list
     if type(episodes) is not int or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
     env, policy = agent.make_env(task, seed)
-    control_dt = float(env.unwrapped.control_dt)
+    control_dt = robot_env(env).control_dt
     model = str(agent.path) if isinstance(agent, PolicyAgent) else ""
     rows = []
     try:

@@ -45,7 +45,7 @@ def record_episode(
     fps = min(float(base.metadata["render_fps"]), 1.0 / base.control_dt)
     frames: list[NDArray[np.uint8]] = []
 
-    def grab(k: int, robot: Any, info: dict[str, Any]) -> None:
+    def grab(k: int, robot: Any) -> None:
         frames.extend(robot.render())  # the frames drawn since the last call (reset's first)
 
     steps = None if seconds is None else max(1, math.ceil(seconds / base.control_dt - 1e-9))
