@@ -21,7 +21,9 @@ __all__ = [
     "count",
     "finite",
     "nonnegative",
+    "ordered",
     "positive",
+    "positive_vector",
     "real_array",
     "rotation",
     "vector",
@@ -131,3 +133,19 @@ def choice(name: str, value: Any, options: Sequence[Any]) -> Any:
     if value not in options:
         raise ValueError(f"{name} must be one of {list(options)}, got {value!r}")
     return value
+
+
+def ordered(lo_name: str, lo: float, hi_name: str, hi: float) -> tuple[float, float]:
+    """``(lo, hi)`` as finite floats with ``lo < hi``, or an error naming both."""
+    lo_f, hi_f = finite(lo_name, lo), finite(hi_name, hi)
+    if not lo_f < hi_f:
+        raise ValueError(f"{lo_name} must be below {hi_name}, got {lo!r} and {hi!r}")
+    return lo_f, hi_f
+
+
+def positive_vector(name: str, value: ArrayLike, length: int) -> FloatArray:
+    """``value`` as a vector (see :func:`vector`) whose entries are all positive."""
+    arr = vector(name, value, length)
+    if not np.all(arr > 0.0):
+        raise ValueError(f"{name} must have {length} positive entries, got {arr.tolist()}")
+    return arr
