@@ -13,10 +13,16 @@ ordinary call (inlined, and cached on disk under the plant's name).  The two
 obvious alternatives are worse: passing the derivative as an argument costs
 about 15 us per call in numba's type dispatch (more than the step itself),
 and a closure over it cannot be cached (its key changes with every process).
+
+numba checks a cached function against its own source file only, which for the
+stepper is this one; the stepper's name therefore carries a digest of the plant
+module's source, so that an edit of the plant (its ``_derivative`` compiled into
+the stepper) compiles a fresh stepper instead of loading the old one.
 """
 
 from __future__ import annotations
 
+import hashlib
 import sys
 import types
 from typing import Any
@@ -60,7 +66,13 @@ def rk4_stepper(module_name: str) -> Any:
     if not hasattr(module, "_derivative"):
         raise TypeError(f"{module_name} defines no compiled _derivative(s, w, p, ds)")
     code = _rk4_zoh.__code__
-    fn = types.FunctionType(code, module.__dict__, f"_rk4_{module_name.rsplit('.', 1)[-1]}")
+    source = getattr(module, "__file__", None)
+    digest = "nosource"
+    if source is not None:
+        with open(source, "rb") as f:
+            digest = hashlib.sha256(f.read()).hexdigest()[:16]
+    name = f"_rk4_{module_name.rsplit('.', 1)[-1]}_{digest}"
+    fn = types.FunctionType(code, module.__dict__, name)
     fn.__qualname__ = fn.__name__
     fn.__doc__ = _rk4_zoh.__doc__
     return njit_cached(fn)
