@@ -945,6 +945,20 @@ def test_observation_tables_bound_what_a_rollout_sees(env_id: str) -> None:
             break
 
 
+def test_the_arms_numbers_are_checked_by_name() -> None:
+    from allocenvs.envs.coop_manipulators import CoopManipulatorsEnv
+
+    for bad in (-0.1, math.inf, math.nan):
+        with pytest.raises(ValueError, match="internal_weight must be a finite number >= 0"):
+            CoopManipulatorsEnv(internal_weight=bad)
+    for bad in ((1.2, -0.2), (0.5, math.nan), (0.5, 0.25, 0.25)):
+        with pytest.raises(ValueError, match="shares"):
+            CoopManipulatorsEnv(shares=bad)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="shares"):
+        CoopManipulatorsEnv(shares="ab")  # type: ignore[arg-type]
+    assert CoopManipulatorsEnv(internal_weight=0.0).internal_weight == 0.0
+
+
 def test_a_ready_rate_limited_allocator_goes_in_through_the_wrapper() -> None:
     from allocenvs.allocation import RateLimited, make_allocator
 

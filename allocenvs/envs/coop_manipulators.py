@@ -325,11 +325,11 @@ class CoopManipulatorsEnv(RobotEnv):
         super().__init__(
             preset, control_dt, physics_dt, duration, terminate_on_divergence, render_mode
         )
+        from ..core.checks import choice, nonnegative, positive_vector
+
         self._check_trajectory(trajectory)
         self.trajectory = trajectory
-        beta = np.asarray(shares, dtype=np.float64)
-        if beta.shape != (2,) or np.any(~np.isfinite(beta)) or np.any(beta <= 0):
-            raise ValueError(f"shares must be two positive numbers, got {shares!r}")
+        beta = positive_vector("shares", shares, 2)
         if abs(beta.sum() - 1.0) > 1e-9:
             raise ValueError(f"shares must sum to 1, got {shares!r} (sum {beta.sum():.12g})")
         self.shares = beta
@@ -337,8 +337,7 @@ class CoopManipulatorsEnv(RobotEnv):
         if not isinstance(cp, obj_plant.ContactParams):
             raise TypeError(f"contact must be a ContactParams, got {type(cp).__name__}")
         if grasp is not None:
-            if grasp not in ("bilateral", "unilateral"):
-                raise ValueError(f"grasp must be 'bilateral', 'unilateral' or None, got {grasp!r}")
+            choice("grasp", grasp, ("bilateral", "unilateral"))
             cp = dataclasses.replace(cp, unilateral_normal=grasp == "unilateral")
         self.contact = cp
         self.control = CoopControlParams() if control is None else control
@@ -354,9 +353,7 @@ class CoopManipulatorsEnv(RobotEnv):
                 f"object_params must have 2 contacts, got {self.object_params.n_contacts}"
             )
         self.torque_limit = bool(self._plant_fields(torque_limit=torque_limit)["torque_limit"])
-        self.internal_weight = float(internal_weight)
-        if not (math.isfinite(self.internal_weight) and self.internal_weight >= 0):
-            raise ValueError(f"internal_weight must be a number >= 0, got {internal_weight!r}")
+        self.internal_weight = nonnegative("internal_weight", internal_weight)
         self.divergence_distance = positive("divergence_distance", divergence_distance)
         self.grasp_loss_distance = positive("grasp_loss_distance", grasp_loss_distance)
 
