@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from agents.classical.quadrotor_backstepping import attitude_command
 from allocenvs.plants import diffdrive, quadrotor, rov
 
 FloatArray = np.ndarray
@@ -344,7 +345,7 @@ def test_t09_torque_free_angular_momentum_is_conserved(inertia: str) -> None:
 @pytest.mark.parametrize("psi", [0.0, 0.4, -2.2, 3.0])
 def test_t10_attitude_command_gives_g_phibar_and_g_thetabar(psi: float) -> None:
     phibar, thetabar = 0.7, -0.3
-    phi, theta = quadrotor.attitude_command(phibar, thetabar, psi)
+    phi, theta = attitude_command(phibar, thetabar, psi)
     # Small-angle form of (3.57) with T = M g: x_ddot = g (s_psi phi + c_psi theta), ...
     g = 9.81
     x_ddot = g * (math.sin(psi) * phi + math.cos(psi) * theta)
@@ -465,3 +466,34 @@ def test_bad_state_or_input_raises_value_error_naming_it(
     if function == "step":
         with pytest.raises(ValueError, match=r"^dt must be"):
             call(good_x, good_u, -0.1)
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: rov.ROVParams(m22=0.0), r"^m22 must be a positive finite number"),
+        (lambda: rov.ROVParams(thrust_min=20.0), r"^thrust_min must be below thrust_max"),
+        (lambda: rov.ROVParams(thruster_angles=(0.0,) * 3), r"^thruster_angles has shape \(3,\)"),
+        (
+            lambda: rov.ROVParams(thruster_positions=((0.0, math.inf),) * 4),
+            r"^thruster_positions must be finite",
+        ),
+        (lambda: quadrotor.QuadrotorParams(tau_m=-0.02), r"^tau_m must be a positive finite"),
+        (lambda: quadrotor.QuadrotorParams(kappa_t=-1.0), r"^kappa_t must be a finite number >= 0"),
+        (lambda: quadrotor.QuadrotorParams(omega_max=-1.0), r"^omega_min must be below omega_max"),
+        (
+            lambda: quadrotor.QuadrotorParams(inertia=(1e-2, -1e-2, 2e-2)),
+            r"^inertia must have 3 positive entries",
+        ),
+        (lambda: diffdrive.DiffDriveParams(r_d=math.nan), r"^r_d must be a positive finite"),
+        (
+            lambda: diffdrive.DiffDriveParams(wheel_speed_min=0.3),
+            r"^wheel_speed_min must be below wheel_speed_max",
+        ),
+    ],
+)
+def test_bad_parameters_raise_value_error_naming_them(
+    make: Callable[[], object], message: str
+) -> None:
+    with pytest.raises(ValueError, match=message):
+        make()

@@ -51,11 +51,11 @@ from numpy.typing import NDArray
 
 from allocenvs.envs import ReferenceModel
 from allocenvs.envs.quadrotor import OBS_INDEX
-from allocenvs.plants.quadrotor import QuadrotorParams, attitude_command
+from allocenvs.plants.quadrotor import QuadrotorParams
 
 from ._policy import ClassicalPolicy
 
-__all__ = ["TABLE_4_14", "QuadrotorController"]
+__all__ = ["TABLE_4_14", "QuadrotorController", "attitude_command"]
 
 #: integral-backstepping gains k1..k9 of Table 4.14 (roll k1-k3, pitch k4-k6, yaw k7-k9)
 TABLE_4_14: tuple[float, ...] = (20.0, 0.0, 20.0, 20.0, 0.0, 20.0, 5.5, 0.1, 4.0)
@@ -64,6 +64,34 @@ _N_OBS = max(sl.stop for sl in OBS_INDEX.values())
 _STATE = slice(0, OBS_INDEX["rotor_speeds"].stop)  # position .. rotor speeds (16)
 _REF = slice(OBS_INDEX["reference"].start, OBS_INDEX["reference_acceleration"].stop)  # 12
 _K_ATT = OBS_INDEX["k_att"].start
+
+
+def attitude_command(phibar: float, thetabar: float, psi: float) -> tuple[float, float]:
+    """Roll and pitch commands from the outer-loop outputs (I-34).
+
+    .. math::
+
+        \\phi_{raw} = \\sin\\psi \\, \\bar\\phi - \\cos\\psi \\, \\bar\\theta, \\qquad
+        \\theta_{raw} = \\cos\\psi \\, \\bar\\phi + \\sin\\psi \\, \\bar\\theta
+
+    With thrust ``M g`` and small angles the translational dynamics then give
+    ``x_ddot = g phibar`` and ``y_ddot = g thetabar`` for any heading ``psi``.
+    (3.62) as printed multiplies by the current angles instead (I-34).
+
+    Parameters
+    ----------
+    phibar, thetabar : float
+        Outer-loop outputs of the x and y channels (3.61), rad.
+    psi : float
+        Current yaw angle, rad.
+
+    Returns
+    -------
+    (phi_raw, theta_raw) : tuple of float
+        Unfiltered roll and pitch commands, rad.
+    """
+    c, s = math.cos(psi), math.sin(psi)
+    return s * phibar - c * thetabar, c * phibar + s * thetabar
 
 
 @dataclass

@@ -1,8 +1,12 @@
 """Pure physics of the robots: frozen parameter dataclasses and pure functions.
 
 Each module has a ``...Params`` frozen dataclass with the dissertation's values
-as defaults, ``effectiveness(...)`` (the matrix ``B`` with ``nu = B u``) and
-``dynamics(...)`` (the state derivative), plus a compiled integrator step where
-an environment needs speed.  Nothing here holds state or imports gymnasium;
-the environments in :mod:`allocenvs.envs` own state, RNG and integration.
+as defaults and ``effectiveness(...)`` (the matrix ``B`` with ``nu = B u``).
+The vehicles (:mod:`.rov`, :mod:`.quadrotor`, :mod:`.diffdrive`) have one
+compiled model each: ``dynamics(...)`` (the state derivative) and ``step(...)``
+check their arguments and call its kernels, and the environments call the
+unchecked kernel ``step_unchecked(...)`` behind ``step`` with the packed
+parameters ``params.as_array()``.  Nothing here holds state or imports
+gymnasium; the environments in :mod:`allocenvs.envs` own state, RNG and the
+loop over steps.
 """

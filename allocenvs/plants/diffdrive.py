@@ -21,6 +21,12 @@ step, the path is a circular arc and :func:`step` integrates it exactly:
 which is the arc ``v/omega (sin(psi + omega dt) - sin psi)`` (U-04) rewritten
 without the cancellation at small ``omega`` (and without the branch).
 
+The compiled kernels share one map from the commands to ``(v, omega)``:
+:func:`dynamics` evaluates the right-hand side (3.6) with it, and
+:func:`step` (and the environment, through :func:`step_unchecked`) the exact
+arc of that right-hand side under the held command.  The public functions check
+their arguments and pass the packed parameters ``DiffDriveParams.as_array()``.
+
 :func:`odometry` is the encoder dead reckoning of (3.11)-(3.12), with the pose
 update along the mid-step heading instead of the heading increment (I-03).
 """
@@ -34,6 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..core.checks import finite as _finite
+from ..core.checks import ordered as _ordered
 from ..core.checks import positive as _positive
 from ..core.checks import vector as _vector
 from ..core.jit import njit_cached
@@ -52,6 +59,10 @@ FloatArray = NDArray[np.float64]
 
 N_STATE = 3
 N_INPUT = 2
+
+# Layout of DiffDriveParams.as_array().
+_P_RD, _P_UMIN, _P_UMAX = 0, 1, 2
+N_PACKED = 3
 
 
 @dataclass(frozen=True)
@@ -80,14 +91,8 @@ class DiffDriveParams:
 
     def __post_init__(self) -> None:
         for name in ("r_d", "r_w", "c_b"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-        lo, hi = self.wheel_speed_min, self.wheel_speed_max
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(
-                f"wheel_speed_min must be below wheel_speed_max, got {lo!r} and {hi!r}"
-            )
+            _positive(name, getattr(self, name))
+        _ordered("wheel_speed_min", self.wheel_speed_min, "wheel_speed_max", self.wheel_speed_max)
         object.__setattr__(self, "_packed", self._pack())
 
     @property
@@ -108,8 +113,10 @@ class DiffDriveParams:
         return self._packed.copy()
 
     def _pack(self) -> FloatArray:
-        """Pack ``[r_d, wheel_speed_min, wheel_speed_max]`` for the compiled kernel."""
-        return np.array([self.r_d, self.wheel_speed_min, self.wheel_speed_max])
+        """``r_d`` and the wheel speed limits at the ``_P_*`` offsets."""
+        p = np.empty(N_PACKED)
+        p[_P_RD], p[_P_UMIN], p[_P_UMAX] = self.r_d, self.wheel_speed_min, self.wheel_speed_max
+        return p
 
 
 def effectiveness(params: DiffDriveParams | None = None) -> FloatArray:
@@ -174,9 +181,9 @@ def dynamics(x: ArrayLike, u: ArrayLike, params: DiffDriveParams | None = None) 
     p = DiffDriveParams() if params is None else params
     x = _vector("x", x, N_STATE)
     u = _vector("u", u, N_INPUT)
-    v, omega = effectiveness(p) @ np.clip(u, p.u_min, p.u_max)
-    psi = x[2]
-    return np.array([v * math.cos(psi), v * math.sin(psi), omega])
+    out = np.empty(N_STATE)
+    _derivative(x, u, p._packed, out)
+    return out
 
 
 def step(
@@ -250,17 +257,30 @@ def odometry(
 
 
 @njit_cached
+def _speeds(u: np.ndarray, p: np.ndarray) -> tuple[float, float]:
+    """``(v, omega) = B sat(u)``."""
+    v_r = min(max(u[0], p[_P_UMIN]), p[_P_UMAX])
+    v_l = min(max(u[1], p[_P_UMIN]), p[_P_UMAX])
+    return 0.5 * (v_r + v_l), 0.5 * (v_r - v_l) / p[_P_RD]
+
+
+@njit_cached
+def _derivative(s: np.ndarray, u: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+    """Write the state derivative (3.6) at ``s`` for the wheel commands ``u`` into ``out``."""
+    v, omega = _speeds(u, p)
+    out[0] = v * math.cos(s[2])
+    out[1] = v * math.sin(s[2])
+    out[2] = omega
+
+
+@njit_cached
 def step_unchecked(x: np.ndarray, u: np.ndarray, dt: float, p: np.ndarray) -> np.ndarray:
     """Exact-arc step; ``p = DiffDriveParams.as_array()``.
 
     The compiled kernel behind :func:`step`, for callers that have checked their
     float64 arrays themselves (an environment's hot path): no checks.
     """
-    r_d = p[0]
-    v_r = min(max(u[0], p[1]), p[2])
-    v_l = min(max(u[1], p[1]), p[2])
-    v = 0.5 * (v_r + v_l)
-    omega = 0.5 * (v_r - v_l) / r_d
+    v, omega = _speeds(u, p)
     half = 0.5 * omega * dt
     sinc = 1.0 if abs(half) < 1e-12 else math.sin(half) / half
     chord = v * dt * sinc

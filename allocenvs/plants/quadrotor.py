@@ -41,10 +41,14 @@ returns zero derivatives for them, and :func:`step` overwrites them with the
 speeds in effect over the step.  The speed jumps at the sample instants are
 not fed into the yaw equation (no impulsive ``I_r w_R_dot``).
 
-The compiled :func:`step` integrates with RK4 under a zero-order hold on ``u``
-(default one 1 ms step, U-28).  ``ground=True`` adds a crude floor: after
-each sub-step ``z`` is clamped to ``>= 0`` and a downward ``z_dot`` to 0 (no
-friction, no tipping); :func:`dynamics` is always the free-flight field.
+One compiled right-hand side, ``_derivative``, is the model: :func:`dynamics`
+evaluates it and :func:`step` (and the environment, through
+:func:`step_unchecked`) integrates it with RK4 under a zero-order hold on ``u``
+(default one 1 ms step, U-28); the public functions check their arguments and
+pass the packed parameters ``QuadrotorParams.as_array()`` to the kernels.
+``ground=True`` adds a crude floor: after each sub-step ``z`` is clamped to
+``>= 0`` and a downward ``z_dot`` to 0 (no friction, no tipping);
+:func:`dynamics` is always the free-flight field.
 """
 
 from __future__ import annotations
@@ -56,8 +60,12 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..core.checks import choice as _choice
 from ..core.checks import count as _count
+from ..core.checks import nonnegative as _nonnegative
+from ..core.checks import ordered as _ordered
 from ..core.checks import positive as _positive
+from ..core.checks import positive_vector as _positive_vector
 from ..core.checks import vector as _vector
 from ..core.integrate import rk4_stepper
 from ..core.jit import njit_cached
@@ -66,7 +74,6 @@ __all__ = [
     "INERTIA_PHYSICAL",
     "INERTIA_THESIS",
     "QuadrotorParams",
-    "attitude_command",
     "dynamics",
     "effectiveness",
     "hover_command",
@@ -94,6 +101,8 @@ _GYRO_SIGNS = {"physical": (-1.0, 1.0, -1.0), "thesis": (1.0, 1.0, 1.0)}
 _P_MASS, _P_IXX, _P_IYY, _P_IZZ, _P_IR, _P_ARM, _P_KT, _P_KD = 0, 1, 2, 3, 4, 5, 6, 7
 _P_KM, _P_TAU, _P_UMIN, _P_UMAX, _P_G, _P_ROTOR = 8, 9, 10, 11, 12, 13
 _P_SROLL, _P_SPITCH, _P_SYAW, _P_GROUND = 14, 15, 16, 17
+# First rotor speed in the state.
+_S_OMEGA = 12
 
 
 @dataclass(frozen=True)
@@ -148,35 +157,16 @@ class QuadrotorParams:
 
     def __post_init__(self) -> None:
         for name in ("mass", "arm_length", "K_m", "tau_m"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+            _positive(name, getattr(self, name))
         # Zero is allowed: kappa_t = kappa_d = 0 gives a torque-free body (the momentum test).
         for name in ("rotor_inertia", "kappa_t", "kappa_d", "omega_min", "g"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name} must be a non-negative finite number, got {value!r}")
-        if not (math.isfinite(self.omega_max) and self.omega_max > self.omega_min):
-            raise ValueError(
-                f"omega_max must exceed omega_min, got {self.omega_max!r} and {self.omega_min!r}"
-            )
+            _nonnegative(name, getattr(self, name))
+        _ordered("omega_min", self.omega_min, "omega_max", self.omega_max)
         if isinstance(self.inertia, str):
-            if self.inertia not in _INERTIAS:
-                raise ValueError(
-                    f"inertia must be one of {list(_INERTIAS)} or three numbers, "
-                    f"got {self.inertia!r}"
-                )
-        else:
-            diag = np.asarray(self.inertia, dtype=np.float64)
-            if diag.shape != (3,) or not np.all(np.isfinite(diag)) or np.any(diag <= 0.0):
-                raise ValueError(
-                    f"inertia must be three positive numbers (I_xx, I_yy, I_zz), "
-                    f"got {self.inertia!r}"
-                )
-        if self.gyro_signs not in _GYRO_SIGNS:
-            raise ValueError(
-                f"gyro_signs must be one of {list(_GYRO_SIGNS)}, got {self.gyro_signs!r}"
-            )
+            _choice("inertia", self.inertia, list(_INERTIAS))
+        else:  # (I_xx, I_yy, I_zz)
+            _positive_vector("inertia", self.inertia, 3)
+        _choice("gyro_signs", self.gyro_signs, list(_GYRO_SIGNS))
         object.__setattr__(self, "_packed", self._pack())
 
     @property
@@ -268,34 +258,6 @@ def hover_command(params: QuadrotorParams | None = None) -> FloatArray:
     return np.full(N_INPUT, p.mass * p.g / (4.0 * p.kappa_t))
 
 
-def attitude_command(phibar: float, thetabar: float, psi: float) -> tuple[float, float]:
-    """Roll and pitch commands from the outer-loop outputs (I-34).
-
-    .. math::
-
-        \\phi_{raw} = \\sin\\psi \\, \\bar\\phi - \\cos\\psi \\, \\bar\\theta, \\qquad
-        \\theta_{raw} = \\cos\\psi \\, \\bar\\phi + \\sin\\psi \\, \\bar\\theta
-
-    With thrust ``M g`` and small angles the translational dynamics then give
-    ``x_ddot = g phibar`` and ``y_ddot = g thetabar`` for any heading ``psi``.
-    (3.62) as printed multiplies by the current angles instead (I-34).
-
-    Parameters
-    ----------
-    phibar, thetabar : float
-        Outer-loop outputs of the x and y channels (3.61), rad.
-    psi : float
-        Current yaw angle, rad.
-
-    Returns
-    -------
-    (phi_raw, theta_raw) : tuple of float
-        Unfiltered roll and pitch commands, rad.
-    """
-    c, s = math.cos(psi), math.sin(psi)
-    return s * phibar - c * thetabar, c * phibar + s * thetabar
-
-
 def rotation_matrix(phi: float, theta: float, psi: float) -> FloatArray:
     """Body-to-inertial rotation ``R = R_z(psi) R_y(theta) R_x(phi)``, shape (3, 3)."""
     cf, sf = math.cos(phi), math.sin(phi)
@@ -337,30 +299,7 @@ def dynamics(x: ArrayLike, u: ArrayLike, params: QuadrotorParams | None = None) 
     p = QuadrotorParams() if params is None else params
     x = _vector("x", x, N_STATE)
     u = _vector("u", u, N_INPUT)
-    phi, theta, psi = x[3:6]
-    w = x[9:12]
-    command = p.K_m * np.sqrt(np.clip(u, p.u_min, p.u_max))
-    if p.rotor_dynamics:
-        omega = x[12:16]
-        omega_dot = (command - omega) / p.tau_m
-    else:
-        omega, omega_dot = command, np.zeros(N_INPUT)
-    spin = np.array([1.0, -1.0, 1.0, -1.0])
-    w_r, w_r_dot = spin @ omega, spin @ omega_dot
-    nu = effectiveness(p) @ omega**2  # actual thrust and torques, from the rotor speeds
-    thrust, torque = nu[0], nu[1:]
-
-    acc = rotation_matrix(phi, theta, psi) @ np.array([0.0, 0.0, thrust / p.mass])
-    acc[2] -= p.g
-
-    inertia = np.array(p.inertia_diag)
-    s_roll, s_pitch, s_yaw = _GYRO_SIGNS[p.gyro_signs]
-    gyro = p.rotor_inertia * np.array([s_roll * w[1] * w_r, s_pitch * w[0] * w_r, s_yaw * w_r_dot])
-    w_dot = (np.cross(inertia * w, w) + gyro + torque) / inertia  # (I w) x w = -w x (I w)
-
-    sf, cf, tt, ct = math.sin(phi), math.cos(phi), math.tan(theta), math.cos(theta)
-    euler_rate = np.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
-    return np.concatenate([x[6:9], euler_rate @ w, acc, w_dot, omega_dot])
+    return _rate(x, u, p._packed)
 
 
 def step(
@@ -406,7 +345,7 @@ def _derivative(s: np.ndarray, cmd: np.ndarray, p: np.ndarray, out: np.ndarray) 
     """Write the state derivative at ``s`` into ``out``; ``cmd`` = K_m sqrt(sat(u))."""
     if p[_P_ROTOR] != 0.0:
         inv_tau = 1.0 / p[_P_TAU]
-        o1, o2, o3, o4 = s[12], s[13], s[14], s[15]
+        o1, o2, o3, o4 = s[_S_OMEGA], s[_S_OMEGA + 1], s[_S_OMEGA + 2], s[_S_OMEGA + 3]
         d1 = (cmd[0] - o1) * inv_tau
         d2 = (cmd[1] - o2) * inv_tau
         d3 = (cmd[2] - o3) * inv_tau
@@ -442,10 +381,10 @@ def _derivative(s: np.ndarray, cmd: np.ndarray, p: np.ndarray, out: np.ndarray) 
     out[9] = ((iyy - izz) * wy * wz + p[_P_SROLL] * ir * wy * w_r + tau_phi) / ixx
     out[10] = ((izz - ixx) * wz * wx + p[_P_SPITCH] * ir * wx * w_r + tau_theta) / iyy
     out[11] = ((ixx - iyy) * wx * wy + p[_P_SYAW] * ir * w_r_dot + tau_psi) / izz
-    out[12] = d1
-    out[13] = d2
-    out[14] = d3
-    out[15] = d4
+    out[_S_OMEGA] = d1
+    out[_S_OMEGA + 1] = d2
+    out[_S_OMEGA + 2] = d3
+    out[_S_OMEGA + 3] = d4
 
 
 _rk4 = rk4_stepper(__name__)  # RK4 under ZOH with this module's _derivative
@@ -454,10 +393,18 @@ _rk4 = rk4_stepper(__name__)  # RK4 under ZOH with this module's _derivative
 @njit_cached
 def _command(u: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Commanded rotor speeds ``K_m sqrt(sat(u))``."""
-    cmd = np.empty(4)
-    for j in range(4):
+    cmd = np.empty(N_INPUT)
+    for j in range(N_INPUT):
         cmd[j] = p[_P_KM] * math.sqrt(min(max(u[j], p[_P_UMIN]), p[_P_UMAX]))
     return cmd
+
+
+@njit_cached
+def _rate(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The free-flight state derivative at ``x`` for the commands ``u`` (a new array)."""
+    out = np.empty(N_STATE)
+    _derivative(x, _command(u, p), p, out)
+    return out
 
 
 @njit_cached
@@ -480,6 +427,6 @@ def step_unchecked(
     else:
         s = _rk4(x, cmd, p, h, n_sub)
     if p[_P_ROTOR] == 0.0:
-        for j in range(4):
-            s[12 + j] = cmd[j]
+        for j in range(N_INPUT):
+            s[_S_OMEGA + j] = cmd[j]
     return s

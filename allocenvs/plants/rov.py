@@ -31,9 +31,13 @@ Dynamics, ``M = diag(m11, m22, m33) = diag(46, 61, 30.5)`` (M_RB + M_A):
 
       M chi_ddot = B sat(u)
 
-Damping, restoring forces and the umbilical are neglected (U-09).  The
-compiled :func:`step` integrates with RK4, ``n_sub`` sub-steps per call, under a
-zero-order hold on ``u`` (U-28).
+Damping, restoring forces and the umbilical are neglected (U-09).
+
+One compiled right-hand side, ``_derivative``, is the model: :func:`dynamics`
+and :func:`pose_rate` evaluate it, and :func:`step` (and the environment, through
+:func:`step_unchecked`) integrates it with RK4, ``n_sub`` sub-steps per call,
+under a zero-order hold on ``u`` (U-28).  The public functions check their
+arguments and pass the packed parameters ``ROVParams.as_array()`` to the kernels.
 """
 
 from __future__ import annotations
@@ -47,7 +51,10 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..core.checks import array as _array
+from ..core.checks import choice as _choice
 from ..core.checks import count as _count
+from ..core.checks import ordered as _ordered
 from ..core.checks import positive as _positive
 from ..core.checks import vector as _vector
 from ..core.integrate import rk4_stepper
@@ -86,6 +93,11 @@ B_THESIS_EQ_4_4.setflags(write=False)
 
 _FRAMES = ("body", "inertial_literal")
 _B_VARIANTS = ("geometry", "thesis_eq_4_4")
+
+# Layout of ROVParams.as_array(): the masses, the thrust limits, the frame flag
+# (1.0 for "inertial_literal") and B row-major from _P_B on (entry (i, j) by _b_entry).
+_P_M11, _P_M22, _P_M33, _P_UMIN, _P_UMAX, _P_INERTIAL, _P_B = 0, 1, 2, 3, 4, 5, 6
+N_PACKED = _P_B + N_VIRTUAL * N_INPUT
 
 
 @dataclass(frozen=True)
@@ -142,27 +154,12 @@ class ROVParams:
 
     def __post_init__(self) -> None:
         for name in ("m11", "m22", "m33"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-        positions = np.asarray(self.thruster_positions, dtype=np.float64)
-        if positions.shape != (N_INPUT, 2) or not np.all(np.isfinite(positions)):
-            raise ValueError(
-                f"thruster_positions must be {N_INPUT} finite (x, y) pairs, "
-                f"got shape {positions.shape}"
-            )
-        angles = np.asarray(self.thruster_angles, dtype=np.float64)
-        if angles.shape != (N_INPUT,) or not np.all(np.isfinite(angles)):
-            raise ValueError(
-                f"thruster_angles must be {N_INPUT} finite angles, got shape {angles.shape}"
-            )
-        lo, hi = self.thrust_min, self.thrust_max
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(f"thrust_min must be below thrust_max, got {lo!r} and {hi!r}")
-        if self.frame not in _FRAMES:
-            raise ValueError(f"frame must be one of {_FRAMES}, got {self.frame!r}")
-        if self.B_variant not in _B_VARIANTS:
-            raise ValueError(f"B_variant must be one of {_B_VARIANTS}, got {self.B_variant!r}")
+            _positive(name, getattr(self, name))
+        _array("thruster_positions", self.thruster_positions, (N_INPUT, 2))
+        _vector("thruster_angles", self.thruster_angles, N_INPUT)
+        _ordered("thrust_min", self.thrust_min, "thrust_max", self.thrust_max)
+        _choice("frame", self.frame, _FRAMES)
+        _choice("B_variant", self.B_variant, _B_VARIANTS)
         object.__setattr__(self, "_packed", self._pack())
 
     @classmethod
@@ -213,19 +210,13 @@ class ROVParams:
         return self._packed.copy()
 
     def _pack(self) -> FloatArray:
-        """``[m11, m22, m33, thrust_min, thrust_max, frame flag, B (row-major, 12)]``.
-
-        The frame flag is 0 for ``"body"`` and 1 for ``"inertial_literal"``.
-        """
-        head = [
-            self.m11,
-            self.m22,
-            self.m33,
-            self.thrust_min,
-            self.thrust_max,
-            float(self.frame == "inertial_literal"),
-        ]
-        return np.concatenate([np.array(head), effectiveness(self).ravel()])
+        """The masses, thrust limits, frame flag and ``B`` at the ``_P_*`` offsets."""
+        p = np.empty(N_PACKED)
+        p[_P_M11], p[_P_M22], p[_P_M33] = self.m11, self.m22, self.m33
+        p[_P_UMIN], p[_P_UMAX] = self.thrust_min, self.thrust_max
+        p[_P_INERTIAL] = float(self.frame == "inertial_literal")
+        p[_P_B:] = effectiveness(self).ravel()
+        return p
 
 
 def effectiveness(params: ROVParams | None = None) -> FloatArray:
@@ -279,7 +270,8 @@ def coriolis_matrix(nu_b: ArrayLike, params: ROVParams | None = None) -> FloatAr
     -------
     ndarray, shape (3, 3)
         ``[[0, 0, -m22 v_s], [0, 0, m11 u_s], [m22 v_s, -m11 u_s, 0]]``, so that
-        ``C nu_b = [-m22 v_s r, m11 u_s r, (m22 - m11) u_s v_s]`` (I-17).
+        ``C nu_b = [-m22 v_s r, m11 u_s r, (m22 - m11) u_s v_s]`` (I-17), the
+        product that :func:`dynamics` evaluates in expanded form.
     """
     p = ROVParams() if params is None else params
     u_s, v_s, _ = _vector("nu_b", nu_b, N_VIRTUAL)
@@ -298,10 +290,9 @@ def pose_rate(x: ArrayLike, params: ROVParams | None = None) -> FloatArray:
     ``J(psi) nu_b`` for ``frame="body"``, ``x[3:6]`` for ``"inertial_literal"``.
     """
     p = ROVParams() if params is None else params
-    x = _vector("x", x, N_STATE)
-    if p.frame == "body":
-        return rotation_matrix(x[2]) @ x[3:]
-    return x[3:].copy()
+    rate = np.empty(N_STATE)
+    _derivative(_vector("x", x, N_STATE), np.zeros(N_VIRTUAL), p._packed, rate)
+    return rate[:3].copy()
 
 
 def dynamics(x: ArrayLike, u: ArrayLike, params: ROVParams | None = None) -> FloatArray:
@@ -331,14 +322,7 @@ def dynamics(x: ArrayLike, u: ArrayLike, params: ROVParams | None = None) -> Flo
     p = ROVParams() if params is None else params
     x = _vector("x", x, N_STATE)
     u = _vector("u", u, N_INPUT)
-    tau = effectiveness(p) @ np.clip(u, p.u_min, p.u_max)
-    m = np.array([p.m11, p.m22, p.m33])
-    if p.frame == "inertial_literal":
-        return np.concatenate([x[3:], tau / m])
-    nu_b = x[3:]
-    eta_dot = rotation_matrix(x[2]) @ nu_b
-    nu_dot = (tau - coriolis_matrix(nu_b, p) @ nu_b) / m
-    return np.concatenate([eta_dot, nu_dot])
+    return _rate(x, u, p._packed)
 
 
 def step(
@@ -380,10 +364,16 @@ def step(
 
 
 @njit_cached
+def _b_entry(p: np.ndarray, i: int, j: int) -> float:
+    """Entry ``(i, j)`` of ``B`` in the packed parameters."""
+    return p[_P_B + N_INPUT * i + j]
+
+
+@njit_cached
 def _derivative(s: np.ndarray, tau: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     """Write the state derivative at ``s`` for the wrench ``tau`` into ``out``."""
-    m11, m22, m33 = p[0], p[1], p[2]
-    if p[5] != 0.0:  # inertial_literal
+    m11, m22, m33 = p[_P_M11], p[_P_M22], p[_P_M33]
+    if p[_P_INERTIAL] != 0.0:
         out[0] = s[3]
         out[1] = s[4]
         out[2] = s[5]
@@ -408,12 +398,20 @@ _rk4 = rk4_stepper(__name__)  # RK4 under ZOH with this module's _derivative
 @njit_cached
 def _wrench(u: np.ndarray, p: np.ndarray) -> np.ndarray:
     """``tau = B sat(u)`` from the packed parameters."""
-    tau = np.zeros(3)
-    for j in range(4):
-        f = min(max(u[j], p[3]), p[4])
-        for i in range(3):
-            tau[i] += p[6 + 4 * i + j] * f
+    tau = np.zeros(N_VIRTUAL)
+    for j in range(N_INPUT):
+        f = min(max(u[j], p[_P_UMIN]), p[_P_UMAX])
+        for i in range(N_VIRTUAL):
+            tau[i] += _b_entry(p, i, j) * f
     return tau
+
+
+@njit_cached
+def _rate(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The state derivative at ``x`` for the commands ``u`` (a new array)."""
+    out = np.empty(N_STATE)
+    _derivative(x, _wrench(u, p), p, out)
+    return out
 
 
 @njit_cached
