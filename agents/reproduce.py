@@ -14,7 +14,6 @@ writes into ``out``:
 
 from __future__ import annotations
 
-import csv
 import sys
 import time
 from collections.abc import Sequence
@@ -25,6 +24,7 @@ import numpy as np
 
 from .executor import Executor, LocalExecutor
 from .runs import RunResult, RunSpec, run
+from .tabular import write_csv
 
 __all__ = [
     "GRID_ALLOCATORS",
@@ -32,7 +32,6 @@ __all__ = [
     "grid",
     "open_questions",
     "reproduce",
-    "write_results_csv",
 ]
 
 ROBOTS = ("DiffDrive-Alloc-v0", "ROV-Alloc-v0", "Quadrotor-Alloc-v0", "CoopManipulators-Alloc-v0")
@@ -139,15 +138,6 @@ def open_questions(robots: Sequence[str] = ROBOTS, quick: bool = False) -> list[
     return specs
 
 
-def write_results_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
-    """``rows`` as CSV (the columns of the first row, in its order)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-
-
 def _order(spec: RunSpec) -> tuple[Any, ...]:
     names = GRID_ALLOCATORS[spec.env_id]
     rank = names.index(spec.allocator) if spec.allocator in names else len(names)
@@ -190,7 +180,7 @@ def reproduce(
     t_runs = time.perf_counter() - t0
     ordered = sorted(results, key=_order)
     rows = [results[s].row for s in ordered]
-    write_results_csv(rows, out / "results.csv")
+    write_csv(rows, out / "results.csv")
     _stage(f"runs done in {t_runs:.1f} s: {out / 'results.csv'}, {out / 'logs'}")
     timings = {"runs": len(rows), "grid_runs": len(specs), "grid_s": grid_done or t_runs,
                "all_runs_s": t_runs, "workers": getattr(ex, "workers", "ray")}  # fmt: skip

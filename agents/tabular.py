@@ -25,6 +25,7 @@ __all__ = [
     "markdown_table",
     "progress",
     "read_rows",
+    "write_csv",
     "write_results",
 ]
 
@@ -70,15 +71,20 @@ def markdown_table(
     return "\n".join(lines)
 
 
-def write_results(rows: Sequence[Mapping[str, Any]], table: str, output: Path) -> None:
-    """Write ``rows`` to ``output.csv`` and the Markdown ``table`` to ``output.md``."""
+def write_csv(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
+    """``rows`` as CSV at ``path`` (the columns of the first row, in its order)."""
     if not rows:
         raise ValueError("no rows to write")
-    output.parent.mkdir(parents=True, exist_ok=True)
-    with open(output.with_suffix(".csv"), "w", newline="") as fh:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
+
+
+def write_results(rows: Sequence[Mapping[str, Any]], table: str, output: Path) -> None:
+    """Write ``rows`` to ``output.csv`` and the Markdown ``table`` to ``output.md``."""
+    write_csv(rows, output.with_suffix(".csv"))
     output.with_suffix(".md").write_text(table + "\n")
 
 

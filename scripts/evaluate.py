@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 
 from agents.rl.cli import add_task_arguments, task_from_args
-from agents.rl.evaluation import evaluate, summary_table
+from agents.rl.evaluation import episode_means_table, evaluate
 from agents.tabular import write_results
 
 
@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, TypeError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    table = summary_table(rows)
+    table = episode_means_table(rows)
     print(table)
     write_results(rows, table, args.out / "eval")
     return 0

@@ -6,7 +6,12 @@
   (``agents/rl/hyperparams/<algo>.yml``) and the run config saved beside a model;
 * :mod:`agents.rl.training`: the vectorised env of an entry, one run, a sweep;
 * :mod:`agents.rl.callbacks`: VCE, DE and the saturation rate in TensorBoard;
-* :mod:`agents.rl.evaluation`: classical controllers and policies scored on one task.
+* :mod:`agents.rl.evaluation`: classical controllers and policies scored on one task
+  (through the one runner, :mod:`agents.episode`);
+* :mod:`agents.rl.video`: a video of an agent on a task;
+* :mod:`agents.rl.pipeline`, :mod:`agents.rl.curves`, :mod:`agents.rl.results_report`,
+  :mod:`agents.rl.speed`: the RL results (screen, train, evaluate; learning curves and
+  statistics over seeds; ``docs/rl_results.md``; PPO's speed).
 
 Stable-Baselines3 and RL Zoo are the ``rl`` extra: ``pip install -e ".[rl]"``.
 """

@@ -43,9 +43,9 @@ __all__ = [
     "NormalizedPolicy",
     "PolicyAgent",
     "Task",
+    "episode_means_table",
     "evaluate",
     "load_agent",
-    "summary_table",
 ]
 
 #: the first columns of ``eval.csv``, in this order (more follow)
@@ -275,7 +275,7 @@ def evaluate(agent: Agent, task: Task, episodes: int = 1, seed: int = 0) -> list
     return rows
 
 
-def summary_table(rows: list[dict[str, Any]]) -> str:
+def episode_means_table(rows: list[dict[str, Any]]) -> str:
     """Markdown: per agent x allocator x trajectory, the mean (and spread) over the rows."""
     import numpy as np
 
