@@ -43,7 +43,7 @@ from allocenvs.allocation import (
     make_allocator,
     virtual_control_error,
 )
-from allocenvs.allocation._base import weight_matrix, weight_vector
+from allocenvs.allocation._checks import weight_matrix, weight_vector
 
 ALL = sorted(ALLOCATORS)
 
@@ -486,7 +486,7 @@ def test_one_solve_hook_per_method() -> None:
 
 
 def test_results_carry_extras_without_a_per_call_allocation() -> None:
-    from allocenvs.allocation._base import NO_EXTRAS
+    from allocenvs.allocation._result import NO_EXTRAS
 
     p = rov()
     for method in ALL:

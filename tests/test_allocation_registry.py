@@ -29,7 +29,8 @@ from allocenvs.allocation import (
     make_allocator,
     register_allocator,
 )
-from allocenvs.allocation._base import NO_EXTRAS, OPTIMAL, positive_option
+from allocenvs.allocation._options import positive_option
+from allocenvs.allocation._result import NO_EXTRAS, OPTIMAL
 
 ALL = sorted(ALLOCATORS)
 

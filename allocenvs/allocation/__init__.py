@@ -25,7 +25,9 @@ Statuses, the demand policy and each method's conditioning range: ``docs/allocat
 This layer depends on numpy, scipy, numba and OSQP only (no gymnasium).
 """
 
-from ._base import (
+from ._base import Allocator, AllocatorLike
+from ._options import Option
+from ._result import (
     DEMAND_ABS_LIMIT,
     DEMAND_RANGE_LIMIT,
     FAILED,
@@ -36,9 +38,6 @@ from ._base import (
     STATUSES,
     SUCCESS_STATUSES,
     AllocationResult,
-    Allocator,
-    AllocatorLike,
-    Option,
 )
 from .cgi import CGI
 from .dca import DCA

@@ -1,4 +1,4 @@
-"""Common machinery of every allocator: options, input checks, the result type, the lifecycle.
+"""The allocator lifecycle: the base class :class:`Allocator`, the protocol :class:`AllocatorLike`.
 
 Every allocator solves some version of
 
@@ -28,397 +28,39 @@ What the base class does for every method, so that no method does it differently
   direction, scaled down to that limit, while ``nu_d``, ``vce`` and ``de`` on
   the result refer to the demand as given (computed with scaled norms, so they
   do not overflow).
+
+What the base class builds on has modules of its own: the result type and the
+statuses in :mod:`~allocenvs.allocation._result`, the argument checks in
+:mod:`~allocenvs.allocation._checks`, :class:`Option` and :class:`Configurable`
+in :mod:`~allocenvs.allocation._options`.
 """
 
 from __future__ import annotations
 
 import abc
-import difflib
 import inspect
 import math
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from types import MappingProxyType
-from typing import Any, ClassVar, Generic, Protocol, TypeVar, overload, runtime_checkable
+from collections.abc import Mapping
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..core import checks
+from ._checks import OptionalArray, check_bounds, check_demand, check_matrix, updated_bounds
 from ._finish import finish, max_abs
-
-FloatArray = NDArray[np.float64]
-#: An array argument that may be left out (``update``'s ``B``, ``u_min``, ``u_max``).
-OptionalArray = ArrayLike | None
-
-# ----------------------------------------------------------------- statuses
-# A control loop always needs a ``u``, so saturation, an iteration limit or a
-# numerical failure is reported here, never raised.  The table of what each means
-# for every method is in docs/allocation.md.
-OPTIMAL = "optimal"  # the method solved its problem and the demand was met
-SATURATED = "saturated"  # the method solved its problem; the demand was not met
-MAX_ITER = "max_iter"  # iteration limit reached; u is the last (feasible) iterate
-NO_SCALE = "no_scale"  # DCA: no positive scale of nu_d is attainable; u = 0 (projected)
-FAILED = "failed"  # numerical failure; u is a safe command inside the bounds
-STATUSES = (OPTIMAL, SATURATED, MAX_ITER, NO_SCALE, FAILED)
-SUCCESS_STATUSES = frozenset({OPTIMAL, SATURATED})
-
-#: Demands beyond this many times the attainable range are solved at their own
-#: direction, scaled down to this limit: beyond it the answer no longer depends
-#: on the magnitude to floating-point accuracy, and the squares inside the QP
-#: methods would overflow.
-DEMAND_RANGE_LIMIT = 1e9
-#: With an unbounded actuator the attainable range is infinite; the limit is
-#: then this magnitude (its square, 1e200, still fits a float64 with room).
-DEMAND_ABS_LIMIT = 1e100
-
-#: The empty ``extras`` mapping every result without per-method outputs shares.
-NO_EXTRAS: Mapping[str, Any] = MappingProxyType({})
-
-
-@dataclass(frozen=True, slots=True)
-class AllocationResult:
-    """The answer of one allocation.
-
-    Attributes
-    ----------
-    u : ndarray, shape (m,)
-        Actuator command, always within ``[u_min, u_max]`` and finite.
-    nu : ndarray, shape (n,)
-        Achieved virtual control ``B @ u``.
-    nu_d : ndarray, shape (n,)
-        The demand as given (also when it was beyond the demand limit).
-    vce : float
-        Virtual control error ``||nu_d - B u||_2`` (eq. 2.56).
-    de : float
-        Direction error (eq. 2.57, zero cases of U-06).
-    status : str
-        ``"optimal"`` (problem solved, demand met), ``"saturated"`` (problem
-        solved, demand not met), ``"max_iter"``, ``"no_scale"`` or ``"failed"``.
-    iterations : int
-        Solver iterations (0 for closed forms).
-    attained : bool
-        Whether the demand was met: ``vce`` within the method's tolerance
-        (:attr:`Allocator.attain_tolerance`), whatever the status.
-    extras : Mapping[str, Any]
-        Per-method outputs of this call (e.g. DCA's ``"scale"``); empty for most.
-    """
-
-    u: FloatArray
-    nu: FloatArray
-    nu_d: FloatArray
-    vce: float
-    de: float
-    status: str
-    iterations: int
-    attained: bool
-    extras: Mapping[str, Any]
-
-    @property
-    def success(self) -> bool:
-        """True when the method solved its problem (``optimal`` or ``saturated``)."""
-        return self.status in SUCCESS_STATUSES
-
-
-# Every allocation builds one result, so its construction is on the hot path: the
-# frozen dataclass's __init__ goes through object.__setattr__ field by field; setting
-# the slots through their descriptors is the same, at half the cost.
-_SLOT_SETTERS = tuple(
-    AllocationResult.__dict__[name].__set__
-    for name in ("u", "nu", "nu_d", "vce", "de", "status", "iterations", "attained", "extras")
+from ._options import Configurable, check_option_names
+from ._options import Option as Option  # re-exported: sla.py imports it from here
+from ._result import (
+    DEMAND_ABS_LIMIT,
+    DEMAND_RANGE_LIMIT,
+    FAILED,
+    NO_EXTRAS,
+    OPTIMAL,
+    SATURATED,
+    AllocationResult,
+    FloatArray,
+    _result,
 )
-
-
-def _result(
-    u: FloatArray,
-    nu: FloatArray,
-    nu_d: FloatArray,
-    vce: float,
-    de: float,
-    status: str,
-    it: int,
-    attained: bool,
-    extras: Mapping[str, Any],
-) -> AllocationResult:
-    res = object.__new__(AllocationResult)
-    s_u, s_nu, s_nu_d, s_vce, s_de, s_status, s_it, s_att, s_ex = _SLOT_SETTERS
-    s_u(res, u)
-    s_nu(res, nu)
-    s_nu_d(res, nu_d)
-    s_vce(res, vce)
-    s_de(res, de)
-    s_status(res, status)
-    s_it(res, it)
-    s_att(res, attained)
-    s_ex(res, extras)
-    return res
-
-
-# ------------------------------------------------------------- argument checks
-def check_matrix(name: str, value: Any, shape: tuple[int, int] | None = None) -> FloatArray:
-    """``value`` as a finite float64 ``(n, m)`` matrix with ``n, m >= 1`` (a new array)."""
-    arr = checks.real_array(name, value)
-    if arr.ndim != 2:
-        raise ValueError(f"{name} must be a 2-D array (n, m), got shape {arr.shape}")
-    if shape is not None and arr.shape != shape:
-        raise ValueError(f"{name} has shape {arr.shape}, expected {shape}")
-    if arr.shape[0] < 1 or arr.shape[1] < 1:
-        raise ValueError(f"{name} must have at least one row and one column, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got NaN or inf entries")
-    return arr
-
-
-def check_vector(name: str, value: Any, length: int, what: str) -> FloatArray:
-    """``value`` as a float64 ``(length,)`` vector without NaN; a scalar broadcasts."""
-    arr = checks.real_array(name, value)
-    if arr.ndim == 0:
-        arr = np.full(length, float(arr))
-    if arr.shape != (length,):
-        raise ValueError(f"{name} has shape {arr.shape}, expected ({length},) {what}")
-    if np.any(np.isnan(arr)):
-        raise ValueError(f"{name} contains NaN")
-    return arr
-
-
-def check_bounds(u_min: Any, u_max: Any, m: int) -> tuple[FloatArray, FloatArray]:
-    """Validate actuator bounds against ``m`` actuators; scalars broadcast."""
-    lo = check_vector("u_min", u_min, m, f"to match the {m} columns of B")
-    hi = check_vector("u_max", u_max, m, f"to match the {m} columns of B")
-    bad = np.flatnonzero(lo > hi)
-    if bad.size:
-        i = int(bad[0])
-        raise ValueError(
-            f"u_min must not exceed u_max: u_min[{i}] = {lo[i]:g} > u_max[{i}] = {hi[i]:g}"
-        )
-    if np.any(lo == np.inf) or np.any(hi == -np.inf):
-        raise ValueError("u_min may not be +inf and u_max may not be -inf")
-    return lo, hi
-
-
-def weight_matrix(name: str, value: ArrayLike | None, size: int) -> FloatArray:
-    """A weight given as None (identity), a scalar, a vector (diagonal) or a matrix."""
-    if value is None:
-        return np.eye(size)
-    arr = checks.real_array(name, value)
-    if arr.ndim == 0:
-        arr = np.full(size, float(arr))
-    if arr.ndim == 1:
-        if arr.shape != (size,):
-            raise ValueError(
-                f"{name} has shape {arr.shape}, expected ({size},) or ({size}, {size})"
-            )
-        if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-            raise ValueError(f"{name} must have finite positive diagonal entries, got {arr}")
-        return np.diag(arr)
-    if arr.shape != (size, size):
-        raise ValueError(f"{name} has shape {arr.shape}, expected ({size},) or ({size}, {size})")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite")
-    if np.linalg.matrix_rank(arr) < size:
-        raise ValueError(f"{name} must be nonsingular")
-    return arr
-
-
-def weight_vector(name: str, value: ArrayLike | None, size: int) -> FloatArray:
-    """A diagonal weight given as None (ones), a scalar or a positive vector."""
-    if value is None:
-        return np.ones(size)
-    arr = checks.real_array(name, value)
-    if arr.ndim == 2:
-        if arr.shape != (size, size) or np.any(arr != np.diag(np.diag(arr))):
-            raise ValueError(
-                f"{name} must be a diagonal ({size}, {size}) matrix or a ({size},) vector, "
-                f"got shape {arr.shape}"
-            )
-        arr = np.diag(arr).copy()
-    elif arr.ndim == 0:
-        arr = np.full(size, float(arr))
-    if arr.shape != (size,):
-        raise ValueError(f"{name} has shape {arr.shape}, expected ({size},)")
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ValueError(f"{name} must have finite positive entries, got {arr}")
-    return arr
-
-
-def preferred_control(u_pref: ArrayLike | None, m: int) -> FloatArray:
-    """The preferred control ``u_pref`` as a finite ``(m,)`` vector; default zero."""
-    if u_pref is None:
-        return np.zeros(m)
-    arr = check_vector("u_pref", u_pref, m, "(one per actuator)")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"u_pref must be finite, got {arr}")
-    return arr
-
-
-def check_demand(nu_d: ArrayLike, B: FloatArray) -> FloatArray:
-    """``nu_d`` as a new float64 ``(n,)`` array for ``B`` of shape ``(n, m)``."""
-    n = B.shape[0]
-    if type(nu_d) is np.ndarray and nu_d.dtype == np.float64 and nu_d.shape == (n,):
-        return nu_d.copy()  # the fast path; the result keeps its own copy
-    arr = checks.real_array("nu_d", nu_d)
-    if arr.shape != (n,):
-        raise ValueError(
-            f"nu_d has shape {arr.shape}, expected ({n},) to match B of shape {B.shape}"
-        )
-    return arr
-
-
-def updated_bounds(
-    lo: FloatArray,
-    hi: FloatArray,
-    u_min: OptionalArray,
-    u_max: OptionalArray,
-    check: Callable[[Any, Any], tuple[FloatArray, FloatArray]],
-) -> tuple[FloatArray, FloatArray]:
-    """The bounds ``(lo, hi)`` with ``u_min``/``u_max`` in their place (None keeps one),
-    through ``check``; ``(lo, hi)`` themselves when neither is given."""
-    if u_min is None and u_max is None:
-        return lo, hi
-    return check(lo if u_min is None else u_min, hi if u_max is None else u_max)
-
-
-# ----------------------------------------------------------------- options
-T = TypeVar("T")
-
-
-class Option(Generic[T]):
-    """One option of an allocator, declared once as a class attribute.
-
-    ``gamma = positive_option(1e6, "Weight of the error term.")`` in a class
-    body declares the option ``gamma``: the constructor (and
-    :func:`~allocenvs.allocation.make_allocator`) accept it as a keyword,
-    ``check(allocator, name, value)`` turns the given value into the stored
-    one (it may read ``allocator.n``, ``allocator.m`` and the options declared
-    before it) or raises an error that names the option, and the result is the
-    instance attribute ``allocator.gamma`` (typed ``T`` for mypy).  Options are
-    checked in the order they are declared.
-    """
-
-    name: str
-
-    def __init__(
-        self, default: Any, check: Callable[[Any, str, Any], T], doc: str, annotation: str = "Any"
-    ) -> None:
-        self.default = default
-        self.check = check
-        self.doc = doc
-        self.annotation = annotation
-
-    def __set_name__(self, owner: type, name: str) -> None:
-        self.name = name
-
-    @overload
-    def __get__(self, obj: None, owner: type | None = None) -> Option[T]: ...
-    @overload
-    def __get__(self, obj: object, owner: type | None = None) -> T: ...
-    def __get__(self, obj: object | None, owner: type | None = None) -> Option[T] | T:
-        if obj is None:
-            return self
-        # the constructor stores the checked value in the instance, which shadows this
-        raise AttributeError(f"option {self.name!r} is not set yet")
-
-    def __repr__(self) -> str:
-        return f"Option({self.name!r}, default={self.default!r})"
-
-
-def positive_option(default: float, doc: str) -> Option[float]:
-    """A positive finite real number."""
-    return Option(default, lambda _a, name, v: checks.positive(name, v), doc, "float")
-
-
-def count_option(default: int, doc: str) -> Option[int]:
-    """A positive integer (an integral float such as ``5.0`` is accepted)."""
-    return Option(default, lambda _a, name, v: checks.count(name, v), doc, "int")
-
-
-def _flag(_a: Any, name: str, v: Any) -> bool:
-    if not isinstance(v, (bool, np.bool_)):
-        raise TypeError(f"{name} must be True or False, got {type(v).__name__} {v!r}")
-    return bool(v)
-
-
-def flag_option(default: bool, doc: str) -> Option[bool]:
-    """A boolean (``True``/``False`` or a numpy bool, nothing else)."""
-    return Option(default, _flag, doc, "bool")
-
-
-def weight_option(axis: str, doc: str, *, diagonal: bool = False) -> Option[FloatArray]:
-    """A weight over the virtual controls (``axis="n"``) or the actuators (``"m"``).
-
-    Stored as a matrix, or as the vector of the diagonal with ``diagonal=True``.
-    """
-    make = weight_vector if diagonal else weight_matrix
-    return Option(None, lambda a, name, v: make(name, v, getattr(a, axis)), doc,
-                  "ArrayLike | None")  # fmt: skip
-
-
-def preference_option(doc: str = "Preferred control; default zero.") -> Option[FloatArray]:
-    """``u_pref``: a finite vector, one entry per actuator."""
-    return Option(None, lambda a, _n, v: preferred_control(v, a.m), doc, "ArrayLike | None")
-
-
-def check_option_names(
-    label: str, given: Mapping[str, Any], valid: tuple[str, ...], extra: tuple[str, ...] = ()
-) -> None:
-    """``TypeError`` naming the unknown options and listing the valid ones."""
-    known = (*valid, *extra)
-    unknown = [k for k in given if k not in known]
-    if unknown:
-        hints = []
-        for k in unknown:
-            close = difflib.get_close_matches(str(k), known, n=1)
-            hints.append(f"{k!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
-        raise TypeError(
-            f"{label} got unknown option(s) {', '.join(hints)}; "
-            f"it takes: {', '.join(known) if known else 'no options'}"
-        )
-
-
-# ------------------------------------------------------------ declared options
-class Configurable:
-    """A class whose keyword options are :class:`Option` class attributes.
-
-    The options are collected from the class and its bases, in declaration
-    order (:attr:`OPTIONS`); :meth:`_set_options` checks the given values in
-    that order and stores them as instance attributes, and :meth:`options`
-    returns them as given.  :class:`Allocator` and
-    :class:`~allocenvs.allocation.rate_limit.RateLimited` are configured so.
-    """
-
-    #: The options, in the order they are checked (collected from the class).
-    OPTIONS: ClassVar[tuple[Option[Any], ...]] = ()
-    _option_names: ClassVar[tuple[str, ...]] = ()
-    _given: dict[str, Any]
-
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        found: dict[str, Option[Any]] = {}
-        for klass in reversed(cls.__mro__):
-            for key, value in vars(klass).items():
-                if isinstance(value, Option):
-                    found.pop(key, None)
-                    found[key] = value
-        cls.OPTIONS = tuple(found.values())
-        cls._option_names = tuple(found)
-
-    @classmethod
-    def option_names(cls) -> tuple[str, ...]:
-        """The names of the options, in declaration order."""
-        return cls._option_names
-
-    def options(self) -> dict[str, Any]:
-        """The options as given (defaults filled in): enough to rebuild the object."""
-        return dict(self._given)
-
-    def _set_options(self, options: Mapping[str, Any]) -> None:
-        """Check every option of ``options`` (names already checked) and store it."""
-        given: dict[str, Any] = {}
-        for opt in self.OPTIONS:
-            value = options.get(opt.name, opt.default)
-            self.__dict__[opt.name] = opt.check(self, opt.name, value)
-            given[opt.name] = value
-        self._given = given
 
 
 # --------------------------------------------------------------- the protocol

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _simplex
-from ._base import FAILED, MAX_ITER, OPTIMAL, FloatArray
+from ._result import FAILED, MAX_ITER, OPTIMAL, FloatArray
 
 
 def split_fixed(

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from ._base import FloatArray
+from ._result import FloatArray
 
 #: Largest relative tolerance of "met" a QP method is given (see the module docstring).
 QP_RTOL_CAP = 1e-3

@@ -26,15 +26,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..core.jit import njit_cached
-from ._base import (
-    NO_EXTRAS,
-    OPTIMAL,
-    Allocator,
-    FloatArray,
-    positive_option,
-    preference_option,
-    weight_option,
-)
+from ._base import Allocator
+from ._options import positive_option, preference_option, weight_option
+from ._result import NO_EXTRAS, OPTIMAL, FloatArray
 
 __all__ = ["CGI"]
 

@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._base import FAILED, MAX_ITER, NO_SCALE, OPTIMAL, SATURATED, STATUSES, SUCCESS_STATUSES
 from ._finish import ZERO_NORM  # U-06's threshold: the one constant, not a copy
+from ._result import FAILED, MAX_ITER, NO_SCALE, OPTIMAL, SATURATED, STATUSES, SUCCESS_STATUSES
 from .conditioning import QP_RTOL_CAP, columns_separated, in_exact_range
 
 __all__ = [

@@ -42,17 +42,11 @@ from typing import Any, ClassVar
 import numpy as np
 
 from . import _simplex
-from ._base import (
-    FAILED,
-    NO_SCALE,
-    OPTIMAL,
-    Allocator,
-    FloatArray,
-    count_option,
-    positive_option,
-)
+from ._base import Allocator
 from ._finish import scaled_norm
 from ._lp_common import column_scale, row_scale, split_fixed, status_name
+from ._options import count_option, positive_option
+from ._result import FAILED, NO_SCALE, OPTIMAL, FloatArray
 
 __all__ = ["DCA"]
 

@@ -31,16 +31,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from . import _simplex
-from ._base import (
-    NO_EXTRAS,
-    OPTIMAL,
-    Allocator,
-    FloatArray,
-    count_option,
-    preference_option,
-    weight_option,
-)
+from ._base import Allocator
 from ._lp_common import column_scale, status_name
+from ._options import count_option, preference_option, weight_option
+from ._result import NO_EXTRAS, OPTIMAL, FloatArray
 from .simplex import Simplex
 
 __all__ = ["LInf"]

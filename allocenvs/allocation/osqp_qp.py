@@ -116,13 +116,8 @@ import osqp
 import scipy.sparse as sp
 
 from ..core.jit import njit_cached
-from ._base import (
-    FAILED,
-    MAX_ITER,
-    NO_EXTRAS,
-    OPTIMAL,
-    Allocator,
-    FloatArray,
+from ._base import Allocator
+from ._options import (
     Option,
     count_option,
     flag_option,
@@ -131,6 +126,7 @@ from ._base import (
     weight_option,
 )
 from ._qp_common import qp_attain_rtol
+from ._result import FAILED, MAX_ITER, NO_EXTRAS, OPTIMAL, FloatArray
 
 __all__ = ["CONDENSED_ERROR_FACTOR", "OSQPAllocator", "condensed_error"]
 

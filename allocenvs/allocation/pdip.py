@@ -48,8 +48,9 @@ only roughly.  Past the measured range (``kappa`` above 1e16, on 68 of 45000
 calls of the soak's problems) the Newton matrix ``2 Bs^T Bs + diag(...)`` can
 be singular to rounding; its Cholesky factorisation then meets a pivot <= 0,
 and the call ends with status ``"failed"``, the safe command
-``clip(0, u_min, u_max)`` and 0 iterations.  There is no warm start: every call starts at the centre, so the
-answer never depends on the history.  Actuators with collapsed bounds
+``clip(0, u_min, u_max)`` and 0 iterations.  There is no warm start: every
+call starts at the centre, so the answer never depends on the history.
+Actuators with collapsed bounds
 (``u_min = u_max``) are removed from the problem and held at their bound.
 """
 
@@ -62,19 +63,10 @@ import numpy as np
 
 from ..core.jit import njit_cached
 from ..core.linalg import cholesky_solve
-from ._base import (
-    FAILED,
-    MAX_ITER,
-    NO_EXTRAS,
-    OPTIMAL,
-    Allocator,
-    FloatArray,
-    count_option,
-    positive_option,
-    preference_option,
-    weight_option,
-)
+from ._base import Allocator
+from ._options import count_option, positive_option, preference_option, weight_option
 from ._qp_common import qp_attain_rtol
+from ._result import FAILED, MAX_ITER, NO_EXTRAS, OPTIMAL, FloatArray
 
 __all__ = ["PDIP", "pdip_box_qp"]
 

@@ -31,17 +31,11 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._base import (
-    NO_EXTRAS,
-    OPTIMAL,
-    Allocator,
-    FloatArray,
-    positive_option,
-    preference_option,
-    weight_matrix,
-    weight_option,
-)
+from ._base import Allocator
+from ._checks import weight_matrix
 from ._finish import affine
+from ._options import positive_option, preference_option, weight_option
+from ._result import NO_EXTRAS, OPTIMAL, FloatArray
 
 __all__ = ["PseudoInverse", "weighted_pseudo_inverse"]
 

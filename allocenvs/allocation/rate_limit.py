@@ -22,18 +22,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core import checks
-from ._base import (
-    AllocationResult,
-    Allocator,
-    Configurable,
-    FloatArray,
-    Option,
-    OptionalArray,
-    check_demand,
-    check_option_names,
-    check_vector,
-    updated_bounds,
-)
+from ._base import Allocator
+from ._checks import OptionalArray, check_demand, check_vector, updated_bounds
+from ._options import Configurable, Option, check_option_names
+from ._result import AllocationResult, FloatArray
 
 __all__ = ["RateLimited", "rate_window"]
 

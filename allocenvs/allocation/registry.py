@@ -7,7 +7,8 @@ from typing import Any
 
 from numpy.typing import ArrayLike
 
-from ._base import Allocator, check_option_names
+from ._base import Allocator
+from ._options import check_option_names
 from .cgi import CGI
 from .dca import DCA
 from .linf import LInf

@@ -35,16 +35,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ._base import (
-    NO_EXTRAS,
-    OPTIMAL,
-    Allocator,
-    FloatArray,
-    Option,
-    positive_option,
-    preference_option,
-    weight_option,
-)
+from ._base import Allocator
+from ._options import Option, positive_option, preference_option, weight_option
+from ._result import NO_EXTRAS, OPTIMAL, FloatArray
 from .pseudo_inverse import weighted_pseudo_inverse
 
 __all__ = ["SequentialDesaturation", "desaturation_gain"]

@@ -34,8 +34,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from . import _simplex
-from ._base import NO_EXTRAS, OPTIMAL, Allocator, FloatArray, count_option, weight_option
+from ._base import Allocator
 from ._lp_common import column_scale, row_scale, split_fixed, status_name
+from ._options import count_option, weight_option
+from ._result import NO_EXTRAS, OPTIMAL, FloatArray
 
 __all__ = ["Simplex"]
 

@@ -55,20 +55,11 @@ import numpy as np
 
 from ..core.jit import njit_cached
 from ..core.linalg import lstsq_columns
-from ._base import (
-    MAX_ITER,
-    NO_EXTRAS,
-    OPTIMAL,
-    Allocator,
-    FloatArray,
-    count_option,
-    flag_option,
-    positive_option,
-    preference_option,
-    weight_option,
-)
+from ._base import Allocator
 from ._finish import matvec
+from ._options import count_option, flag_option, positive_option, preference_option, weight_option
 from ._qp_common import qp_attain_rtol
+from ._result import MAX_ITER, NO_EXTRAS, OPTIMAL, FloatArray
 
 __all__ = ["WLS", "wls_active_set"]
 
