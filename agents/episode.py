@@ -52,7 +52,7 @@ import numpy as np
 from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker
 
 from allocenvs.allocation import ALLOCATORS
-from allocenvs.envs import ENV_IDS, RobotEnv
+from allocenvs.envs import ENV_IDS, AllocationWrapper, RobotEnv
 
 from .metrics import MetricAccumulator
 
@@ -78,9 +78,10 @@ ALLOCATOR_CHOICES: tuple[str, ...] = (RAW, *sorted({*ALLOCATORS, "none", "pinv"}
 #: ``on_step(k, robot)`` after the ``k``-th step (0-based): the robot's ``last_step`` is
 #: that step, ``robot.current_info()`` its ``info``
 OnStep = Callable[[int, RobotEnv], None]
-#: wrappers that only check calls (``gym.make`` adds them): stepping the robot beneath
-#: them is the same transition
-_PASS_THROUGH = (OrderEnforcing, PassiveEnvChecker)
+#: wrappers whose step is the robot's (``gym.make`` adds them: two that check calls, and
+#: the one that attached the allocator): stepping the robot beneath them is the same
+#: transition
+_PASS_THROUGH = (OrderEnforcing, PassiveEnvChecker, AllocationWrapper)
 
 
 def check_env_id(env_id: str) -> str:
@@ -272,8 +273,8 @@ class EpisodeScorer:
         )
 
 
-def _only_checks_above(env: gym.Env[Any, Any]) -> bool:
-    """Whether every wrapper above the robot only checks calls (:data:`_PASS_THROUGH`)."""
+def _steps_are_the_robots(env: gym.Env[Any, Any]) -> bool:
+    """Whether every wrapper above the robot steps it as it is (:data:`_PASS_THROUGH`)."""
     while isinstance(env, gym.Wrapper):
         if type(env) not in _PASS_THROUGH:
             return False
@@ -304,8 +305,8 @@ def run_episode(
     env : gymnasium.Env
         An allocenvs env, with any Gymnasium wrappers: the policy acts on the
         outermost one, the scores are read from the robot beneath.  Beneath
-        only ``gym.make``'s checking wrappers (``OrderEnforcing``,
-        ``PassiveEnvChecker``) the robot is stepped with
+        only ``gym.make``'s own wrappers (``OrderEnforcing``,
+        ``PassiveEnvChecker``, ``AllocationWrapper``) the robot is stepped with
         :meth:`~allocenvs.envs.RobotEnv.step_without_info`, the same transition
         without building an ``info`` no one reads.
     seed, options
@@ -328,7 +329,7 @@ def run_episode(
         policy.reset()
     obs, _ = env.reset(seed=seed, options=dict(options or {}))
     scorer = EpisodeScorer(robot, metric_start)
-    lean = _only_checks_above(env)
+    lean = _steps_are_the_robots(env)
     start: np.ndarray | None = np.ones(1, dtype=bool)  # then None: no episode starts
     k, done = 0, False
     while not done:

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from agents.classical import AicardiController, controller_for
-from agents.episode import SCORE_COLUMNS, Task, run_episode
+from agents.episode import SCORE_COLUMNS, Task, _steps_are_the_robots, run_episode
 from agents.evaluation import TASK_COLUMNS, classical_grid
 
 
@@ -193,3 +193,21 @@ def test_controller_lookup_refuses_what_it_cannot_drive() -> None:
         controller_for(gym.make("allocenvs:DiffDrive-Alloc-v0", allocator=None))
     with pytest.raises(ValueError, match="RescaleAction"):
         controller_for(gym.wrappers.RescaleAction(gym.make("allocenvs:DiffDrive-Alloc-v0"), -1, 1))
+
+
+@pytest.mark.parametrize("env_id", ["ROV-Alloc-v0", "Quadrotor-Alloc-v0"])
+def test_gym_makes_own_wrappers_are_stepped_through_with_the_same_numbers(env_id: str) -> None:
+    """Beneath gym.make's wrappers the runner steps the robot without info; beneath any
+    other wrapper it calls ``env.step``: the same transition, the same scores and log."""
+    env = gym.make(f"allocenvs:{env_id}", duration=0.3)
+    ctrl = controller_for(env)
+    logs: dict[str, list[Any]] = {"lean": [], "wrapped": []}
+
+    def log_to(name: str) -> Any:
+        return lambda k, robot: logs[name].append(robot.last_step.u)
+
+    lean = run_episode(ctrl, env, seed=0, on_step=log_to("lean"))
+    assert _steps_are_the_robots(env) and not _steps_are_the_robots(gym.Wrapper(env))
+    wrapped = run_episode(ctrl, gym.Wrapper(env), seed=0, on_step=log_to("wrapped"))
+    assert lean == wrapped
+    np.testing.assert_array_equal(np.array(logs["lean"]), np.array(logs["wrapped"]))
