@@ -124,7 +124,7 @@ THESIS = {
 }  # fmt: skip
 #: the LP's weights, U-12 ("Quadrotor LP W_v = 1_4"), the thesis preset's
 WV_LP = np.ones(4)
-#: agents/report.py FAIL_RMSE: a run whose RMS error exceeds half the 2 m path has not tracked
+#: agents/result_rows.py FAIL_RMSE: a run whose RMS error exceeds half the 2 m path has not tracked
 LOST = 1.0
 
 
