@@ -104,3 +104,17 @@ def test_diffdrive_dynamics_equal_the_independent_model() -> None:
         # psi_dot = omega from z_dot = i omega z
         omega = (expected[3] * z[2] - expected[2] * z[3]) / (z[2] ** 2 + z[3] ** 2)
         assert got[2] == pytest.approx(omega, rel=1e-13, abs=1e-15)
+
+
+def test_diffdrive_kernel_applies_the_effectiveness_matrix() -> None:
+    """``[v, omega]`` read from the kernel's derivative is ``effectiveness() @ sat(u)``."""
+    params = diffdrive.DiffDriveParams()
+    B = diffdrive.effectiveness(params)
+    rng = np.random.default_rng(29)
+    for _ in range(10):
+        u = rng.uniform(-0.4, 0.4, 2)
+        d = diffdrive.dynamics([0.3, -0.1, 0.0], u, params)  # heading 0: x_dot = v, y_dot = 0
+        assert d[1] == 0.0
+        np.testing.assert_allclose(
+            d[[0, 2]], B @ np.clip(u, params.u_min, params.u_max), rtol=1e-14, atol=1e-16
+        )

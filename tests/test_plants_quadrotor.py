@@ -223,3 +223,22 @@ def test_quadrotor_dynamics_equal_the_independent_model(case: str) -> None:
         np.testing.assert_allclose(got[: expected.shape[0]], expected, rtol=1e-11, atol=1e-11)
         if not spec["rotor_lag"]:
             np.testing.assert_array_equal(got[12:], 0.0)
+
+
+def test_quadrotor_kernel_applies_the_effectiveness_matrix() -> None:
+    """The plant applies ``effectiveness() @ Omega^2`` (the allocator's B) as thrust and torques.
+
+    Level attitude, no body rate and ``I_r = 0``: ``M (z_ddot + g)`` is the thrust and
+    ``I w_dot`` the torque, read from the kernel's derivative.
+    """
+    params = quadrotor.QuadrotorParams(rotor_inertia=0.0)
+    B = quadrotor.effectiveness(params)
+    inertia = np.array(params.inertia_diag)
+    rng = np.random.default_rng(23)
+    for _ in range(10):
+        x = np.zeros(16)
+        x[5] = rng.uniform(-3.0, 3.0)  # any heading
+        x[12:] = rng.uniform(0.0, 230.0, 4)
+        d = quadrotor.dynamics(x, np.zeros(4), params)
+        applied = np.concatenate([[params.mass * (d[8] + params.g)], inertia * d[9:12]])
+        np.testing.assert_allclose(applied, B @ x[12:] ** 2, rtol=1e-12, atol=1e-15)
