@@ -104,6 +104,12 @@ per-call update and solve: the Python wrapper's ``update``/``solve`` cost about
 25 us more per call and drop update's return code.  A pickled or copied
 allocator rebuilds its OSQP solver and restores the warm start (primal-dual
 pair and ``rho``), so it answers as the original does.
+
+The data of both forms are built in :mod:`~allocenvs.allocation._osqp_data`
+(which talks to no solver); this module is the lifecycle of one OSQP solver
+(set-up, the per-call update, the warm start and its retry, the other form
+after the limit, pickling), kept as one unit because every one of those steps
+reads and changes the same solver object and its warm-start state.
 """
 
 from __future__ import annotations
@@ -113,7 +119,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 import osqp
-import scipy.sparse as sp
 
 from ..core.jit import njit_cached
 from ._base import Allocator
@@ -125,15 +130,18 @@ from ._options import (
     preference_option,
     weight_option,
 )
+from ._osqp_data import (
+    CONDENSED_ERROR_FACTOR,
+    bound_rows,
+    condensed_error,
+    qp_data,
+    scaled_variables,
+)
 from ._qp_common import qp_attain_rtol
 from ._result import FAILED, MAX_ITER, NO_EXTRAS, OPTIMAL, FloatArray
 
 __all__ = ["CONDENSED_ERROR_FACTOR", "OSQPAllocator", "condensed_error"]
 
-#: ``auto`` takes the condensed form when its predicted relative cost error is at
-#: most this many times ``eps = max(eps_abs, eps_rel)`` (the lifted form's accuracy).
-CONDENSED_ERROR_FACTOR = 100.0
-_INFTY = 1e30  # OSQP_INFTY: OSQP treats larger bounds as infinite (and rejects l > u)
 _LIMIT = 1e28  # largest |value| handed to OSQP as data
 _SOLVED = (1, 2)  # OSQP_SOLVED, OSQP_SOLVED_INACCURATE
 _ITERATE = (7, 8)  # max iterations, time limit: x is still a usable ADMM iterate
@@ -158,16 +166,6 @@ def _demand_rows(G: np.ndarray, nu_d: np.ndarray, base: np.ndarray, out: np.ndar
         if not a <= top:  # also catches NaN
             top = a if a == a else np.inf
     return top
-
-
-def condensed_error(P_condensed: FloatArray, H: FloatArray, eps: float) -> float:
-    """Predicted relative cost error of the condensed form (see the module docstring)."""
-    ev = np.linalg.eigvalsh(0.5 * (P_condensed + P_condensed.T))
-    hv = np.linalg.eigvalsh(0.5 * (H + H.T))
-    lo, top, hmin = float(ev[0]), float(ev[-1]), float(hv[0])
-    if not (lo > 0.0 and hmin > 0.0):
-        return np.inf
-    return eps * eps * (top / lo) * (top / hmin)  # ratios first: no underflow
 
 
 def _check_settings(_alloc: Any, _name: str, value: Any) -> dict[str, Any]:
@@ -264,103 +262,20 @@ class OSQPAllocator(Allocator):
         demand), so that a failed actuator's weight does not set the
         normalisation of the live ones.
         """
-        free = self.u_max > self.u_min
-        self._free_set = free
-        self._free = np.flatnonzero(free)
-        s = np.maximum(np.abs(self.u_min), np.abs(self.u_max))[self._free]
-        self._s = np.where(np.isfinite(s) & (s > 0), s, 1.0)
+        self._free_set, self._free, self._s = scaled_variables(self.u_min, self.u_max)
 
     def _data(self) -> None:
         """The QP's matrices for the current B, in the form the rule picks."""
-        n = self.n
-        free, S = self._free, self._s
-        m = free.size
-        fixed = ~self._free_set
-        u_fix = self.u_min[fixed]
-        with np.errstate(over="ignore", invalid="ignore"):  # checked just below
-            WuS = self.Wu[:, free] * S
-            H = 2.0 * WuS.T @ WuS
-            # the control term's offset: Wu_fixed u_fixed - Wu u_pref
-            off = self.Wu[:, fixed] @ u_fix - self.Wu @ self.u_pref
-            q_u = 2.0 * WuS.T @ off
-            M = self.Wv @ self.B[:, free] * S
-            Pc = H + 2.0 * self.gamma * M.T @ M
-            nu_fix = self.B[:, fixed] @ u_fix
-        data = (H, q_u, Pc, nu_fix)
-        if not all(np.isfinite(x).all() for x in data):
-            raise ValueError(
-                "OSQP could not set up the problem: the QP's data overflow (max |u_min|, "
-                f"|u_max| = {float(np.max(S, initial=0.0)):.3g}, gamma = {self.gamma:g}); check "
-                "that the magnitudes of B, u_min, u_max, Wu and gamma are within floating-point "
-                "reason"
-            )
-        eps = max(self.eps_abs, self.eps_rel)
-        form = self.form
-        if form == "auto":
-            err = condensed_error(Pc, H, eps) if m else 0.0
-            form = "condensed" if err <= CONDENSED_ERROR_FACTOR * eps else "lifted"
-        rho = float(np.max(np.abs(M), initial=0.0))
-        rho = rho if rho > 0.0 else 1.0
-        if form == "condensed":
-            c = float(np.max(np.diag(Pc), initial=0.0))
-            c = c if c > 0.0 else 1.0  # nothing but zeros (B and Wu S underflowed)
-            self._P = self._upper(Pc / c, 0)
-            self._q0 = q_u / c
-            self._G = np.ascontiguousarray(-2.0 * self.gamma * (M.T @ self.Wv) / c)
-            self._A = sp.identity(m, format="csc")
-            self._rows = 0
-            # q = q0 + G (nu_d - nu_fix)
-            self._base = self._q0 - self._G @ nu_fix
-        else:
-            ge = 2.0 * self.gamma * rho * rho
-            c = float(np.max(np.diag(H), initial=0.0))  # the control term O(1)
-            c = c if c > 0.0 else 1.0
-            self._P = self._upper(H / c, n, ge / c)
-            self._q0 = np.concatenate([q_u, np.zeros(n)]) / c
-            self._G = np.ascontiguousarray(self.Wv / rho)
-            self._A = self._lifted_A(M / rho)
-            self._rows = n
-            # equality rows: Wv (nu_d - nu_fix) / rho
-            self._base = -self._G @ nu_fix
-        self.qp_form = form
-        self._held = u_fix
-        self._rho, self._c = rho, c
+        d = qp_data(
+            self.B, self.u_min, self._free_set, self._free, self._s, self.Wv, self.Wu,
+            self.u_pref, self.gamma, max(self.eps_abs, self.eps_rel), self.form,
+        )  # fmt: skip
+        self.qp_form, self._P, self._q0, self._G, self._A = d.form, d.P, d.q0, d.G, d.A
+        self._rows, self._base, self._held, self._rho, self._c = d.rows, d.base, d.held, d.rho, d.c
         self._qbuf = self._q0.copy()  # the condensed form's q, refilled by every call
-        if not (np.isfinite(self._P.data).all() and np.isfinite(self._A.data).all()):
-            raise ValueError("OSQP could not set up the problem: its scaled data are not finite")
-
-    @staticmethod
-    def _upper(H: FloatArray, extra: int, diag: float = 0.0) -> sp.csc_matrix:
-        """``triu(blkdiag(H, diag I_extra))`` with H's whole upper triangle as its pattern.
-
-        Zeros are kept as entries, so that ``update(B=...)`` can refill the values
-        in the same order whatever becomes nonzero.
-        """
-        m = H.shape[0]
-        rows, cols = np.triu_indices(m)
-        r = np.concatenate([rows, m + np.arange(extra)])
-        k = np.concatenate([cols, m + np.arange(extra)])
-        v = np.concatenate([H[rows, cols], np.full(extra, diag)])
-        P = sp.csc_matrix((v, (r, k)), shape=(m + extra, m + extra))
-        P.sort_indices()
-        return P
-
-    def _lifted_A(self, Ms: FloatArray) -> sp.csc_matrix:
-        # the whole M block's pattern, zeros included, so that update(B=...) can fill any entry
-        n, m = Ms.shape
-        rows = np.concatenate([np.repeat(np.arange(n), m), np.arange(n), n + np.arange(m)])
-        cols = np.concatenate([np.tile(np.arange(m), n), m + np.arange(n), np.arange(m)])
-        vals = np.concatenate([Ms.ravel(), -np.ones(n), np.ones(m)])
-        A = sp.csc_matrix((vals, (rows, cols)), shape=(n + m, m + n))
-        A.sort_indices()
-        return A
 
     def _bounds_vectors(self) -> None:
-        k = self._rows
-        lo = np.maximum(self.u_min[self._free] / self._s, -_INFTY)
-        hi = np.minimum(self.u_max[self._free] / self._s, _INFTY)
-        self._l = np.concatenate([np.zeros(k), lo])
-        self._u = np.concatenate([np.zeros(k), hi])
+        self._l, self._u = bound_rows(self.u_min, self.u_max, self._free, self._s, self._rows)
 
     def _attain_rtol(self) -> float:
         rtol = max(self.attain_rtol, 100.0 * max(self.eps_abs, self.eps_rel))
