@@ -43,11 +43,12 @@ REPORT_ONLY=0
 MUTMUT_VERSION=3.8.1
 VENV="${MUTATION_VENV:-/tmp/allocenvs-mutvenv}"
 
-PRIORITY="allocation/metrics.py allocation/_base.py allocation/_finish.py
+PRIORITY="allocation/metrics.py allocation/_base.py allocation/_result.py allocation/_checks.py
+allocation/_options.py allocation/_finish.py
 allocation/pseudo_inverse.py allocation/registry.py allocation/rate_limit.py
 allocation/cgi.py allocation/sequential.py allocation/wls.py envs/_base.py envs/faults.py"
 ALL="$PRIORITY allocation/simplex.py allocation/_simplex.py allocation/_lp_common.py
-allocation/linf.py allocation/dca.py allocation/pdip.py allocation/osqp_qp.py
+allocation/linf.py allocation/dca.py allocation/pdip.py allocation/osqp_qp.py allocation/_osqp_data.py
 allocation/conditioning.py allocation/sla.py envs/wrappers.py"
 
 usage() { sed -n '2,32p' "$0" | sed 's/^# \{0,1\}//'; exit "${1:-0}"; }

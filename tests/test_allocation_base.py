@@ -1,4 +1,4 @@
-"""allocenvs.allocation._base (and _finish): what every method does the same way.
+"""allocenvs.allocation._base, _result, _checks, _options (and _finish): what every method does the same way.
 
 The result and its fields, the statuses and "met", the demand policy, input
 checks, options, update/reset, copies: checked on every registered method,

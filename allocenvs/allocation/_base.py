@@ -49,7 +49,6 @@ from numpy.typing import ArrayLike, NDArray
 from ._checks import OptionalArray, check_bounds, check_demand, check_matrix, updated_bounds
 from ._finish import finish, max_abs
 from ._options import Configurable, check_option_names
-from ._options import Option as Option  # re-exported: sla.py imports it from here
 from ._result import (
     DEMAND_ABS_LIMIT,
     DEMAND_RANGE_LIMIT,

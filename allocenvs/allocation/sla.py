@@ -41,8 +41,10 @@ from numpy.typing import ArrayLike
 
 from ..core import checks
 from ..core.spatial import grasp_matrix, skew
-from ._base import NO_EXTRAS, OPTIMAL, Allocator, FloatArray, Option
+from ._base import Allocator
 from ._finish import affine
+from ._options import Option
+from ._result import NO_EXTRAS, OPTIMAL, FloatArray
 from .pseudo_inverse import _pinv_weighted
 
 __all__ = [
