@@ -1,4 +1,4 @@
-"""allocenvs.allocation._base, _result, _checks, _options (and _finish): what every method does the same way.
+"""What every method does the same way (allocation._base, _result, _checks, _options, _finish).
 
 The result and its fields, the statuses and "met", the demand policy, input
 checks, options, update/reset, copies: checked on every registered method,
