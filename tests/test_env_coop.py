@@ -21,7 +21,8 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import allocenvs  # noqa: F401  (registers the ids)
 from agents.classical.object_inverse_dynamics import ObjectInverseDynamicsController
 from allocenvs.allocation import grasp_matrix, load_sharing_closed_form
-from allocenvs.envs.coop_manipulators import CHI_C0, CoopManipulatorsEnv, trajectory_416
+from allocenvs.envs.coop_manipulators import CHI_C0, CoopManipulatorsEnv
+from allocenvs.envs.reference import trajectory_416
 from allocenvs.envs.registration import make_alloc_env
 
 ENV_ID = "CoopManipulators-Alloc-v0"
@@ -443,3 +444,20 @@ def test_random_resets_never_fail(seed: int) -> None:
     for s in range(seed, seed + 7):
         _, info = env.reset(seed=s)
         assert info["grasp_stretch"].max() < 1e-9
+
+
+def test_initial_joints_grasp_the_box_and_construction_keeps_them() -> None:
+    """Q0 is the grasp IK at chi_c(0) (U-22) by the DH reference; the env's IK returns it as is."""
+    import ur5_reference as ref
+
+    from allocenvs.envs.coop_manipulators import BASES, Q0
+    from allocenvs.plants.grasped_object import ObjectParams, grasp_frames
+    from allocenvs.plants.ur5 import UR5Params
+
+    g, R_g = grasp_frames(CHI_C0, np.eye(3), ObjectParams())
+    for k, base in enumerate(BASES):
+        p, R = ref.forward_kinematics(Q0[k], UR5Params(base_position=base))
+        np.testing.assert_allclose(p, g[k], atol=1e-13)
+        np.testing.assert_allclose(R, R_g[k], atol=1e-13)
+    # the reproduction's numbers start from exactly these joints (bit for bit)
+    np.testing.assert_array_equal(CoopManipulatorsEnv()._q0, Q0)

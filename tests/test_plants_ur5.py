@@ -2,7 +2,9 @@
 
 Every check compares against an answer obtained another way: Universal Robots'
 published zero pose, finite differences of the kinematics, energy, a second
-Newton-Euler implementation, scipy's rotations, direct force summation.
+Newton-Euler implementation (``ur5_reference``: standard-DH link-frame
+recursion in numpy, against the package's compiled world-frame kernels),
+scipy's rotations, direct force summation.
 """
 
 from __future__ import annotations
@@ -12,8 +14,12 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+import rigid_body_reference as rb
+import ur5_reference as ref
+from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
+from allocenvs.core import spatial
 from allocenvs.plants import grasped_object as go
 from allocenvs.plants import ur5
 
@@ -41,19 +47,18 @@ def _state(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _potential(q: np.ndarray, params: ur5.UR5Params) -> float:
-    """Sum of m_i g z_ci from the link frames, independently of Newton-Euler."""
-    c = ur5.com_positions(q, params)
-    return float(params.gravity * np.dot(params.mass, c[:, 2]))
+    """Sum of m_i g z_ci from the DH frames of the reference, independently of Newton-Euler."""
+    return ref.potential_energy(q, params)
 
 
 def _kinetic_from_com(q: np.ndarray, qd: np.ndarray, params: ur5.UR5Params) -> float:
     """Sum of 1/2 m v_c^2 + 1/2 w^T I_w w, velocities by central differences of the FK."""
     eps = 1e-6
-    Tp = ur5.link_transforms(q + eps * qd, params)
-    Tm = ur5.link_transforms(q - eps * qd, params)
-    T = ur5.link_transforms(q, params)
-    cp = ur5.com_positions(q + eps * qd, params)
-    cm = ur5.com_positions(q - eps * qd, params)
+    Tp = ref.link_transforms(q + eps * qd, params)
+    Tm = ref.link_transforms(q - eps * qd, params)
+    T = ref.link_transforms(q, params)
+    cp = ref.com_positions(q + eps * qd, params)
+    cm = ref.com_positions(q - eps * qd, params)
     ke = 0.0
     for i in range(6):
         v = (cp[i] - cm[i]) / (2 * eps)
@@ -225,7 +230,7 @@ def test_free_motion_conserves_energy(params: ur5.UR5Params) -> None:
 
 
 # ---------------------------------------------------------------------------
-# Compiled kernels agree with the readable functions
+# The compiled kernels agree with the independent DH reference (ur5_reference)
 # ---------------------------------------------------------------------------
 
 
@@ -235,27 +240,132 @@ def test_compiled_arm_terms_agree(params: ur5.UR5Params, seed: int) -> None:
     q, qd, _ = _state(seed)
     arm = ur5.pack(params)
     p, R, J, M, h = ur5.arm_terms(q, qd, arm)
-    p_ref, R_ref = ur5.forward_kinematics(q, params)
+    p_ref, R_ref = ref.forward_kinematics(q, params)
     np.testing.assert_allclose(p, p_ref, atol=1e-13)
     np.testing.assert_allclose(R, R_ref, atol=1e-13)
-    np.testing.assert_allclose(J, ur5.jacobian(q, params), atol=1e-13)
-    np.testing.assert_allclose(M, ur5.mass_matrix(q, params), atol=1e-12)
-    np.testing.assert_allclose(
-        h, ur5.coriolis_vector(q, qd, params) + ur5.gravity_vector(q, params), atol=1e-11
-    )
+    np.testing.assert_allclose(J, ref.jacobian(q, params), atol=1e-13)
+    np.testing.assert_allclose(M, ref.mass_matrix(q, params), atol=1e-12)
+    np.testing.assert_allclose(h, ref.rne(q, qd, np.zeros(6), params), atol=1e-11)
     p2, R2, J2, jdqd = ur5.arm_kinematics(q, qd, arm)
     np.testing.assert_array_equal(p2, p)
     np.testing.assert_array_equal(R2, R)
     np.testing.assert_array_equal(J2, J)
-    np.testing.assert_allclose(jdqd, ur5.jacobian_dot_qdot(q, qd, params), atol=1e-12)
+    np.testing.assert_allclose(jdqd, ref.jacobian_dot_qdot(q, qd, params), atol=1e-12)
     tau = np.random.default_rng(seed).normal(size=6)
     h_f = np.random.default_rng(seed + 1).normal(size=6)
     np.testing.assert_allclose(
         ur5.arm_qdd(M, h, J, tau, h_f),
-        ur5.forward_dynamics(q, qd, tau, params, h_f=h_f),
+        ref.forward_dynamics(q, qd, tau, params, h_f),
         rtol=1e-9,
         atol=1e-9,
     )
+
+
+@PARAMS
+@pytest.mark.parametrize("seed", range(5))
+def test_kernel_newton_euler_matches_dh_reference(params: ur5.UR5Params, seed: int) -> None:
+    """The world-frame kernel behind rne/mass_matrix/... against the link-frame DH recursion."""
+    q, qd, qdd = _state(seed)
+    h_f = np.random.default_rng(seed + 20).normal(size=6) * [10, 10, 10, 1, 1, 1]
+    for gravity in (True, False):
+        np.testing.assert_allclose(
+            ur5.rne(q, qd, qdd, params, gravity=gravity, h_f=h_f),
+            ref.rne(q, qd, qdd, params, gravity=gravity, h_f=h_f),
+            atol=1e-11,
+        )
+    np.testing.assert_allclose(ur5.mass_matrix(q, params), ref.mass_matrix(q, params), atol=1e-12)
+    np.testing.assert_allclose(
+        ur5.link_transforms(q, params), ref.link_transforms(q, params), atol=1e-13
+    )
+    np.testing.assert_allclose(
+        ur5.com_positions(q, params), ref.com_positions(q, params), atol=1e-13
+    )
+    np.testing.assert_allclose(ur5.jacobian(q, params), ref.jacobian(q, params), atol=1e-13)
+    np.testing.assert_allclose(
+        ur5.jacobian_dot_qdot(q, qd, params), ref.jacobian_dot_qdot(q, qd, params), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        ur5.forward_dynamics(q, qd, qdd, params, h_f=h_f),
+        ref.forward_dynamics(q, qd, qdd, params, h_f),
+        rtol=1e-9,
+        atol=1e-9,
+    )
+
+
+def _christoffel(q: np.ndarray, qd: np.ndarray, params: ur5.UR5Params) -> np.ndarray:
+    """C(q, qd) by the Christoffel symbols of the kernel's M (central differences)."""
+    eps = 1e-6
+    dM = np.empty((6, 6, 6))  # dM[k] = dM / dq_k
+    for k in range(6):
+        e = np.zeros(6)
+        e[k] = eps
+        dM[k] = (ur5.mass_matrix(q + e, params) - ur5.mass_matrix(q - e, params)) / (2 * eps)
+    # C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k
+    return 0.5 * (
+        np.einsum("kij,k->ij", dM, qd)
+        + np.einsum("jik,k->ij", dM, qd)
+        - np.einsum("ijk,k->ij", dM, qd)
+    )
+
+
+@PARAMS
+@pytest.mark.parametrize("seed", RNG_SEEDS)
+def test_passivity_mdot_minus_2c_is_skew(params: ur5.UR5Params, seed: int) -> None:
+    """qd^T (Mdot - 2C) qd = 0 with the kernel's C qd; Mdot - 2C skew for the Christoffel C."""
+    q, qd, _ = _state(seed)
+    eps = 1e-6
+    Mdot = (ur5.mass_matrix(q + eps * qd, params) - ur5.mass_matrix(q - eps * qd, params)) / (
+        2 * eps
+    )
+    c_qd = ur5.coriolis_vector(q, qd, params)
+    scale = abs(qd @ Mdot @ qd) + 1.0
+    assert abs(qd @ Mdot @ qd - 2.0 * qd @ c_qd) < 1e-7 * scale
+    C = _christoffel(q, qd, params)
+    np.testing.assert_allclose(C @ qd, c_qd, atol=1e-7)  # the kernel's Coriolis, another way
+    S = Mdot - 2.0 * C
+    np.testing.assert_allclose(S, -S.T, atol=1e-7)
+
+
+@PARAMS
+def test_energy_conserved_along_solve_ivp_trajectory(params: ur5.UR5Params) -> None:
+    """tau = 0, no friction: 0.5 qd^T M qd + sum m g z_c is constant along the kernel's qdd."""
+    arm = ur5.pack(params)
+    zero = np.zeros(6)
+
+    def rhs(_t: float, x: np.ndarray) -> np.ndarray:
+        q, qd = x[:6], x[6:]
+        _, _, J, M, h = ur5.arm_terms(q, qd, arm)
+        return np.concatenate([qd, ur5.arm_qdd(M, h, J, zero, zero)])
+
+    def energy(x: np.ndarray) -> float:
+        q, qd = x[:6], x[6:]
+        return 0.5 * qd @ ref.mass_matrix(q, params) @ qd + ref.potential_energy(q, params)
+
+    x0 = np.concatenate([Q1_0, 0.5 * np.ones(6)])
+    sol = solve_ivp(
+        rhs, (0.0, 1.0), x0, method="DOP853", rtol=1e-10, atol=1e-10, dense_output=False
+    )
+    assert sol.success
+    assert np.abs(sol.y[:6, -1] - Q1_0).max() > 0.5  # it fell and swung
+    e = np.array([energy(x) for x in sol.y.T])
+    # measured 5e-10 and 8e-9 J (identity, tilted base) while the kinetic energy swings 16, 89 J
+    assert np.abs(e - e[0]).max() < 1e-7
+
+
+@PARAMS
+@pytest.mark.parametrize("seed", range(5))
+def test_inverse_kinematics_inverts_forward_kinematics(params: ur5.UR5Params, seed: int) -> None:
+    rng = np.random.default_rng(seed + 30)
+    q = rng.uniform(-math.pi, math.pi, 6)
+    p, R = ref.forward_kinematics(q, params)
+    q_ik = ur5.inverse_kinematics(p, R, params, q + rng.normal(scale=0.05, size=6))
+    p_ik, R_ik = ref.forward_kinematics(q_ik, params)
+    np.testing.assert_allclose(p_ik, p, atol=1e-12)
+    np.testing.assert_allclose(R_ik, R, atol=1e-12)
+    with pytest.raises(ValueError, match="no joint angles"):
+        ur5.inverse_kinematics(
+            p + np.array([3.0, 0.0, 0.0]), R, params, q
+        )  # 3 m further: out of reach
 
 
 # ---------------------------------------------------------------------------
@@ -275,10 +385,10 @@ def test_compiled_arm_terms_agree(params: ur5.UR5Params, seed: int) -> None:
     ],
 )
 def test_so3_exp_log_against_scipy(w: list[float]) -> None:
-    R = go.so3_exp(w)
+    R = spatial.so3_exp(w)
     np.testing.assert_allclose(R, Rotation.from_rotvec(w).as_matrix(), atol=1e-12)
-    back = go.so3_log(R)
-    np.testing.assert_allclose(go.so3_exp(back), R, atol=1e-12)
+    back = spatial.so3_log(R)
+    np.testing.assert_allclose(spatial.so3_exp(back), R, atol=1e-12)
     assert np.linalg.norm(back) <= math.pi + 1e-12
     if np.linalg.norm(w) < math.pi - 1e-6:
         np.testing.assert_allclose(back, w, atol=1e-9)
@@ -286,7 +396,7 @@ def test_so3_exp_log_against_scipy(w: list[float]) -> None:
 
 def test_skew_is_cross_product() -> None:
     a, b = np.array([0.3, -1.2, 2.0]), np.array([-0.7, 0.4, 1.1])
-    np.testing.assert_allclose(go.skew(a) @ b, np.cross(a, b), atol=1e-15)
+    np.testing.assert_allclose(spatial.skew(a) @ b, np.cross(a, b), atol=1e-15)
 
 
 # ---------------------------------------------------------------------------
@@ -378,7 +488,7 @@ def test_unilateral_contact_cannot_pull() -> None:
 def test_grasp_matrix_sums_contact_wrenches(seed: int) -> None:
     _, R_c, _ = _object_pose(seed)
     h = np.random.default_rng(seed).normal(size=(2, 6))
-    G = go.grasp_matrix(OBJ.r, R_c)
+    G = spatial.grasp_matrix(OBJ.r, R_c)
     force = h[:, :3].sum(axis=0)
     moment = sum(h[i, 3:] + np.cross(R_c @ np.array(OBJ.r[i]), h[i, :3]) for i in range(2))
     np.testing.assert_allclose(G @ h.ravel(), np.concatenate([force, moment]), atol=1e-14)
@@ -430,16 +540,22 @@ def test_coupled_step_explicit_agrees_with_pure_functions(unilateral: bool) -> N
     out = go.coupled_step(
         q, qd, tau, p_c, R_c, tw_c, dt, ARMS, go.pack_object(OBJ), go.pack_contact(cp), False
     )
+    # the independent references: DH arm (ur5_reference), body-frame rigid body and contact
     h_f = np.empty((2, 6))
+    gains = (cp.k_pe, cp.k_de, cp.k_rot, cp.d_rot, cp.unilateral_normal)
     for k, arm in enumerate([ARM1, ARM2]):
-        p_e, R_e = ur5.forward_kinematics(q[k], arm)
-        tw_e = ur5.jacobian(q[k], arm) @ qd[k]
-        h_f[k] = go.contact_wrench(p_e, R_e, tw_e, p_c, R_c, tw_c, OBJ.r[k], OBJ.R_ci[k], cp)
-        qd_new = qd[k] + dt * ur5.forward_dynamics(q[k], qd[k], tau[k], arm, h_f=h_f[k])
+        p_e, R_e = ref.forward_kinematics(q[k], arm)
+        tw_e = ref.jacobian(q[k], arm) @ qd[k]
+        r_k, R_ck = np.array(OBJ.r[k]), np.array(OBJ.R_ci[k])
+        h_f[k] = rb.contact_wrench(p_e, R_e, tw_e, p_c, R_c, tw_c, r_k, R_ck, *gains)
+        qd_new = qd[k] + dt * ref.forward_dynamics(q[k], qd[k], tau[k], arm, h_f[k])
         np.testing.assert_allclose(out[1][k], qd_new, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(out[0][k], q[k] + dt * qd_new, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(out[5], h_f, atol=1e-10)
-    p, R, tw = go.object_step(p_c, R_c, tw_c, h_f, dt, OBJ)
+    acc = rb.acceleration(R_c, tw_c, h_f, OBJ.mass, np.array(OBJ.inertia), np.array(OBJ.r), G0)
+    tw = tw_c + dt * acc
+    p = p_c + dt * tw[:3]
+    R = Rotation.from_rotvec(dt * tw[3:]).as_matrix() @ R_c
     np.testing.assert_allclose(out[2], p, atol=1e-13)
     np.testing.assert_allclose(out[3], R, atol=1e-13)
     np.testing.assert_allclose(out[4], tw, atol=1e-11)
@@ -514,12 +630,19 @@ def test_explicit_grasp_damping_is_unstable_at_1ms() -> None:
             lambda: ur5.jacobian_dot_qdot(np.zeros(6), np.zeros(6), DEFAULT, method="euler"),
             "method",
         ),
+        (lambda: ur5.inverse_kinematics([np.nan, 0, 0], np.eye(3), DEFAULT, np.zeros(6)), "p"),
+        (lambda: ur5.inverse_kinematics(np.zeros(3), np.ones((3, 3)), DEFAULT, np.zeros(6)), "R"),
+        (lambda: ur5.inverse_kinematics(np.zeros(3), np.eye(3), DEFAULT, np.zeros(5)), "q0"),
+        (
+            lambda: ur5.inverse_kinematics(np.zeros(3), np.eye(3), DEFAULT, np.zeros(6), tol=0.0),
+            "tol",
+        ),
         (lambda: ur5.UR5Params(mass=(1.0,) * 5), "mass"),
         (lambda: ur5.UR5Params(base_rotation=((1, 0, 0), (0, 1, 0), (0, 0, 2))), "base_rotation"),
-        (lambda: go.grasp_matrix(np.zeros((2, 2))), "r"),
-        (lambda: go.grasp_matrix(OBJ.r, np.zeros((3, 3))), "R_c"),
-        (lambda: go.so3_log(np.eye(2)), "R"),
-        (lambda: go.so3_exp([np.nan, 0, 0]), "w"),
+        (lambda: spatial.grasp_matrix(np.zeros((2, 2))), "r"),
+        (lambda: spatial.grasp_matrix(OBJ.r, np.zeros((3, 3))), "R_c"),
+        (lambda: spatial.so3_log(np.eye(2)), "R"),
+        (lambda: spatial.so3_exp([np.nan, 0, 0]), "w"),
         (
             lambda: go.contact_wrench(
                 [np.nan, 0, 0],

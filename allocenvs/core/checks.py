@@ -26,6 +26,7 @@ __all__ = [
     "positive_vector",
     "real_array",
     "rotation",
+    "spd_matrix",
     "vector",
 ]
 
@@ -149,3 +150,11 @@ def positive_vector(name: str, value: ArrayLike, length: int) -> FloatArray:
     if not np.all(arr > 0.0):
         raise ValueError(f"{name} must have {length} positive entries, got {arr.tolist()}")
     return arr
+
+
+def spd_matrix(name: str, value: ArrayLike, size: int, tol: float = 1e-12) -> FloatArray:
+    """``value`` as a ``size x size`` symmetric (within ``tol``) positive definite matrix."""
+    A = array(name, value, (size, size))
+    if np.abs(A - A.T).max() > tol or np.linalg.eigvalsh(A)[0] <= 0.0:
+        raise ValueError(f"{name} must be symmetric positive definite, got {A.tolist()}")
+    return A

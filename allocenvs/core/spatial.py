@@ -1,10 +1,11 @@
 """Spatial algebra shared by every layer: ``skew``, SO(3) exp/log, the grasp matrix.
 
-Two tiers.  The compiled kernels :func:`hat`, :func:`exp_so3` and
-:func:`log_so3` take and return plain float64 arrays, do not check their
-input, and can be inlined into other kernels.  The public functions
-:func:`skew`, :func:`so3_exp`, :func:`so3_log` and :func:`grasp_matrix` check
-their arguments and name them in the error.
+One name per operation.  The public functions :func:`skew`, :func:`so3_exp`,
+:func:`so3_log` and :func:`grasp_matrix` check their arguments and name them
+in the error; each calls the compiled kernel that the simulation loops call
+directly (:func:`so3_exp_kernel`, :func:`so3_log_kernel`; ``_skew_kernel``
+inside this module): plain float64 arrays in and out, no input checks,
+inlinable into other kernels.
 
 ``skew(w) v = w x v``; ``so3_exp(w)`` is Rodrigues' formula for the rotation by
 ``|w|`` about ``w / |w|``; ``so3_log(R)`` is its inverse on ``|w| <= pi``.
@@ -20,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from .checks import array, rotation
 from .jit import njit_cached
 
-__all__ = ["exp_so3", "grasp_matrix", "hat", "log_so3", "skew", "so3_exp", "so3_log"]
+__all__ = ["grasp_matrix", "skew", "so3_exp", "so3_exp_kernel", "so3_log", "so3_log_kernel"]
 
 FloatArray = NDArray[np.float64]
 
@@ -33,7 +34,7 @@ _NEAR_PI = 1e-6
 
 
 @njit_cached
-def hat(w: np.ndarray) -> np.ndarray:
+def _skew_kernel(w: np.ndarray) -> np.ndarray:
     """The cross-product matrix ``w^`` with ``w^ v = w x v``."""
     out = np.zeros((3, 3))
     out[0, 1] = -w[2]
@@ -46,10 +47,10 @@ def hat(w: np.ndarray) -> np.ndarray:
 
 
 @njit_cached
-def exp_so3(w: np.ndarray) -> np.ndarray:
+def so3_exp_kernel(w: np.ndarray) -> np.ndarray:
     """``exp(w^) = I + sin(t)/t w^ + (1 - cos(t))/t^2 w^ w^``, ``t = |w|``."""
     t = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-    K = hat(w)
+    K = _skew_kernel(w)
     if t < _SMALL:
         a = 1.0 - t * t / 6.0
         b = 0.5 - t * t / 24.0
@@ -60,7 +61,7 @@ def exp_so3(w: np.ndarray) -> np.ndarray:
 
 
 @njit_cached
-def log_so3(R: np.ndarray) -> np.ndarray:
+def so3_log_kernel(R: np.ndarray) -> np.ndarray:
     """Rotation vector ``w`` with ``exp(w^) = R`` and ``|w| <= pi``."""
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
     v = np.empty(3)
@@ -91,17 +92,17 @@ def log_so3(R: np.ndarray) -> np.ndarray:
 
 def skew(w: ArrayLike) -> FloatArray:
     """The cross-product matrix ``w^`` (3 x 3) with ``w^ v = w x v``."""
-    return np.asarray(hat(array("w", w, (3,))), dtype=np.float64)
+    return np.asarray(_skew_kernel(array("w", w, (3,))), dtype=np.float64)
 
 
 def so3_exp(w: ArrayLike) -> FloatArray:
     """Rotation matrix ``exp(w^)``: rotation by ``|w|`` rad about ``w`` (Rodrigues)."""
-    return np.asarray(exp_so3(array("w", w, (3,))), dtype=np.float64)
+    return np.asarray(so3_exp_kernel(array("w", w, (3,))), dtype=np.float64)
 
 
 def so3_log(R: ArrayLike) -> FloatArray:
     """Rotation vector ``w`` (3,), ``|w| <= pi``, with ``exp(w^) = R``."""
-    return np.asarray(log_so3(rotation("R", R)), dtype=np.float64)
+    return np.asarray(so3_log_kernel(rotation("R", R)), dtype=np.float64)
 
 
 def grasp_matrix(r: ArrayLike, R_c: ArrayLike | None = None) -> FloatArray:
@@ -119,7 +120,7 @@ def grasp_matrix(r: ArrayLike, R_c: ArrayLike | None = None) -> FloatArray:
     G = np.zeros((6, 6 * r_arr.shape[0]))
     for i, ri in enumerate(r_arr):
         G[:, 6 * i : 6 * i + 6] = np.eye(6)
-        G[3:, 6 * i : 6 * i + 3] = hat(np.ascontiguousarray(R @ ri))
+        G[3:, 6 * i : 6 * i + 3] = _skew_kernel(np.ascontiguousarray(R @ ri))
     return G
 
 

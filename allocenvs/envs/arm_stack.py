@@ -102,6 +102,14 @@ class CoopControlParams:
             raise ValueError(f"clik_damping must be finite and >= 0, got {self.clik_damping!r}")
 
 
+# Rows of ArmStack.gains, the packed gain table the control kernel reads.
+_ROW_K_PV = 0
+_ROW_K_DV = 1
+_ROW_K_PC = 2
+_ROW_K_IC = 3
+_ROW_K_DC = 4
+
+
 @njit_cached
 def _control_kernel(
     q: np.ndarray,
@@ -138,14 +146,15 @@ def _control_kernel(
     number of 1 ms samples with a clipped torque.
     """
     n_arms = q.shape[0]
-    K_PV, K_DV, K_PC, K_IC, K_DC = gains[0], gains[1], gains[2], gains[3], gains[4]
+    K_PV, K_DV, K_PC = gains[_ROW_K_PV], gains[_ROW_K_DV], gains[_ROW_K_PC]
+    K_IC, K_DC = gains[_ROW_K_IC], gains[_ROW_K_DC]
     # Second-order CLIK (3.105) with the DLS inverse, on the joint reference.
     qdd_ref = np.empty((n_arms, 6))
     for k in range(n_arms):
         p, R, J, jdqd = ur5.arm_kinematics(q_ref[k], qd_ref[k], arms[k])
         e = np.empty(6)
         e[:3] = p_r[k] - p
-        e[3:] = spatial.log_so3(R_r[k] @ R.T)
+        e[3:] = spatial.so3_log_kernel(R_r[k] @ R.T)
         rhs = a_r[k] + K_DV * (v_r[k] - J @ qd_ref[k]) + K_PV * e - jdqd
         A = J.T @ J
         for i in range(6):
@@ -164,9 +173,7 @@ def _control_kernel(
             e_q = qr - q[k]
             tk = M @ qdd_ref[k] + h + K_PC * e_q + K_DC * (qdr - qd[k]) + K_IC * z_int[k]
             if compensate:
-                base = 11 + 12 * k
-                r = obj[base : base + 3].copy()
-                R_ci = obj[base + 3 : base + 12].copy().reshape(3, 3)
+                r, R_ci = obj_plant.grasp_geometry(obj, k)
                 h_f, _ = obj_plant.contact_kernel(
                     p_e, R_e, J @ qd[k], p_c, R_c, tw_c, r, R_ci, contact
                 )
@@ -193,9 +200,7 @@ def _control_kernel(
     h_f_all = np.empty((n_arms, 6))
     for k in range(n_arms):
         p_e, R_e, J, _ = ur5.arm_kinematics(q[k], qd[k], arms[k])
-        base = 11 + 12 * k
-        r = obj[base : base + 3].copy()
-        R_ci = obj[base + 3 : base + 12].copy().reshape(3, 3)
+        r, R_ci = obj_plant.grasp_geometry(obj, k)
         h_f, _ = obj_plant.contact_kernel(p_e, R_e, J @ qd[k], p_c, R_c, tw_c, r, R_ci, contact)
         h_f_all[k] = h_f
     return q, qd, q_ref_new, qd_ref_new, z_int, p_c, R_c, tw_c, h_f_all, tau, qdd_ref, n_clipped
@@ -276,7 +281,7 @@ class ArmStack:
             arms=np.ascontiguousarray(np.stack([ur5.pack(a) for a in arm_params])),
             obj=obj_plant.pack_object(object_params), contact=obj_plant.pack_contact(contact),
             tau_max=np.array([a.tau_max for a in arm_params]),
-            gains=np.array([c.K_PV, c.K_DV, c.K_PC, c.K_IC, c.K_DC]),
+            gains=np.array([c.K_PV, c.K_DV, c.K_PC, c.K_IC, c.K_DC]),  # rows _ROW_K_*
             imp_A=A, imp_B=Bm, R_ci=np.array(object_params.R_ci),
         )  # fmt: skip
 
@@ -301,7 +306,7 @@ def step(
     p_r = np.ascontiguousarray(p_d + s.e_imp[:, :3])
     R_r = np.empty((2, 3, 3))
     for k in range(2):
-        R_r[k] = spatial.exp_so3(np.ascontiguousarray(s.e_imp[k, 3:])) @ stack.R_ci[k]
+        R_r[k] = spatial.so3_exp_kernel(np.ascontiguousarray(s.e_imp[k, 3:])) @ stack.R_ci[k]
     v_r = tw_d + s.ed_imp
     a_r = acc_d + edd
     out = _control_kernel(

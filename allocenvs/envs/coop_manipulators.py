@@ -16,32 +16,35 @@ from ..core.checks import positive
 from ..core.spatial import grasp_matrix
 from ..plants import grasped_object as obj_plant
 from ..plants import ur5
+from ..plants.grasped_object import payload_wrench_bounds
 from . import arm_stack
 from ._base import FloatArray, Preset, RobotEnv
 from .arm_stack import CoopControlParams
+from .reference import OMEGA_N
+from .reference import harmonic as _harmonic
+from .reference import thesis_trajectory as _thesis_trajectory
 
 __all__ = [
     "CHI_C0",
     "OBS_INDEX",
-    "OMEGA_N",
     "Q0",
     "CoopControlParams",
     "CoopManipulatorsEnv",
-    "payload_wrench_bounds",
-    "trajectory_416",
 ]
 
-#: omega_n of trajectories 1, 2, 3 of eq. (4.16), rad/s
-OMEGA_N = {1: 2.0 * math.pi / 5.0, 2: 2.0 * math.pi / 4.0, 3: 2.0 * math.pi / 3.0}
 #: initial object position chi_c(0) (differs from p_d(0) of (4.16) by 10.4 cm, I-47)
 CHI_C0 = np.array([0.0, 0.1566, 0.4804])
-#: initial joint angles (U-22: IK of the grasp at chi_c(0), elbow up), refined at construction
+#: initial joint angles (U-22: the IK of the grasp at chi_c(0), elbow up, to the last digit);
+#: construction runs the IK from them (which returns them unchanged: their pose error is
+#: below its 1e-13 stopping test), and the random tasks' IK starts from them
 Q0 = np.array(
     [
-        [-2.937187, -1.901989, 1.686201, 0.215788, 1.775202, -1.570796],
-        [-1.042769, -1.901989, 1.686201, 0.215788, 0.528027, 1.570796],
+        [-2.937187052762229, -1.9019886081061659, 1.686200583635948,
+         0.21578802447021472, 1.775201927622461, -1.5707963267948974],
+        [-1.0427689716451947, -1.9019886081061859, 1.6862005836359713,
+         0.21578802447010859, 0.528027355149702, 1.570796326794988],
     ]
-)
+)  # fmt: skip
 #: UR5 bases: UR5_1 at (-0.4, 0, 0), UR5_2 at (+0.4, 0, 0) (§4.5), identity orientation (U-21)
 BASES = ((-0.4, 0.0, 0.0), (0.4, 0.0, 0.0))
 
@@ -63,73 +66,21 @@ OBS_INDEX: dict[str, slice] = {
     "contact_wrench_2": slice(42, 48),
 }
 
-_G0 = 9.81
-
-
-def trajectory_416(t: float, omega_n: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Desired object position, velocity, acceleration of eq. (4.16) at time ``t``.
-
-    ``p_d = [0, 0.3 cos(w t + pi/6) - 0.1, 0.4 + 0.2 cos(w t + pi/8)]``, with its
-    analytic derivatives; ``R_d = I`` and ``omega_d = 0`` (U-24).
-    """
-    return _harmonic(t, **_thesis_trajectory(omega_n))
-
-
-def _thesis_trajectory(omega_n: float) -> dict[str, FloatArray]:
-    return {
-        "centre": np.array([0.0, -0.1, 0.4]),
-        "amp": np.array([0.0, 0.3, 0.2]),
-        "omega": np.full(3, omega_n),
-        "phase": np.array([0.0, math.pi / 6, math.pi / 8]),
-    }
-
-
-def _harmonic(
-    t: float, centre: FloatArray, amp: FloatArray, omega: FloatArray, phase: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``centre + amp cos(omega t + phase)`` per axis and its first two derivatives."""
-    arg = omega * t + phase
-    c, s = np.cos(arg), np.sin(arg)
-    return centre + amp * c, -amp * omega * s, -amp * omega**2 * c
-
-
-def payload_wrench_bounds(payload: float = 5.0, lever_arm: float = 0.1) -> FloatArray:
-    """Per-arm wrench bound ``[F, F, F, T, T, T]`` from a payload rating (D-04).
-
-    ``F = payload g`` per force axis (N) and ``T = payload g lever_arm`` per torque
-    axis (N m): the wrench the rated payload's weight exerts when its centre of
-    mass sits ``lever_arm`` from the flange.  See :class:`CoopManipulatorsEnv`.
-    """
-    if not (math.isfinite(payload) and payload > 0):
-        raise ValueError(f"payload must be a positive mass in kg, got {payload!r}")
-    if not (math.isfinite(lever_arm) and lever_arm > 0):
-        raise ValueError(f"payload_lever_arm must be a positive length in m, got {lever_arm!r}")
-    f = payload * _G0
-    return np.array([f, f, f, f * lever_arm, f * lever_arm, f * lever_arm])
-
 
 def _ik(
     p_c: FloatArray, R_c: FloatArray, arms: list[ur5.UR5Params], objp: obj_plant.ObjectParams
 ) -> FloatArray:
-    """Joint angles (2, 6) that put each flange on its grasp frame; Newton from :data:`Q0`."""
+    """Joint angles (2, 6) that put each flange on its grasp frame, by IK from :data:`Q0`."""
     g, R_g = obj_plant.grasp_frames(p_c, R_c, objp)
-    out = Q0.copy()
+    out = np.empty((len(arms), 6))
     for k, arm in enumerate(arms):
-        q = out[k].copy()
-        for _ in range(50):
-            p, R = ur5.forward_kinematics(q, arm)
-            err = np.concatenate([g[k] - p, obj_plant.so3_log(R_g[k] @ R.T)])
-            if np.abs(err).max() < 1e-13:
-                break
-            q = q + np.linalg.solve(ur5.jacobian(q, arm), err)
-        p, R = ur5.forward_kinematics(q, arm)
-        err = np.concatenate([g[k] - p, obj_plant.so3_log(R_g[k] @ R.T)])
-        if np.abs(err).max() > 1e-10:
+        try:
+            out[k] = ur5.inverse_kinematics(g[k], R_g[k], arm, Q0[k])
+        except ValueError as exc:
             raise ValueError(
                 f"no grasp configuration for arm {k + 1} with the object at {p_c.tolist()} "
-                f"(IK residual {np.abs(err).max():.2e} m/rad); it is outside the workspace"
-            )
-        out[k] = q
+                f"({exc}); it is outside the workspace"
+            ) from None
     return out
 
 
@@ -396,7 +347,7 @@ class CoopManipulatorsEnv(RobotEnv):
             finite = bool(np.all(np.isfinite(s.R_c)) and np.all(np.isfinite(s.h_f)))
             if finite:
                 self._G = grasp_matrix(self._r, s.R_c)
-                self._rot_c = spatial.log_so3(np.ascontiguousarray(s.R_c))
+                self._rot_c = spatial.so3_log_kernel(np.ascontiguousarray(s.R_c))
                 h = s.h_f.ravel()
                 G = self._G
                 self._h_int = h - G.T @ np.linalg.solve(G @ G.T, G @ h)

@@ -19,10 +19,16 @@ Two ways to use it, one arithmetic: :class:`ReferenceModel` steps the filters
 with an input known only as it comes (a controller's own attitude commands),
 :class:`ReferenceTable` computes the outputs for a reference known in advance
 (an env's task), a chunk of steps at a time, so that an env step reads one row.
+
+The module also holds the harmonic task of the two-arm env: :func:`harmonic`,
+``centre + amp cos(omega t + phase)`` per axis with its derivatives, and the
+dissertation's trajectories of eq. (4.16) (:data:`OMEGA_N`,
+:func:`thesis_trajectory`, :func:`trajectory_416`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -34,7 +40,15 @@ from ..core.jit import njit_cached
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["ReferenceModel", "ReferenceTable", "zoh_transition"]
+__all__ = [
+    "OMEGA_N",
+    "ReferenceModel",
+    "ReferenceTable",
+    "harmonic",
+    "thesis_trajectory",
+    "trajectory_416",
+    "zoh_transition",
+]
 
 
 def zoh_transition(k1: FloatArray, k2: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
@@ -218,3 +232,39 @@ class ReferenceTable:
         """The first ``n`` rows (for plotting the path)."""
         self.row(n - 1)
         return self._table[:n]
+
+
+# ---------------------------------------------------------------------------
+# Harmonic trajectories: the object task of the two-arm env (eq. 4.16)
+# ---------------------------------------------------------------------------
+
+#: omega_n of trajectories 1, 2, 3 of eq. (4.16), rad/s
+OMEGA_N = {1: 2.0 * math.pi / 5.0, 2: 2.0 * math.pi / 4.0, 3: 2.0 * math.pi / 3.0}
+
+
+def harmonic(
+    t: float, centre: FloatArray, amp: FloatArray, omega: FloatArray, phase: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``centre + amp cos(omega t + phase)`` per axis and its first two derivatives."""
+    arg = omega * t + phase
+    c, s = np.cos(arg), np.sin(arg)
+    return centre + amp * c, -amp * omega * s, -amp * omega**2 * c
+
+
+def thesis_trajectory(omega_n: float) -> dict[str, FloatArray]:
+    """The keyword arguments of :func:`harmonic` for eq. (4.16) at ``omega_n``."""
+    return {
+        "centre": np.array([0.0, -0.1, 0.4]),
+        "amp": np.array([0.0, 0.3, 0.2]),
+        "omega": np.full(3, omega_n),
+        "phase": np.array([0.0, math.pi / 6, math.pi / 8]),
+    }
+
+
+def trajectory_416(t: float, omega_n: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Desired object position, velocity, acceleration of eq. (4.16) at time ``t``.
+
+    ``p_d = [0, 0.3 cos(w t + pi/6) - 0.1, 0.4 + 0.2 cos(w t + pi/8)]``, with its
+    analytic derivatives; ``R_d = I`` and ``omega_d = 0`` (U-24).
+    """
+    return harmonic(t, **thesis_trajectory(omega_n))

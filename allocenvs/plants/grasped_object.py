@@ -28,33 +28,37 @@ applies the penalty form (3.88), ``max(0, .)``, to the normal component only,
 the normal being the grasp frame's z axis ``R_c R_ci e_3`` (pointing into the
 object: ``+x`` for contact 1 and ``-x`` for contact 2 at ``R_c = I``).
 
-Pure, checked functions: :func:`skew`, :func:`so3_exp`, :func:`so3_log`,
-:func:`grasp_matrix`, :func:`grasp_frames`, :func:`contact_wrench`,
-:func:`object_dynamics`, :func:`object_step`.  Compiled, unchecked, for the
-1 kHz loop: :func:`contact_kernel` and :func:`coupled_step`, one semi-implicit
-Euler step of N arms (see :mod:`allocenvs.plants.ur5`) holding the object.
+One implementation, two doors.  Compiled, unchecked, for the 1 kHz loop, on
+the flat arrays of :func:`pack_object` and :func:`pack_contact`:
+:func:`contact_kernel`, :func:`object_step_kernel` and :func:`coupled_step`,
+one semi-implicit Euler step of N arms (see :mod:`allocenvs.plants.ur5`)
+holding the object.  Checked functions that validate, pack and call those
+kernels: :func:`contact_wrench`, :func:`object_dynamics`, :func:`object_step`;
+and :func:`grasp_frames` (where the grasps are), :func:`payload_wrench_bounds`
+(the per-arm wrench limits of a payload rating).
 
 See also
 --------
-allocenvs.allocation.sla.grasp_matrix : the same matrix, for the allocators
-    (the plants layer does not import the allocation layer).
+allocenvs.core.spatial.grasp_matrix : the grasp matrix ``G`` (eq. 4.15).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..core import spatial
 from ..core.checks import array as _array
+from ..core.checks import nonnegative as _nonnegative
+from ..core.checks import positive as _positive
 from ..core.checks import rotation as _rot
+from ..core.checks import spd_matrix as _spd_matrix
 from ..core.jit import njit_cached
 from ..core.linalg import cholesky_solve
-from ..core.spatial import grasp_matrix, skew, so3_exp, so3_log
+from ..core.spatial import so3_exp_kernel, so3_log_kernel
+from ._params import to_tuple
 from .ur5 import arm_terms
 
 FloatArray = NDArray[np.float64]
@@ -66,17 +70,17 @@ __all__ = [
     "contact_wrench",
     "coupled_step",
     "grasp_frames",
-    "grasp_matrix",
+    "grasp_geometry",
     "object_dynamics",
     "object_step",
+    "object_step_kernel",
     "pack_contact",
     "pack_object",
-    "skew",
-    "so3_exp",
-    "so3_log",
+    "payload_wrench_bounds",
 ]
 
 _HALF_PI = 0.5 * math.pi
+_G0 = 9.81  # m/s^2, for the payload rating
 
 
 def _rot_y(angle: float) -> tuple[tuple[float, float, float], ...]:
@@ -124,34 +128,20 @@ class ObjectParams:
     gravity: float = 9.81
 
     def __post_init__(self) -> None:
-        for name in ("mass", "edge", "gravity"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
-                raise ValueError(f"ObjectParams.{name} must be a finite number, got {value!r}")
-        if self.mass <= 0.0 or self.edge <= 0.0 or self.gravity < 0.0:
-            raise ValueError(
-                "ObjectParams needs mass > 0, edge > 0, gravity >= 0, got "
-                f"mass={self.mass}, edge={self.edge}, gravity={self.gravity}"
-            )
-        inertia = _array("ObjectParams.inertia", self.inertia, (3, 3))
-        if np.abs(inertia - inertia.T).max() > 1e-12 or np.linalg.eigvalsh(inertia)[0] <= 0.0:
-            raise ValueError(
-                f"ObjectParams.inertia must be symmetric positive definite, got {inertia.tolist()}"
-            )
+        object.__setattr__(self, "mass", _positive("ObjectParams.mass", self.mass))
+        object.__setattr__(self, "edge", _positive("ObjectParams.edge", self.edge))
+        object.__setattr__(self, "gravity", _nonnegative("ObjectParams.gravity", self.gravity))
+        inertia = _spd_matrix("ObjectParams.inertia", self.inertia, 3)
         r = np.array(self.r, dtype=np.float64)
         if r.ndim != 2 or r.shape[1] != 3 or r.shape[0] < 1:
             raise ValueError(f"ObjectParams.r has shape {r.shape}, expected (N, 3)")
         r = _array("ObjectParams.r", r, r.shape)
         R_ci = _array("ObjectParams.R_ci", self.R_ci, (r.shape[0], 3, 3))
         for i, R in enumerate(R_ci):
-            if np.abs(R.T @ R - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0.0:
-                raise ValueError(f"ObjectParams.R_ci[{i}] must be a rotation, got {R.tolist()}")
-        object.__setattr__(self, "mass", float(self.mass))
-        object.__setattr__(self, "edge", float(self.edge))
-        object.__setattr__(self, "gravity", float(self.gravity))
-        object.__setattr__(self, "inertia", _to_tuple(inertia))
-        object.__setattr__(self, "r", _to_tuple(r))
-        object.__setattr__(self, "R_ci", _to_tuple(R_ci))
+            _rot(f"ObjectParams.R_ci[{i}]", R, tol=1e-9)
+        object.__setattr__(self, "inertia", to_tuple(inertia))
+        object.__setattr__(self, "r", to_tuple(r))
+        object.__setattr__(self, "R_ci", to_tuple(R_ci))
 
     @property
     def n_contacts(self) -> int:
@@ -182,21 +172,13 @@ class ContactParams:
 
     def __post_init__(self) -> None:
         for name in ("k_pe", "k_de", "k_rot", "d_rot"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"ContactParams.{name} must be finite and >= 0, got {value!r}")
-            object.__setattr__(self, name, float(value))
+            value = _nonnegative(f"ContactParams.{name}", getattr(self, name))
+            object.__setattr__(self, name, value)
         if not isinstance(self.unilateral_normal, bool):
             raise TypeError(
                 "ContactParams.unilateral_normal must be a bool, "
                 f"got {type(self.unilateral_normal).__name__}"
             )
-
-
-def _to_tuple(arr: FloatArray) -> Any:
-    if arr.ndim == 1:
-        return tuple(float(x) for x in arr)
-    return tuple(_to_tuple(row) for row in arr)
 
 
 # ---------------------------------------------------------------------------
@@ -237,32 +219,21 @@ def contact_wrench(
     See the module docstring for the model.  ``twist_e = [pdot_e; w_e]`` (e.g.
     ``J qd``) and ``twist_c = [v_c; w_c]`` are world-frame velocities; ``r`` (3,)
     and ``R_ci`` (3, 3) locate the grasp in the object frame.  The arm feels
-    ``-h_f`` (eq. 3.85).
+    ``-h_f`` (eq. 3.85).  Computed by :func:`contact_kernel`.
     """
     cp = ContactParams() if params is None else params
-    if not isinstance(cp, ContactParams):
-        raise TypeError(f"params must be a ContactParams, got {type(cp).__name__}")
-    pe = _array("p_e", p_e, (3,))
-    Re = _rot("R_e", R_e)
-    te = _array("twist_e", twist_e, (6,))
-    pc = _array("p_c", p_c, (3,))
-    Rc = _rot("R_c", R_c)
-    tc = _array("twist_c", twist_c, (6,))
-    ri = _array("r", r, (3,))
-    Rci = _rot("R_ci", R_ci)
-
-    rw = Rc @ ri
-    g = pc + rw
-    g_dot = tc[:3] + np.cross(tc[3:], rw)
-    f = cp.k_pe * (pe - g) + cp.k_de * (te[:3] - g_dot)
-    R_g = Rc @ Rci
-    n = cp.k_rot * so3_log(Re @ R_g.T) + cp.d_rot * (te[3:] - tc[3:])
-    if cp.unilateral_normal:
-        normal = R_g[:, 2]
-        f_n = f @ normal
-        if f_n < 0.0:  # eq. 3.88: the grasp can push but not pull along its normal
-            f = f - f_n * normal
-    return np.concatenate([f, n])
+    C = pack_contact(cp)
+    args = (
+        _array("p_e", p_e, (3,)),
+        _rot("R_e", R_e),
+        _array("twist_e", twist_e, (6,)),
+        _array("p_c", p_c, (3,)),
+        _rot("R_c", R_c),
+        _array("twist_c", twist_c, (6,)),
+        _array("r", r, (3,)),
+        _rot("R_ci", R_ci),
+    )
+    return contact_kernel(*args, C)[0]
 
 
 def _check_wrenches(h_f: ArrayLike, count: int) -> FloatArray:
@@ -275,18 +246,16 @@ def object_dynamics(
     """Object acceleration ``[vdot_c; wdot_c]`` (6,), world frame, under contact wrenches ``h_f``.
 
     ``h_f`` (N, 6): the wrench of end effector ``i`` on the object at contact
-    ``i`` (rows in the order of ``params.r``).  See the module docstring.
+    ``i`` (rows in the order of ``params.r``).  See the module docstring; the
+    rates are those :func:`object_step_kernel` integrates.
     """
-    params = _check_object(params)
+    obj = pack_object(params)
     R = _rot("R_c", R_c)
     tw = _array("twist_c", twist_c, (6,))
     h = _check_wrenches(h_f, params.n_contacts)
-    net = grasp_matrix(params.r, R) @ h.ravel()
-    w = tw[3:]
-    I_w = R @ np.array(params.inertia) @ R.T
-    v_dot = net[:3] / params.mass - np.array([0.0, 0.0, params.gravity])
-    w_dot = np.linalg.solve(I_w, net[3:] - np.cross(w, I_w @ w))
-    return np.concatenate([v_dot, w_dot])
+    f_over_m, w_dot = _object_rates(R, tw, h, obj)
+    f_over_m[2] -= obj[_OBJ_GRAVITY]
+    return np.concatenate([f_over_m, w_dot])
 
 
 def object_step(
@@ -300,38 +269,63 @@ def object_step(
     """One semi-implicit Euler step of the object: ``(p_c, R_c, twist_c)`` after ``dt``.
 
     Velocities first, ``twist <- twist + dt a``; then ``p_c <- p_c + dt v_c`` and
-    ``R_c <- exp([w_c dt]^) R_c`` with the new velocities.
+    ``R_c <- exp([w_c dt]^) R_c`` with the new velocities (:func:`object_step_kernel`,
+    the object half of :func:`coupled_step`).
     """
-    if not (math.isfinite(dt) and dt > 0.0):
-        raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+    dt = _positive("dt", dt)
+    obj = pack_object(params)
     p = _array("p_c", p_c, (3,))
-    acc = object_dynamics(R_c, twist_c, h_f, params)
-    tw = np.asarray(twist_c, dtype=np.float64) + dt * acc
-    R = so3_exp(tw[3:] * dt) @ np.asarray(R_c, dtype=np.float64)
-    return p + dt * tw[:3], R, tw
+    R = _rot("R_c", R_c)
+    tw = _array("twist_c", twist_c, (6,))
+    h = _check_wrenches(h_f, params.n_contacts)
+    return object_step_kernel(p, R, tw, h, dt, obj)
+
+
+def payload_wrench_bounds(payload: float = 5.0, lever_arm: float = 0.1) -> FloatArray:
+    """Per-arm wrench bound ``[F, F, F, T, T, T]`` from a payload rating (D-04).
+
+    ``F = payload g`` per force axis (N) and ``T = payload g lever_arm`` per torque
+    axis (N m), ``g = 9.81``: the wrench the rated payload's weight exerts when its
+    centre of mass sits ``lever_arm`` (m) from the flange.  ``payload`` in kg.
+    """
+    f = _positive("payload", payload) * _G0
+    arm = _positive("lever_arm", lever_arm)
+    return np.array([f, f, f, f * arm, f * arm, f * arm])
 
 
 # ---------------------------------------------------------------------------
 # Compiled kernels
 # ---------------------------------------------------------------------------
 
-# Object layout: mass, gravity, inertia (9, object frame, row-major), then per
-# contact r (3) and R_ci (9, row-major).
+# Object layout of :func:`pack_object`:
+_OBJ_MASS = 0  # M_o (kg)
+_OBJ_GRAVITY = 1  # g (m/s^2)
+_OBJ_INERTIA = 2  # I_o, object frame, row-major (9)
 _OBJ_HEAD = 11
+# then per contact i, from _OBJ_HEAD + _OBJ_CONTACT i:
+_CON_R = 0  # r_i (3)
+_CON_R_CI = 3  # R_ci, row-major (9)
 _OBJ_CONTACT = 12
+# Contact layout of :func:`pack_contact`:
+_K_PE = 0
+_K_DE = 1
+_K_ROT = 2
+_D_ROT = 3
+_UNILATERAL = 4  # 1.0 for the unilateral normal, else 0.0
+_CONTACT_SIZE = 5
 
 
 def pack_object(params: ObjectParams) -> FloatArray:
     """Flatten ``params`` for the kernels: ``[M_o, g, I_o (9), r_i (3), R_ci (9), ...]``."""
     params = _check_object(params)
     out = np.empty(_OBJ_HEAD + _OBJ_CONTACT * params.n_contacts)
-    out[0] = params.mass
-    out[1] = params.gravity
-    out[2:11] = np.array(params.inertia).ravel()
+    out[_OBJ_MASS] = params.mass
+    out[_OBJ_GRAVITY] = params.gravity
+    out[_OBJ_INERTIA : _OBJ_INERTIA + 9] = np.array(params.inertia).ravel()
     for i in range(params.n_contacts):
         k = _OBJ_HEAD + _OBJ_CONTACT * i
-        out[k : k + 3] = params.r[i]
-        out[k + 3 : k + 12] = np.array(params.R_ci[i]).ravel()
+        out[k + _CON_R : k + _CON_R + 3] = params.r[i]
+        out[k + _CON_R_CI : k + _CON_R_CI + 9] = np.array(params.R_ci[i]).ravel()
     return out
 
 
@@ -339,9 +333,22 @@ def pack_contact(params: ContactParams) -> FloatArray:
     """Flatten ``params`` for the kernels: ``[k_pe, k_de, k_rot, d_rot, unilateral (0/1)]``."""
     if not isinstance(params, ContactParams):
         raise TypeError(f"params must be a ContactParams, got {type(params).__name__}")
-    return np.array(
-        [params.k_pe, params.k_de, params.k_rot, params.d_rot, float(params.unilateral_normal)]
-    )
+    out = np.empty(_CONTACT_SIZE)
+    out[_K_PE] = params.k_pe
+    out[_K_DE] = params.k_de
+    out[_K_ROT] = params.k_rot
+    out[_D_ROT] = params.d_rot
+    out[_UNILATERAL] = float(params.unilateral_normal)
+    return out
+
+
+@njit_cached
+def grasp_geometry(obj: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Compiled: contact ``k``'s stick ``r_k`` (3,) and grasp rotation ``R_ck`` (3, 3), copies."""
+    base = _OBJ_HEAD + _OBJ_CONTACT * k
+    r = obj[base + _CON_R : base + _CON_R + 3].copy()
+    R_ci = obj[base + _CON_R_CI : base + _CON_R_CI + 9].copy().reshape(3, 3)
+    return r, R_ci
 
 
 @njit_cached
@@ -362,19 +369,63 @@ def contact_kernel(
     w_c = twist_c[3:]
     h = np.empty(6)
     g_dot = twist_c[:3] + np.cross(w_c, rw)
-    f = C[0] * (p_e - p_c - rw) + C[1] * (twist_e[:3] - g_dot)
+    f = C[_K_PE] * (p_e - p_c - rw) + C[_K_DE] * (twist_e[:3] - g_dot)
     R_g = R_c @ R_ci
-    n = C[2] * spatial.log_so3(R_e @ R_g.T) + C[3] * (twist_e[3:] - w_c)
+    n = C[_K_ROT] * so3_log_kernel(R_e @ R_g.T) + C[_D_ROT] * (twist_e[3:] - w_c)
     clamped = False
-    if C[4] != 0.0:
+    if C[_UNILATERAL] != 0.0:
         normal = R_g[:, 2].copy()
         f_n = f @ normal
-        if f_n < 0.0:
+        if f_n < 0.0:  # eq. 3.88: the grasp can push but not pull along its normal
             f = f - f_n * normal
             clamped = True
     h[:3] = f
     h[3:] = n
     return h, clamped
+
+
+@njit_cached
+def _object_rates(
+    R_c: np.ndarray, twist_c: np.ndarray, h_f: np.ndarray, obj: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Contact force over mass ``sum f / M_o`` (3,) and ``wdot_c`` (3,), world frame.
+
+    ``I_w wdot = sum (n_i + (R_c r_i) x f_i) - w x I_w w``; gravity is not in
+    the first output (the step subtracts it separately).
+    """
+    force = np.zeros(3)
+    moment = np.zeros(3)
+    for k in range(h_f.shape[0]):
+        base = _OBJ_HEAD + _OBJ_CONTACT * k
+        rw = R_c @ obj[base + _CON_R : base + _CON_R + 3].copy()
+        fk = h_f[k, :3].copy()
+        force += fk
+        moment += h_f[k, 3:] + np.cross(rw, fk)
+    I_w = R_c @ obj[_OBJ_INERTIA : _OBJ_INERTIA + 9].copy().reshape(3, 3) @ R_c.T
+    w = twist_c[3:].copy()
+    # Cholesky (I_w is SPD): a non-finite state propagates instead of raising LinAlgError
+    w_dot = cholesky_solve(I_w, moment - np.cross(w, I_w @ w))
+    return force / obj[_OBJ_MASS], w_dot
+
+
+@njit_cached
+def object_step_kernel(
+    p_c: np.ndarray,
+    R_c: np.ndarray,
+    twist_c: np.ndarray,
+    h_f: np.ndarray,
+    dt: float,
+    obj: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Compiled :func:`object_step` (``obj``: :func:`pack_object`): the new ``(p_c, R_c, tw_c)``."""
+    f_over_m, w_dot = _object_rates(R_c, twist_c, h_f, obj)
+    tw_new = np.empty(6)
+    tw_new[:3] = twist_c[:3] + dt * f_over_m
+    tw_new[2] -= dt * obj[_OBJ_GRAVITY]
+    tw_new[3:] = twist_c[3:] + dt * w_dot
+    p_new = p_c + dt * tw_new[:3]
+    R_new = so3_exp_kernel(dt * tw_new[3:]) @ R_c
+    return p_new, R_new, tw_new
 
 
 @njit_cached
@@ -412,13 +463,11 @@ def coupled_step(
     q_new = np.empty_like(q)
     qd_new = np.empty_like(qd)
     h_f = np.empty((n_arms, 6))
-    k_de = contact[1]
-    d_rot = contact[3]
+    k_de = contact[_K_DE]
+    d_rot = contact[_D_ROT]
     for k in range(n_arms):
         p_e, R_e, J, M, h = arm_terms(q[k], qd[k], arms[k])
-        base = _OBJ_HEAD + _OBJ_CONTACT * k
-        r = obj[base : base + 3].copy()
-        R_ci = obj[base + 3 : base + 12].copy().reshape(3, 3)
+        r, R_ci = grasp_geometry(obj, k)
         hk, clamped = contact_kernel(p_e, R_e, J @ qd[k], p_c, R_c, twist_c, r, R_ci, contact)
         h_f[k] = hk
         # D J: damping of the contact with respect to the arm's joint speeds.
@@ -433,23 +482,5 @@ def coupled_step(
         qd_new[k] = qd[k] + dqd
         q_new[k] = q[k] + dt * qd_new[k]
 
-    # Object: net wrench about the centre, then semi-implicit Euler.
-    force = np.zeros(3)
-    moment = np.zeros(3)
-    for k in range(n_arms):
-        base = _OBJ_HEAD + _OBJ_CONTACT * k
-        rw = R_c @ obj[base : base + 3].copy()
-        fk = h_f[k, :3].copy()
-        force += fk
-        moment += h_f[k, 3:] + np.cross(rw, fk)
-    mass = obj[0]
-    I_w = R_c @ obj[2:11].copy().reshape(3, 3) @ R_c.T
-    w = twist_c[3:].copy()
-    tw_new = np.empty(6)
-    tw_new[:3] = twist_c[:3] + dt * (force / mass)
-    tw_new[2] -= dt * obj[1]
-    # Cholesky (I_w is SPD): a non-finite state propagates instead of raising LinAlgError
-    tw_new[3:] = w + dt * cholesky_solve(I_w, moment - np.cross(w, I_w @ w))
-    p_new = p_c + dt * tw_new[:3]
-    R_new = spatial.exp_so3(dt * tw_new[3:]) @ R_c
+    p_new, R_new, tw_new = object_step_kernel(p_c, R_c, twist_c, h_f, dt, obj)
     return q_new, qd_new, p_new, R_new, tw_new, h_f

@@ -19,17 +19,20 @@ description ``config/ur5/physical_parameters.yaml``) are expressed in the
 standard DH link frames.  Gravity is ``g = 9.81`` along ``-z`` of the world,
 implemented in Newton-Euler as a base acceleration ``+g z``.
 
-Two implementations of every dynamic quantity, so that each checks the other:
+One implementation, two doors:
 
-* readable, checked pure functions (numpy): :func:`forward_kinematics`,
-  :func:`link_transforms`, :func:`jacobian`, :func:`jacobian_dot_qdot`,
-  :func:`rne` (link-frame recursion, the form of Corke's RTB ``rne_dh`` and
-  Siciliano et al. eq. 7.107-7.111), :func:`mass_matrix` (from the centre-of-mass
-  Jacobians, the kinetic-energy form of eq. 3.78-3.80 with the I-42 typos fixed),
-  :func:`coriolis_vector`, :func:`gravity_vector`, :func:`forward_dynamics`;
-* compiled kernels on the flat array of :func:`pack` for the 1 kHz loop, with no
-  input checks: :func:`arm_terms` (world-frame Newton-Euler for ``h = C qd + G``,
-  composite rigid bodies for ``M``), :func:`arm_kinematics`, :func:`arm_qdd`.
+* compiled kernels on the flat array of :func:`pack`, with no input checks, for
+  the 1 kHz loop: :func:`arm_terms` (flange pose, ``J``, ``M`` by composite
+  rigid bodies, ``h = C qd + G`` by world-frame Newton-Euler),
+  :func:`arm_kinematics` (pose, ``J``, ``Jdot qd``), :func:`arm_qdd`,
+  :func:`arm_inverse_dynamics` (Newton-Euler with any ``qdd``, gravity on or
+  off, a tip wrench) and :func:`arm_mass_matrix`;
+* checked functions that validate their arguments, pack the parameters and call
+  those kernels: :func:`forward_kinematics`, :func:`link_transforms`,
+  :func:`com_positions`, :func:`jacobian`, :func:`jacobian_dot_qdot`,
+  :func:`rne`, :func:`mass_matrix`, :func:`coriolis_vector`,
+  :func:`gravity_vector`, :func:`forward_dynamics` and
+  :func:`inverse_kinematics` (Newton's method on the flange pose).
 
 See also
 --------
@@ -42,21 +45,28 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..core.checks import choice as _choice
+from ..core.checks import count as _count
+from ..core.checks import positive as _positive
+from ..core.checks import rotation as _rotation
 from ..core.checks import vector as _vector
 from ..core.jit import njit_cached
 from ..core.linalg import cholesky_solve
+from ..core.spatial import so3_log_kernel
+from ._params import to_tuple
 
 FloatArray = NDArray[np.float64]
 
 __all__ = [
     "PACKED_SIZE",
     "UR5Params",
+    "arm_inverse_dynamics",
     "arm_kinematics",
+    "arm_mass_matrix",
     "arm_qdd",
     "arm_terms",
     "com_positions",
@@ -64,6 +74,7 @@ __all__ = [
     "forward_dynamics",
     "forward_kinematics",
     "gravity_vector",
+    "inverse_kinematics",
     "jacobian",
     "jacobian_dot_qdot",
     "link_transforms",
@@ -164,7 +175,7 @@ class UR5Params:
                 raise ValueError(f"UR5Params.{name} has shape {arr.shape}, expected {shape}")
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"UR5Params.{name} must be finite, got {arr.tolist()}")
-            object.__setattr__(self, name, _to_tuple(arr))
+            object.__setattr__(self, name, to_tuple(arr))
         if not (math.isfinite(self.gravity) and self.gravity >= 0.0):
             raise ValueError(f"UR5Params.gravity must be finite and >= 0, got {self.gravity}")
         if min(self.mass) <= 0.0:
@@ -185,12 +196,6 @@ class UR5Params:
             )
 
 
-def _to_tuple(arr: FloatArray) -> Any:
-    if arr.ndim == 1:
-        return tuple(float(x) for x in arr)
-    return tuple(_to_tuple(row) for row in arr)
-
-
 def _inertia_matrix(six: Sequence[float]) -> FloatArray:
     ixx, iyy, izz, ixy, ixz, iyz = six
     return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=np.float64)
@@ -208,38 +213,8 @@ def _check_params(params: object) -> UR5Params:
 
 
 # ---------------------------------------------------------------------------
-# Readable pure functions
+# Checked functions: validate, pack, call the compiled kernels
 # ---------------------------------------------------------------------------
-
-
-def _dh(theta: float, d: float, a: float, alpha: float) -> FloatArray:
-    """Standard DH link transform Rot_z(theta) Trans_z(d) Trans_x(a) Rot_x(alpha)."""
-    ct, st = math.cos(theta), math.sin(theta)
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    return np.array(
-        [
-            [ct, -st * ca, st * sa, a * ct],
-            [st, ct * ca, -ct * sa, a * st],
-            [0.0, sa, ca, d],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
-
-
-def _base(params: UR5Params) -> FloatArray:
-    T = np.eye(4)
-    T[:3, :3] = np.array(params.base_rotation)
-    T[:3, 3] = params.base_position
-    return T
-
-
-def _link_transforms(q: FloatArray, params: UR5Params) -> FloatArray:
-    T = np.empty((N_JOINTS + 1, 4, 4))
-    T[0] = _base(params)
-    for i in range(N_JOINTS):
-        Ti = _dh(q[i] + params.theta_offset[i], params.d[i], params.a[i], params.alpha[i])
-        T[i + 1] = T[i] @ Ti
-    return T
 
 
 def link_transforms(q: ArrayLike, params: UR5Params) -> FloatArray:
@@ -247,31 +222,27 @@ def link_transforms(q: ArrayLike, params: UR5Params) -> FloatArray:
 
     Frame ``i`` is attached to link ``i``; its z axis is the axis of joint ``i + 1``.
     """
-    params = _check_params(params)
-    return _link_transforms(_vector("q", q, N_JOINTS), params)
+    P = pack(params)
+    Rw, ow = _frames(_vector("q", q, N_JOINTS), P)
+    T = np.zeros((N_JOINTS + 1, 4, 4))
+    T[:, :3, :3] = Rw
+    T[:, :3, 3] = ow
+    T[:, 3, 3] = 1.0
+    return T
 
 
 def forward_kinematics(q: ArrayLike, params: UR5Params) -> tuple[FloatArray, FloatArray]:
     """Flange (DH frame 6) position ``p`` (3,) and rotation ``R`` (3, 3) in the world frame."""
-    T = link_transforms(q, params)[-1]
-    return T[:3, 3].copy(), T[:3, :3].copy()
+    P = pack(params)
+    Rw, ow = _frames(_vector("q", q, N_JOINTS), P)
+    return ow[N_JOINTS].copy(), Rw[N_JOINTS].copy()
 
 
 def com_positions(q: ArrayLike, params: UR5Params) -> FloatArray:
     """World positions of the six link centres of mass, shape ``(6, 3)``."""
-    T = link_transforms(q, params)
-    com = np.array(params.com)
-    return np.array([T[i + 1, :3, :3] @ com[i] + T[i + 1, :3, 3] for i in range(N_JOINTS)])
-
-
-def _jacobian_from(T: FloatArray, point: FloatArray, upto: int) -> FloatArray:
-    """Geometric Jacobian of a point on link ``upto`` (columns beyond it are zero)."""
-    J = np.zeros((6, N_JOINTS))
-    for j in range(upto):
-        z = T[j, :3, 2]
-        J[:3, j] = np.cross(z, point - T[j, :3, 3])
-        J[3:, j] = z
-    return J
+    P = pack(params)
+    Rw, ow = _frames(_vector("q", q, N_JOINTS), P)
+    return _com_inertia_world(Rw, ow, P)[1]
 
 
 def jacobian(q: ArrayLike, params: UR5Params) -> FloatArray:
@@ -279,8 +250,9 @@ def jacobian(q: ArrayLike, params: UR5Params) -> FloatArray:
 
     Column ``i`` is ``[z_{i-1} x (p_e - p_{i-1}); z_{i-1}]`` (eq. 3.73-3.77, revolute).
     """
-    T = link_transforms(q, params)
-    return _jacobian_from(T, T[-1, :3, 3], N_JOINTS)
+    P = pack(params)
+    Rw, ow = _frames(_vector("q", q, N_JOINTS), P)
+    return _jacobian_k(Rw, ow)
 
 
 def jacobian_dot_qdot(
@@ -289,29 +261,20 @@ def jacobian_dot_qdot(
     """The bias acceleration ``Jdot(q, qd) qd`` of the flange, world frame (6,).
 
     ``method="analytic"`` (default) returns the flange acceleration ``[a; wdot]``
-    at ``qdd = 0`` from the Newton-Euler forward recursion, which is exactly
-    ``J qdd + Jdot qd`` at ``qdd = 0``.  ``method="finite_difference"`` is U-26's
-    §6.1's ``(J(q + delta qd) - J(q)) qd / delta`` with ``delta = 1e-6``.
+    at ``qdd = 0`` from the Newton-Euler forward recursion (:func:`arm_kinematics`),
+    which is exactly ``J qdd + Jdot qd`` at ``qdd = 0``.  ``method="finite_difference"``
+    is U-26's §6.1's ``(J(q + delta qd) - J(q)) qd / delta`` with ``delta = 1e-6``.
     """
-    params = _check_params(params)
+    P = pack(params)
     q = _vector("q", q, N_JOINTS)
     qd = _vector("qd", qd, N_JOINTS)
+    _choice("method", method, ("analytic", "finite_difference"))
     if method == "finite_difference":
         delta = 1e-6
-        return (jacobian(q + delta * qd, params) - jacobian(q, params)) @ qd / delta
-    if method != "analytic":
-        raise ValueError(f"method must be 'analytic' or 'finite_difference', got {method!r}")
-    T = _link_transforms(q, params)
-    w = np.zeros(3)
-    wd = np.zeros(3)
-    a = np.zeros(3)
-    for i in range(N_JOINTS):
-        z = T[i, :3, 2]
-        wd = wd + qd[i] * np.cross(w, z)
-        w = w + qd[i] * z
-        r = T[i + 1, :3, 3] - T[i, :3, 3]
-        a = a + np.cross(wd, r) + np.cross(w, np.cross(w, r))
-    return np.concatenate([a, wd])
+        J0 = _jacobian_k(*_frames(q, P))
+        J1 = _jacobian_k(*_frames(q + delta * qd, P))
+        return np.asarray((J1 - J0) @ qd / delta, dtype=np.float64)
+    return arm_kinematics(q, qd, P)[3]
 
 
 def rne(
@@ -324,78 +287,28 @@ def rne(
 ) -> FloatArray:
     """Joint torques ``tau = M qdd + C qd + G + J^T h_f`` by recursive Newton-Euler (6,).
 
-    Standard-DH, link-frame recursion (Corke RTB ``rne_dh``; Siciliano et al.
-    eq. 7.107-7.111).  Quantities of link ``i`` are expressed in frame ``i``:
-    ``p*_i = [a_i, d_i sin alpha_i, d_i cos alpha_i]`` is origin ``i`` seen from
-    origin ``i-1``, ``r_i`` the centre of mass.  Gravity enters as the base
-    acceleration ``+g z_world``; ``gravity=False`` drops it.  ``h_f`` (6,) is the
-    wrench the flange exerts on its surroundings (world frame, torque about the
-    flange origin); default zero.
+    World-frame recursion (:func:`arm_inverse_dynamics`).  Gravity enters as
+    the base acceleration ``+g z_world``; ``gravity=False`` drops it.  ``h_f``
+    (6,) is the wrench the flange exerts on its surroundings (world frame,
+    torque about the flange origin); default zero.
     """
-    params = _check_params(params)
+    P = pack(params)
     q = _vector("q", q, N_JOINTS)
     qd = _vector("qd", qd, N_JOINTS)
     qdd = _vector("qdd", qdd, N_JOINTS)
     tip = np.zeros(6) if h_f is None else _vector("h_f", h_f, 6)
-    z0 = np.array([0.0, 0.0, 1.0])
-    R_base = np.array(params.base_rotation)
-    Rs = []
-    pstar = []
-    for i in range(N_JOINTS):
-        T = _dh(q[i] + params.theta_offset[i], params.d[i], params.a[i], params.alpha[i])
-        Rs.append(T[:3, :3])
-        sa, ca = math.sin(params.alpha[i]), math.cos(params.alpha[i])
-        pstar.append(np.array([params.a[i], params.d[i] * sa, params.d[i] * ca]))
-    com = np.array(params.com)
-    inertia = [_inertia_matrix(params.inertia[i]) for i in range(N_JOINTS)]
-
-    w = np.zeros(3)
-    wd = np.zeros(3)
-    vd = R_base.T @ np.array([0.0, 0.0, params.gravity if gravity else 0.0])
-    F = []
-    N = []
-    for i in range(N_JOINTS):
-        Rt = Rs[i].T
-        wd = Rt @ (wd + qdd[i] * z0 + qd[i] * np.cross(w, z0))  # uses w of link i-1
-        w = Rt @ (w + qd[i] * z0)
-        vd = Rt @ vd + np.cross(wd, pstar[i]) + np.cross(w, np.cross(w, pstar[i]))
-        vc = vd + np.cross(wd, com[i]) + np.cross(w, np.cross(w, com[i]))
-        F.append(params.mass[i] * vc)
-        N.append(inertia[i] @ wd + np.cross(w, inertia[i] @ w))
-
-    # The tip wrench in frame 6; link n+1 is "the surroundings".
-    R06 = R_base @ np.linalg.multi_dot(Rs)
-    f = R06.T @ tip[:3]
-    nn = R06.T @ tip[3:]
-    tau = np.empty(N_JOINTS)
-    for i in reversed(range(N_JOINTS)):
-        R_next = np.eye(3) if i == N_JOINTS - 1 else Rs[i + 1]
-        # Moment about origin i-1 (Corke: R (nn + (R^T p*) x f) = R nn + p* x R f).
-        nn = R_next @ nn + np.cross(pstar[i], R_next @ f) + np.cross(pstar[i] + com[i], F[i]) + N[i]
-        f = R_next @ f + F[i]
-        tau[i] = nn @ (Rs[i].T @ z0)
-    return tau
+    return arm_inverse_dynamics(q, qd, qdd, P, bool(gravity), tip)
 
 
 def mass_matrix(q: ArrayLike, params: UR5Params) -> FloatArray:
-    """Joint-space inertia ``M(q)`` (6 x 6), symmetric positive definite.
+    """Joint-space inertia ``M(q)`` (6 x 6), symmetric positive definite (:func:`arm_mass_matrix`).
 
-    .. math:: M = \\sum_i m_i J_{v,i}^T J_{v,i} + J_{w,i}^T R_i I_i R_i^T J_{w,i}
-
-    with ``J_{v,i}``, ``J_{w,i}`` the world-frame Jacobians of the centre of mass
-    of link ``i`` (eq. 3.78-3.82 with the I-42 corrections: no extra 1/2 in
-    3.78, ``R_i I_i R_i^T`` in 3.80).
+    Composite rigid bodies: column ``i`` is the torque on joints ``0..i`` needed
+    to turn links ``i..5`` rigidly about the axis of joint ``i`` at unit rate
+    (the kinetic-energy form of eq. 3.78-3.82 with the I-42 corrections).
     """
-    params = _check_params(params)
-    T = _link_transforms(_vector("q", q, N_JOINTS), params)
-    M = np.zeros((N_JOINTS, N_JOINTS))
-    for i in range(N_JOINTS):
-        R = T[i + 1, :3, :3]
-        c = R @ np.array(params.com[i]) + T[i + 1, :3, 3]
-        J = _jacobian_from(T, c, i + 1)
-        I_world = R @ _inertia_matrix(params.inertia[i]) @ R.T
-        M += params.mass[i] * J[:3].T @ J[:3] + J[3:].T @ I_world @ J[3:]
-    return 0.5 * (M + M.T)
+    P = pack(params)
+    return arm_mass_matrix(_vector("q", q, N_JOINTS), P)
 
 
 def coriolis_vector(q: ArrayLike, qd: ArrayLike, params: UR5Params) -> FloatArray:
@@ -418,24 +331,75 @@ def forward_dynamics(
     """Joint accelerations ``qdd = M^-1 (tau - C qd - G - J^T h_f)`` (eq. 3.85).
 
     ``h_f`` (6,) is the wrench ``[f; n]`` the flange exerts on the object, world
-    frame, torque about the flange origin; default zero (free arm).
+    frame, torque about the flange origin; default zero (free arm).  The
+    kernels of the simulation: :func:`arm_terms`, then :func:`arm_qdd`.
     """
-    params = _check_params(params)
+    P = pack(params)
     q = _vector("q", q, N_JOINTS)
     qd = _vector("qd", qd, N_JOINTS)
     tau = _vector("tau", tau, N_JOINTS)
-    rhs = tau - rne(q, qd, np.zeros(N_JOINTS), params, gravity=True)
-    if h_f is not None:
-        rhs = rhs - jacobian(q, params).T @ _vector("h_f", h_f, 6)
-    return np.asarray(np.linalg.solve(mass_matrix(q, params), rhs), dtype=np.float64)
+    tip = np.zeros(6) if h_f is None else _vector("h_f", h_f, 6)
+    _, _, J, M, h = arm_terms(q, qd, P)
+    return arm_qdd(M, h, J, tau, tip)
+
+
+def inverse_kinematics(
+    p: ArrayLike,
+    R: ArrayLike,
+    params: UR5Params,
+    q0: ArrayLike,
+    tol: float = 1e-10,
+    max_iter: int = 50,
+) -> FloatArray:
+    """Joint angles (6,) that put the flange at position ``p`` with rotation ``R``.
+
+    Newton's method on the pose error ``[p - p_e(q); log(R R_e(q)^T)]`` with the
+    geometric Jacobian, from ``q0`` (which picks the branch: shoulder, elbow,
+    wrist); it stops when every error component is below ``1e-13`` or after
+    ``max_iter`` steps.  Raises ``ValueError`` when the final error exceeds
+    ``tol`` (m, rad): the pose is out of reach from ``q0``'s branch.
+    """
+    P = pack(params)
+    p_t = _vector("p", p, 3)
+    R_t = _rotation("R", R)
+    q = _vector("q0", q0, N_JOINTS)
+    tol = _positive("tol", tol)
+    max_iter = _count("max_iter", max_iter)
+    zero = np.zeros(N_JOINTS)
+
+    def error(q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        p_e, R_e, J, _ = arm_kinematics(q, zero, P)
+        return np.concatenate([p_t - p_e, so3_log_kernel(R_t @ R_e.T)]), J
+
+    for _ in range(max_iter):
+        err, J = error(q)
+        if np.abs(err).max() < 1e-13:
+            break
+        q = q + np.linalg.solve(J, err)
+    err = error(q)[0]
+    residual = float(np.abs(err).max())
+    if not residual <= tol:
+        raise ValueError(
+            f"inverse_kinematics: no joint angles from q0 reach p = {p_t.tolist()} "
+            f"(residual {residual:.2e} m/rad after {max_iter} Newton steps, tol {tol:g})"
+        )
+    return q
 
 
 # ---------------------------------------------------------------------------
 # Compiled kernels
 # ---------------------------------------------------------------------------
 
-# Layout of the flat parameter array of :func:`pack`.
-_LINK = 17  # a, d, alpha, offset, m, com (3), inertia about the com in frame i (3 x 3)
+# Layout of the flat parameter array of :func:`pack`: per link, from ``_LINK * i``,
+_A = 0  # a (m)
+_D = 1  # d (m)
+_ALPHA = 2  # alpha (rad)
+_OFFSET = 3  # theta offset (rad)
+_MASS = 4  # m (kg)
+_COM = 5  # centre of mass in DH frame i (3)
+_INERTIA = 8  # inertia about the centre of mass in frame i (3 x 3, row-major)
+_LINK = 17
+# then, after the links,
 _BASE_P = N_JOINTS * _LINK  # base position (3)
 _BASE_R = _BASE_P + 3  # base rotation, row-major (9)
 _GRAV = _BASE_R + 9  # base acceleration that stands for gravity, world frame (3)
@@ -453,15 +417,13 @@ def pack(params: UR5Params) -> FloatArray:
     out = np.empty(PACKED_SIZE)
     for i in range(N_JOINTS):
         k = i * _LINK
-        out[k : k + 5] = (
-            params.a[i],
-            params.d[i],
-            params.alpha[i],
-            params.theta_offset[i],
-            params.mass[i],
-        )
-        out[k + 5 : k + 8] = params.com[i]
-        out[k + 8 : k + 17] = _inertia_matrix(params.inertia[i]).ravel()
+        out[k + _A] = params.a[i]
+        out[k + _D] = params.d[i]
+        out[k + _ALPHA] = params.alpha[i]
+        out[k + _OFFSET] = params.theta_offset[i]
+        out[k + _MASS] = params.mass[i]
+        out[k + _COM : k + _COM + 3] = params.com[i]
+        out[k + _INERTIA : k + _INERTIA + 9] = _inertia_matrix(params.inertia[i]).ravel()
     out[_BASE_P : _BASE_P + 3] = params.base_position
     out[_BASE_R : _BASE_R + 9] = np.array(params.base_rotation).ravel()
     out[_GRAV : _GRAV + 3] = (0.0, 0.0, params.gravity)
@@ -528,12 +490,12 @@ def _frames(q: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             Rw[0, r, c] = P[_BASE_R + 3 * r + c]
     for i in range(N_JOINTS):
         k = i * _LINK
-        a = P[k]
-        d = P[k + 1]
-        ct = math.cos(q[i] + P[k + 3])
-        st = math.sin(q[i] + P[k + 3])
-        ca = math.cos(P[k + 2])
-        sa = math.sin(P[k + 2])
+        a = P[k + _A]
+        d = P[k + _D]
+        ct = math.cos(q[i] + P[k + _OFFSET])
+        st = math.sin(q[i] + P[k + _OFFSET])
+        ca = math.cos(P[k + _ALPHA])
+        sa = math.sin(P[k + _ALPHA])
         # Standard DH: columns of the link rotation, and the link offset.
         A0 = (ct, st, 0.0)
         A1 = (-st * ca, ct * ca, sa)
@@ -574,19 +536,19 @@ def _com_inertia_world(
     RI = np.empty((3, 3))
     for i in range(N_JOINTS):
         k = i * _LINK
-        m[i] = P[k + 4]
+        m[i] = P[k + _MASS]
         for r in range(3):
             c[i, r] = (
                 ow[i + 1, r]
-                + Rw[i + 1, r, 0] * P[k + 5]
-                + Rw[i + 1, r, 1] * P[k + 6]
-                + Rw[i + 1, r, 2] * P[k + 7]
+                + Rw[i + 1, r, 0] * P[k + _COM]
+                + Rw[i + 1, r, 1] * P[k + _COM + 1]
+                + Rw[i + 1, r, 2] * P[k + _COM + 2]
             )
-            for s in range(3):
+            for s in range(3):  # (R I)[r, s], I's rows 0, 1, 2 at _INERTIA + 0, 3, 6
                 RI[r, s] = (
-                    Rw[i + 1, r, 0] * P[k + 8 + s]
-                    + Rw[i + 1, r, 1] * P[k + 11 + s]
-                    + Rw[i + 1, r, 2] * P[k + 14 + s]
+                    Rw[i + 1, r, 0] * P[k + _INERTIA + s]
+                    + Rw[i + 1, r, 1] * P[k + _INERTIA + 3 + s]
+                    + Rw[i + 1, r, 2] * P[k + _INERTIA + 6 + s]
                 )
         for r in range(3):
             for s in range(3):
@@ -598,18 +560,33 @@ def _com_inertia_world(
     return m, c, Iw
 
 
+@njit_cached(inline="always")
+def _gravity(P: np.ndarray) -> Vec3:
+    return (P[_GRAV], P[_GRAV + 1], P[_GRAV + 2])
+
+
 @njit_cached
 def _newton_euler_world(
     qd: np.ndarray,
+    qdd: np.ndarray,
+    g: Vec3,
+    f_tip: Vec3,
+    n_tip: Vec3,
     Rw: np.ndarray,
     ow: np.ndarray,
     m: np.ndarray,
     c: np.ndarray,
     Iw: np.ndarray,
-    P: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """World-frame Newton-Euler at ``qdd = 0``: torques ``C qd + G`` and flange ``Jdot qd``."""
-    g = (P[_GRAV], P[_GRAV + 1], P[_GRAV + 2])
+    """World-frame recursive Newton-Euler: joint torques and the flange acceleration.
+
+    Returns ``tau = M qdd + C qd + G + J^T h_tip`` (6,) and the flange
+    acceleration ``[a; wdot]`` relative to the base acceleration ``g`` (6,),
+    which at ``qdd = 0`` is ``Jdot qd``.  ``g`` is the base acceleration that
+    stands for gravity (world frame; zero drops gravity); ``f_tip``, ``n_tip``
+    the wrench the flange exerts on its surroundings (torque about the flange
+    origin).
+    """
     w = (0.0, 0.0, 0.0)
     wd = (0.0, 0.0, 0.0)
     ao = g  # acceleration of the origin, gravity as a base acceleration
@@ -617,7 +594,7 @@ def _newton_euler_world(
     Nm = np.empty((N_JOINTS, 3))
     for i in range(N_JOINTS):
         z = _zaxis(Rw, i)
-        wd = _add(wd, _scale(qd[i], _cross(w, z)))
+        wd = _add(_add(wd, _scale(qdd[i], z)), _scale(qd[i], _cross(w, z)))
         w = _add(w, _scale(qd[i], z))
         r = _sub(_row(ow, i + 1), _row(ow, i))
         ao = _add(ao, _add(_cross(wd, r), _cross(w, _cross(w, r))))
@@ -631,8 +608,8 @@ def _newton_euler_world(
     for r_ in range(3):
         jdqd[r_] = ao[r_] - g[r_]
         jdqd[3 + r_] = wd[r_]
-    f = (0.0, 0.0, 0.0)
-    n = (0.0, 0.0, 0.0)  # moment about the origin of frame i + 1, then of frame i
+    f = f_tip
+    n = n_tip  # moment about the origin of frame i + 1, then of frame i
     h = np.empty(N_JOINTS)
     for i in range(N_JOINTS - 1, -1, -1):
         oi = _row(ow, i)
@@ -694,7 +671,8 @@ def arm_terms(
     """
     Rw, ow = _frames(q, P)
     m, c, Iw = _com_inertia_world(Rw, ow, P)
-    h, _ = _newton_euler_world(qd, Rw, ow, m, c, Iw, P)
+    zero = (0.0, 0.0, 0.0)
+    h, _ = _newton_euler_world(qd, np.zeros(N_JOINTS), _gravity(P), zero, zero, Rw, ow, m, c, Iw)
     M = _crba_world(Rw, ow, m, c, Iw)
     return ow[N_JOINTS].copy(), Rw[N_JOINTS].copy(), _jacobian_k(Rw, ow), M, h
 
@@ -706,7 +684,8 @@ def arm_kinematics(
     """Compiled: flange ``p`` (3,), ``R`` (3, 3), ``J`` (6, 6) and ``Jdot qd`` (6,), for CLIK."""
     Rw, ow = _frames(q, P)
     m, c, Iw = _com_inertia_world(Rw, ow, P)
-    _, jdqd = _newton_euler_world(qd, Rw, ow, m, c, Iw, P)
+    zero = (0.0, 0.0, 0.0)
+    _, jdqd = _newton_euler_world(qd, np.zeros(N_JOINTS), _gravity(P), zero, zero, Rw, ow, m, c, Iw)
     return ow[N_JOINTS].copy(), Rw[N_JOINTS].copy(), _jacobian_k(Rw, ow), jdqd
 
 
@@ -716,3 +695,30 @@ def arm_qdd(
 ) -> np.ndarray:
     """Compiled: ``qdd = M^-1 (tau - h - J^T h_f)`` from the outputs of :func:`arm_terms`."""
     return cholesky_solve(M, tau - h - J.T @ h_f)
+
+
+@njit_cached
+def arm_inverse_dynamics(
+    q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, P: np.ndarray, gravity: bool, h_f: np.ndarray
+) -> np.ndarray:
+    """Compiled: ``tau = M qdd + C qd + G + J^T h_f`` (6,) by world-frame Newton-Euler.
+
+    ``gravity=False`` drops ``G``; ``h_f`` (6,) is the wrench the flange exerts
+    on its surroundings (world frame, torque about the flange origin).  The
+    recursion :func:`arm_terms` runs at ``qdd = 0``, ``h_f = 0``.  No input checks.
+    """
+    Rw, ow = _frames(q, P)
+    m, c, Iw = _com_inertia_world(Rw, ow, P)
+    g = _gravity(P) if gravity else (0.0, 0.0, 0.0)
+    f_tip = (h_f[0], h_f[1], h_f[2])
+    n_tip = (h_f[3], h_f[4], h_f[5])
+    tau, _ = _newton_euler_world(qd, qdd, g, f_tip, n_tip, Rw, ow, m, c, Iw)
+    return tau
+
+
+@njit_cached
+def arm_mass_matrix(q: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Compiled: the composite-rigid-body ``M(q)`` (6 x 6) of :func:`arm_terms`; no input checks."""
+    Rw, ow = _frames(q, P)
+    m, c, Iw = _com_inertia_world(Rw, ow, P)
+    return _crba_world(Rw, ow, m, c, Iw)
