@@ -393,6 +393,8 @@ def test_bad_arguments_name_themselves() -> None:
         CoopManipulatorsEnv(grasp="sticky")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="payload"):
         CoopManipulatorsEnv(payload=-1.0)
+    with pytest.raises(ValueError, match="payload_lever_arm"):
+        CoopManipulatorsEnv(payload_lever_arm=-0.1)
 
 
 def test_options_change_the_plant() -> None:

@@ -54,7 +54,6 @@ __all__ = [
     "internal_wrench",
     "load_sharing_closed_form",
     "share_weights",
-    "skew",
     "virtual_centre_offset",
 ]
 

@@ -21,7 +21,15 @@ from numpy.typing import ArrayLike, NDArray
 from .checks import array, rotation
 from .jit import njit_cached
 
-__all__ = ["grasp_matrix", "skew", "so3_exp", "so3_exp_kernel", "so3_log", "so3_log_kernel"]
+__all__ = [
+    "grasp_matrix",
+    "skew",
+    "so3_exp",
+    "so3_exp_kernel",
+    "so3_log",
+    "so3_log_kernel",
+    "wrap_angle",
+]
 
 FloatArray = NDArray[np.float64]
 

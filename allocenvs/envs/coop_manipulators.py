@@ -308,9 +308,9 @@ class CoopManipulatorsEnv(RobotEnv):
         self.divergence_distance = positive("divergence_distance", divergence_distance)
         self.grasp_loss_distance = positive("grasp_loss_distance", grasp_loss_distance)
 
-        bound = payload_wrench_bounds(payload, payload_lever_arm)
-        self.payload = float(payload)
-        self.payload_lever_arm = float(payload_lever_arm)
+        self.payload = positive("payload", payload)
+        self.payload_lever_arm = positive("payload_lever_arm", payload_lever_arm)
+        bound = payload_wrench_bounds(self.payload, self.payload_lever_arm)
         self._u_max = np.tile(bound, 2)
         self._u_min = -self._u_max
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(48,), dtype=np.float32)
