@@ -40,6 +40,7 @@ from gymnasium.wrappers import RescaleAction
 from ..episode import (
     ALLOCATOR_CHOICES,
     RAW,
+    SCORE_COLUMNS,
     EpisodeScorer,
     allocator_kwarg,
     check_env_id,
@@ -58,16 +59,12 @@ __all__ = [
     "robot_env",
 ]
 
-#: the scores :class:`EpisodeMetrics` adds to the last info of an episode
-EPISODE_METRICS: tuple[str, ...] = (
-    "tracking_rmse",
-    "vce_mean",
-    "vce_max",
-    "de_mean",
-    "de_max",
-    "saturation_rate",
-    "diverged",
-    "final_error",
+#: the numeric scores :class:`EpisodeMetrics` adds to the last info of an episode, which
+#: ``Monitor`` writes and the callbacks log (the runner's columns, in their order, without
+#: ``return`` and ``steps``, which ``Monitor`` keeps as ``r`` and ``l``, and without the
+#: text ``termination`` and the bookkeeping ``sim_s`` and ``samples``)
+EPISODE_METRICS: tuple[str, ...] = tuple(
+    c for c in SCORE_COLUMNS if c not in ("return", "termination", "steps", "sim_s", "samples")
 )
 
 
