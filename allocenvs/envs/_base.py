@@ -43,6 +43,13 @@ plus each robot's own keys (its docstring).  After ``reset`` no demand has
 been made: ``u_cmd = u`` is the actuators' resting command, ``nu_d = nu = B u``
 and ``vce = de = 0``.
 
+The action with an allocator is the virtual control ``nu_d``.  The
+``"default"`` preset bounds it by the attainable box (per axis,
+``{B u : u_min <= u <= u_max}``) widened 2x about its centre
+(``demand_margin``); ``"thesis"`` leaves it unbounded; demands outside are
+clipped (:mod:`allocenvs.envs.wrappers`).  Each env's docstring tabulates the
+bounds.
+
 Presets (:attr:`RobotEnv.PRESETS`): ``"default"`` is the well-posed setup and
 ``"thesis"`` the dissertation's literal one; a :class:`Preset` sets the plant
 (:attr:`Preset.plant`), the allocator options per method, the demand bounds and

@@ -62,10 +62,8 @@ class DiffDriveEnv(RobotEnv):
     ## Action Space
 
     With an allocator (the default of ``gym.make``) the action is the virtual
-    control ``nu_d``.  The ``"default"`` preset bounds it by the attainable box
-    (per axis, ``{B u : u_min <= u <= u_max}``) widened 2x about its centre
-    (``demand_margin``); ``"thesis"`` leaves it unbounded; demands outside are
-    clipped (:mod:`allocenvs.envs.wrappers`).
+    control ``nu_d``, bounded as the preset says (:mod:`allocenvs.envs._base`,
+    "The action with an allocator").
 
     | Num | Action | Min (default) | Max (default) | Min, Max (thesis) | Unit |
     |-----|--------|---------------|---------------|-------------------|------|
