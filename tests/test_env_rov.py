@@ -16,7 +16,11 @@ from allocenvs.envs.rov import OBS_INDEX, TRAJECTORIES, ROVEnv
 from allocenvs.plants import rov as plant
 
 PRESETS = ("default", "thesis")
-PLANT = {"default": "physical", "thesis": "thesis"}
+
+
+def _params(preset: str, **changes: Any) -> plant.ROVParams:
+    """The env's preset plant (``Preset.plant``) with ``changes``."""
+    return plant.ROVParams(**{**ROVEnv.PRESETS[preset].plant, **changes})
 
 
 def _run(allocator: str, preset: str, trajectory: int, seconds: float = 60.0, **kw: Any):
@@ -118,7 +122,7 @@ def test_observation_layout_matches_info_and_plant(preset: str) -> None:
     for _ in range(30):
         obs, _, _, _, info = env.step(rng.uniform(-10, 16, 4).astype(np.float32))
     x = info["state"]
-    params = plant.ROVParams.preset(PLANT[preset])
+    params = _params(preset)
     eta_dot = plant.pose_rate(x, params)
     o = obs.astype(np.float64)
     np.testing.assert_allclose(o[OBS_INDEX["eta"]][:2], x[:2], rtol=1e-6)
@@ -193,10 +197,10 @@ def test_output_law_linearises_exactly(preset: str) -> None:
     eta_ddot is taken independently, by differentiating the plant's pose rate along
     its own dynamics (central difference).
     """
-    params = plant.ROVParams.preset(PLANT[preset])
+    params = _params(preset)
     ctrl = ROVPDController(params)
     B = plant.effectiveness(params)
-    big = plant.ROVParams.preset(PLANT[preset], thrust_min=-1e9, thrust_max=1e9)
+    big = _params(preset, thrust_min=-1e9, thrust_max=1e9)
     rng = np.random.default_rng(1)
     for _ in range(20):
         x = rng.normal(size=6)
@@ -230,7 +234,7 @@ def test_sampled_pd_is_unstable_at_the_thesis_period_and_stable_at_1_ms() -> Non
 
     assert radius(30, 60, 0.05) > 1.9 and radius(30, 95, 0.05) > 3.5
     assert radius(30, 60, 0.001) < 1 and radius(30, 95, 0.001) < 1
-    big = plant.ROVParams.preset("physical", thrust_min=-1e9, thrust_max=1e9)
+    big = _params("default", thrust_min=-1e9, thrust_max=1e9)
     env = gym.make("allocenvs:ROV-Alloc-v0", allocator="pinv", demand_bounds=None, params=big,
                    control_dt=0.05, physics_dt=0.01)  # fmt: skip
     ctrl = controller_for(env)
@@ -257,7 +261,7 @@ def test_unbounded_thrusters_track_closely(preset: str, trajectory: int) -> None
     k1 k2 A_n w |H(jw)| dt / (2 |K_P - w^2 + j w K_D|) (0.26 mm for A_n = 2.8, dt = 1 ms),
     and the start's kick, which the slow error pole (-0.51 1/s) carries for a few seconds.
     """
-    big = plant.ROVParams.preset(PLANT[preset], thrust_min=-1e9, thrust_max=1e9)
+    big = _params(preset, thrust_min=-1e9, thrust_max=1e9)
     rows = _run("pinv", preset, trajectory, seconds=30.0, params=big)
     t, e, epsi = rows[:, 0], rows[:, 1], rows[:, 2]
     assert len(t) == 30000

@@ -81,7 +81,7 @@ def literal_rhs(s: FloatArray, tau: FloatArray) -> FloatArray:
 
 CASES = {
     "body": (rov.ROVParams(), body_rhs, False),
-    "inertial_literal": (rov.ROVParams.preset("thesis"), literal_rhs, False),
+    "inertial_literal": (rov.ROVParams(frame="inertial_literal"), literal_rhs, False),
     "body-eq-4.4": (rov.ROVParams(B_variant="thesis_eq_4_4"), body_rhs, True),
 }
 

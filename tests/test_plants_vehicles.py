@@ -160,15 +160,8 @@ def test_t02_rov_thesis_effectiveness_is_eq_4_4() -> None:
     assert np.linalg.matrix_rank(B) == 3
 
 
-def test_rov_presets_and_limits() -> None:
-    thesis = rov.ROVParams.preset("thesis")
-    assert (thesis.frame, thesis.B_variant) == ("inertial_literal", "geometry")
-    assert rov.ROVParams.preset("physical") == rov.ROVParams()
-    assert rov.ROVParams.preset("thesis", B_variant="thesis_eq_4_4").B_variant == "thesis_eq_4_4"
-    with pytest.raises(ValueError, match="did you mean 'thesis'"):
-        rov.ROVParams.preset("thesys")
-    with pytest.raises(TypeError):
-        rov.ROVParams.preset("thesis", not_a_field=1)
+def test_rov_parameters_and_limits() -> None:
+    assert (rov.ROVParams().frame, rov.ROVParams().B_variant) == ("body", "geometry")
     with pytest.raises(ValueError, match="frame"):
         rov.ROVParams(frame="ned")  # type: ignore[arg-type]
     np.testing.assert_array_equal(rov.ROVParams().u_min, [-10.0] * 4)
@@ -246,7 +239,7 @@ def test_rov_body_model_conserves_kinetic_energy_without_input() -> None:
     "params",
     [
         rov.ROVParams(),
-        rov.ROVParams.preset("thesis"),
+        rov.ROVParams(frame="inertial_literal"),
         rov.ROVParams(B_variant="thesis_eq_4_4"),
     ],
     ids=["body", "inertial_literal", "body-eq-4.4"],

@@ -42,11 +42,9 @@ arguments and pass the packed parameters ``ROVParams.as_array()`` to the kernels
 
 from __future__ import annotations
 
-import dataclasses
-import difflib
 import math
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -121,7 +119,8 @@ class ROVParams:
 
     See Also
     --------
-    ROVParams.preset : the "physical" and "thesis" configurations (U-09, D-07).
+    allocenvs.envs.rov.ROVEnv.PRESETS : the env's presets set ``frame`` ("default":
+        the body frame; "thesis": ``"inertial_literal"``, U-09, D-07).
     """
 
     m11: float = 46.0
@@ -146,12 +145,6 @@ class ROVParams:
     B_variant: BVariant = "geometry"
     _packed: FloatArray = field(init=False, repr=False, compare=False)
 
-    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
-        # the physical plant (default preset) and the literal one behind Tables 4.10-4.12 (U-09)
-        "physical": {"frame": "body", "B_variant": "geometry"},
-        "thesis": {"frame": "inertial_literal", "B_variant": "geometry"},
-    }
-
     def __post_init__(self) -> None:
         for name in ("m11", "m22", "m33"):
             _positive(name, getattr(self, name))
@@ -161,36 +154,6 @@ class ROVParams:
         _choice("frame", self.frame, _FRAMES)
         _choice("B_variant", self.B_variant, _B_VARIANTS)
         object.__setattr__(self, "_packed", self._pack())
-
-    @classmethod
-    def preset(cls, name: str, **changes: Any) -> ROVParams:
-        """Parameters of a named configuration, with optional field overrides.
-
-        Parameters
-        ----------
-        name : {"physical", "thesis"}
-            ``"physical"``: body-frame model, geometric ``B``.  ``"thesis"``:
-            ``frame="inertial_literal"``, geometric ``B`` (U-09).  The
-            matching control laws (``nu_d = M nu_bar`` for "thesis") belong to
-            the controller, not to the plant.
-        **changes
-            Field values that replace the preset's, e.g.
-            ``B_variant="thesis_eq_4_4"``.
-
-        Raises
-        ------
-        ValueError
-            For an unknown preset name (the closest known one is suggested).
-        TypeError
-            For an unknown field name.
-        """
-        if name not in cls.PRESETS:
-            close = difflib.get_close_matches(name, cls.PRESETS, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ValueError(
-                f"unknown ROV preset {name!r}, expected one of {list(cls.PRESETS)}{hint}"
-            )
-        return dataclasses.replace(cls(), **{**cls.PRESETS[name], **changes})
 
     @property
     def u_min(self) -> FloatArray:
