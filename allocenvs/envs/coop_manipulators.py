@@ -1,4 +1,10 @@
-"""Two cooperating UR5 arms carrying a box, load sharing in the action path (§3.4, §4.5)."""
+"""Two cooperating UR5 arms carrying a box, load sharing in the action path (§3.4, §4.5).
+
+One unit, though past 400 lines: the env class alone, about a third of it its
+Gymnasium docstring (the observation, action and argument tables); the arms'
+kinematics, dynamics and control law live in ``plants/ur5.py``,
+``plants/grasped_object.py``, ``envs/arm_stack.py`` and ``envs/reference.py``.
+"""
 
 from __future__ import annotations
 

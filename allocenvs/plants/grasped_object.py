@@ -37,6 +37,10 @@ kernels: :func:`contact_wrench`, :func:`object_dynamics`, :func:`object_step`;
 and :func:`grasp_frames` (where the grasps are), :func:`payload_wrench_bounds`
 (the per-arm wrench limits of a payload rating).
 
+One unit, though past 400 lines: the object's and the contacts' parameters, the
+checked public functions and the compiled kernels the env runs share one packed
+layout (the offsets below), which splitting would spread over modules.
+
 See also
 --------
 allocenvs.core.spatial.grasp_matrix : the grasp matrix ``G`` (eq. 4.15).

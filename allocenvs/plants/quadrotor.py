@@ -49,6 +49,10 @@ pass the packed parameters ``QuadrotorParams.as_array()`` to the kernels.
 ``ground=True`` adds a crude floor: after each sub-step ``z`` is clamped to
 ``>= 0`` and a downward ``z_dot`` to 0 (no friction, no tipping);
 :func:`dynamics` is always the free-flight field.
+
+One unit, though past 400 lines: the parameters, the checked public functions and
+the compiled model they and the env share read the same packed layout, and a
+quarter of the file is this docstring and the parameters' documentation.
 """
 
 from __future__ import annotations
