@@ -44,6 +44,7 @@ from ..core.checks import ordered as _ordered
 from ..core.checks import positive as _positive
 from ..core.checks import vector as _vector
 from ..core.jit import njit_cached
+from ._params import state_and_command
 
 __all__ = [
     "DiffDriveParams",
@@ -179,8 +180,7 @@ def dynamics(x: ArrayLike, u: ArrayLike, params: DiffDriveParams | None = None) 
         If ``x`` or ``u`` has the wrong shape or a non-finite entry.
     """
     p = DiffDriveParams() if params is None else params
-    x = _vector("x", x, N_STATE)
-    u = _vector("u", u, N_INPUT)
+    x, u = state_and_command(x, u, N_STATE, N_INPUT)
     out = np.empty(N_STATE)
     _derivative(x, u, p._packed, out)
     return out
@@ -212,8 +212,7 @@ def step(
         The pose after ``dt``.  The heading is not wrapped.
     """
     p = DiffDriveParams() if params is None else params
-    x = _vector("x", x, N_STATE)
-    u = _vector("u", u, N_INPUT)
+    x, u = state_and_command(x, u, N_STATE, N_INPUT)
     return step_unchecked(x, u, _positive("dt", dt), p._packed)
 
 

@@ -70,9 +70,9 @@ from ..core.checks import nonnegative as _nonnegative
 from ..core.checks import ordered as _ordered
 from ..core.checks import positive as _positive
 from ..core.checks import positive_vector as _positive_vector
-from ..core.checks import vector as _vector
 from ..core.integrate import rk4_stepper
 from ..core.jit import njit_cached
+from ._params import state_and_command
 
 __all__ = [
     "INERTIA_PHYSICAL",
@@ -301,8 +301,7 @@ def dynamics(x: ArrayLike, u: ArrayLike, params: QuadrotorParams | None = None) 
         If ``x`` or ``u`` has the wrong shape or a non-finite entry.
     """
     p = QuadrotorParams() if params is None else params
-    x = _vector("x", x, N_STATE)
-    u = _vector("u", u, N_INPUT)
+    x, u = state_and_command(x, u, N_STATE, N_INPUT)
     return _rate(x, u, p._packed)
 
 
@@ -339,8 +338,7 @@ def step(
         The state after ``dt``.  Angles are not wrapped.
     """
     p = QuadrotorParams() if params is None else params
-    x = _vector("x", x, N_STATE)
-    u = _vector("u", u, N_INPUT)
+    x, u = state_and_command(x, u, N_STATE, N_INPUT)
     return step_unchecked(x, u, _positive("dt", dt), p._packed, _count("n_sub", n_sub))
 
 

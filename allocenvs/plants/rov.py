@@ -57,6 +57,7 @@ from ..core.checks import positive as _positive
 from ..core.checks import vector as _vector
 from ..core.integrate import rk4_stepper
 from ..core.jit import njit_cached
+from ._params import state_and_command
 
 __all__ = [
     "B_THESIS_EQ_4_4",
@@ -283,8 +284,7 @@ def dynamics(x: ArrayLike, u: ArrayLike, params: ROVParams | None = None) -> Flo
         If ``x`` or ``u`` has the wrong shape or a non-finite entry.
     """
     p = ROVParams() if params is None else params
-    x = _vector("x", x, N_STATE)
-    u = _vector("u", u, N_INPUT)
+    x, u = state_and_command(x, u, N_STATE, N_INPUT)
     return _rate(x, u, p._packed)
 
 
@@ -321,8 +321,7 @@ def step(
         The state after ``dt``.  The heading is not wrapped.
     """
     p = ROVParams() if params is None else params
-    x = _vector("x", x, N_STATE)
-    u = _vector("u", u, N_INPUT)
+    x, u = state_and_command(x, u, N_STATE, N_INPUT)
     return step_unchecked(x, u, _positive("dt", dt), p._packed, _count("n_sub", n_sub))
 
 
