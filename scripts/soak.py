@@ -5,7 +5,7 @@ Sections (``--section``): ``alloc``, the allocators
 1e-12..1e12, collapsed bounds, rate limits, ``update`` in mid-sequence,
 demands up to 1e300, every call checked against numpy by the contract
 functions the contract tests use); ``env``, every env id x allocator x preset
-(:func:`agents.soak.soak_env`); ``all`` runs both.
+(:func:`allocenvs.envs.soak.soak_env`); ``all`` runs both.
 
 It prints a table per method (calls, statuses, violations, slowest call) and
 the process' resident memory at the start and the end, and exits 1 on any
