@@ -2,7 +2,7 @@
 
 Each entry of :data:`CLAIMS` is a :class:`Claim`: the statement, where the
 dissertation makes it, its test on the thesis-preset rows of the grid
-(``results.csv``, :mod:`agents.result_rows`), and the explanation printed
+(``results.csv``, :mod:`allocenvs.agents.result_rows`), and the explanation printed
 when the rows do not bear it out in full (an id of ``docs/departures.md``).
 :func:`check_claims` walks the table and gives a :class:`Verdict` per claim.
 """
@@ -229,7 +229,8 @@ def _verdict(oks: Sequence[bool]) -> str:
 
 
 def check_claims(rows: Sequence[Row], claims: Sequence[Claim] = CLAIMS) -> list[Verdict]:
-    """Each claim whose runs are in ``rows`` (typed, :mod:`agents.result_rows`), checked."""
+    """Each claim whose runs are in ``rows`` (typed, :mod:`~allocenvs.agents.result_rows`),
+    checked."""
     check_typed(rows)
     grid = GridRuns(rows)
     out = []

@@ -1,11 +1,11 @@
 """The one episode runner: any ``predict``-able policy, any allocenvs env, one score record.
 
 Every score this project prints comes from here: the reproduction grid
-(:func:`agents.runs.run`), ``scripts/evaluate.py`` and the RL evaluation
-(:func:`agents.rl.evaluation.evaluate`), ``scripts/evaluate_classical.py``
-(:func:`agents.evaluation.evaluate_grid`), and, through
+(:func:`allocenvs.agents.runs.run`), ``scripts/evaluate.py`` and the RL evaluation
+(:func:`allocenvs.agents.rl.evaluation.evaluate`), ``scripts/evaluate_classical.py``
+(:func:`allocenvs.agents.evaluation.evaluate_grid`), and, through
 :class:`EpisodeScorer`, the episode scores that
-:class:`~agents.rl.envs.EpisodeMetrics` hands to SB3's ``Monitor`` (so SB3's
+:class:`~allocenvs.agents.rl.envs.EpisodeMetrics` hands to SB3's ``Monitor`` (so SB3's
 own ``evaluate_policy`` and the training logs report the same numbers).
 
 * :class:`Task`: what is run, the env's constructor arguments and its reset
@@ -24,7 +24,7 @@ The definitions (one place, so they cannot drift apart):
 column               meaning
 ==================== ===================================================================
 ``return``           sum of the rewards of the env the policy acts on (the robot's own)
-``tracking_rmse``    RMS of the tracking error over the samples (:mod:`agents.metrics`)
+``tracking_rmse``    RMS of the tracking error over the samples (:mod:`allocenvs.agents.metrics`)
 ``vce_mean/max``     mean and maximum VCE (eq. 2.56) over the samples
 ``de_mean/max``      mean and maximum DE (eq. 2.57) over the samples
 ``saturation_rate``  fraction of samples with an actuator at a limit
@@ -300,7 +300,7 @@ def run_episode(
     policy
         Anything with SB3's ``predict(observation, state, episode_start,
         deterministic)``: a classical controller, an SB3 model (see
-        :class:`~agents.rl.evaluation.NormalizedPolicy` for one trained under
+        :class:`~allocenvs.agents.rl.evaluation.NormalizedPolicy` for one trained under
         ``VecNormalize``).  ``policy.reset()`` is called first when it exists.
     env : gymnasium.Env
         An allocenvs env, with any Gymnasium wrappers: the policy acts on the

@@ -2,11 +2,11 @@
 
 :func:`classical_grid` is ``scripts/evaluate_classical.py``: every ``env_id x
 allocator x trajectory`` with the robot's controller
-(:func:`agents.classical.controller_for`), each episode run and scored by
-:func:`agents.episode.run_episode`, one row per run: the task's columns
+(:func:`allocenvs.agents.classical.controller_for`), each episode run and scored by
+:func:`allocenvs.agents.episode.run_episode`, one row per run: the task's columns
 (``env_id``, ``preset``, ``allocator``, ``trajectory``) then
-:data:`agents.episode.SCORE_COLUMNS`.  The reproduction grid
-(:mod:`agents.reproduce`) is the same runner with the dissertation's grid, its
+:data:`allocenvs.agents.episode.SCORE_COLUMNS`.  The reproduction grid
+(:mod:`allocenvs.agents.reproduce`) is the same runner with the dissertation's grid, its
 open questions and logs.
 """
 

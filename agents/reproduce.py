@@ -2,14 +2,14 @@
 
 :func:`reproduce` runs every robot x allocator x trajectory x preset with the
 classical controllers (:func:`grid`), the runs that answer chapter 5's open
-questions (:func:`open_questions`), through an :mod:`agents.executor`, and
+questions (:func:`open_questions`), through an :mod:`allocenvs.agents.executor`, and
 writes into ``out``:
 
-* ``results.csv``, one row per run (:mod:`agents.runs`);
+* ``results.csv``, one row per run (:mod:`allocenvs.agents.runs`);
 * ``logs/<run>.npz``, each run's decimated log;
 * ``report.md``, the dissertation's tables beside ours, its claims checked,
-  the open questions answered (:mod:`agents.reproduction_report`);
-* ``figures/*.png`` (:mod:`agents.figures`).
+  the open questions answered (:mod:`allocenvs.agents.reproduction_report`);
+* ``figures/*.png`` (:mod:`allocenvs.agents.figures`).
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """``report.md``: the dissertation's tables beside ours, its claims checked, chapter 5 answered.
 
 Everything here is computed from the runs' rows (``results.csv``, typed:
-:mod:`agents.result_rows`); the dissertation's numbers come from
-:mod:`agents.thesis`, its claims and their tests from :mod:`agents.claims`.
+:mod:`allocenvs.agents.result_rows`); the dissertation's numbers come from
+:mod:`allocenvs.agents.thesis`, its claims and their tests from :mod:`allocenvs.agents.claims`.
 """
 
 from __future__ import annotations
@@ -165,7 +165,7 @@ def write_reproduction_report(
     out: Path, rows: Sequence[Row], timings: dict[str, Any], quick: bool
 ) -> Path:
     """Write ``out/report.md`` from ``rows`` (as the runs make them or
-    :func:`~agents.result_rows.read_results` reads them); return its path.
+    :func:`~allocenvs.agents.result_rows.read_results` reads them); return its path.
 
     Raises:
         TypeError: ``rows`` read as text (``diverged`` not a bool).

@@ -1,8 +1,8 @@
 """The rows of ``results.csv``: read back typed, looked up, judged tracking or failed.
 
-One row per run of :func:`agents.reproduce.reproduce` (the columns of
-:func:`agents.runs.run`).  The report (:mod:`agents.reproduction_report`) and
-the claims (:mod:`agents.claims`) take rows as the runs make them or as
+One row per run of :func:`allocenvs.agents.reproduce.reproduce` (the columns of
+:func:`allocenvs.agents.runs.run`).  The report (:mod:`allocenvs.agents.reproduction_report`) and
+the claims (:mod:`allocenvs.agents.claims`) take rows as the runs make them or as
 :func:`read_results` reads them back: numbers as numbers, ``diverged`` a bool.
 """
 

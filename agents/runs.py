@@ -1,9 +1,10 @@
 """One classical-controller run, described by a picklable :class:`RunSpec`, scored and logged.
 
 :func:`run` is what the reproduction grid sends to each worker
-(:mod:`agents.executor`): it builds the env of the spec's :class:`~agents.episode.Task`
-and its controller, runs the episode with the one runner
-(:func:`agents.episode.run_episode`, the scores of :class:`~agents.episode.Score`)
+(:mod:`allocenvs.agents.executor`): it builds the env of the spec's
+:class:`~allocenvs.agents.episode.Task` and its controller, runs the episode with
+the one runner (:func:`allocenvs.agents.episode.run_episode`, the scores of
+:class:`~allocenvs.agents.episode.Score`)
 and, if asked, keeps through its ``on_step`` hook a decimated log for the
 figures and the checks (:class:`RunLog`): per logged step the demand
 ``nu_d``, the command ``u`` the plant applied, its limits then (faults
@@ -103,7 +104,8 @@ class RunSpec:
 
     @property
     def task(self) -> Task:
-        """The run's :class:`~agents.episode.Task` (env, allocator, trajectory, faults)."""
+        """The run's :class:`~allocenvs.agents.episode.Task` (env, allocator, trajectory,
+        faults)."""
         return Task(self.env_id, self.allocator or "raw", self.trajectory, self.env_options(),
                     self.preset, self.fault_list(), self.faults_known)  # fmt: skip
 

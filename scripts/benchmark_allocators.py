@@ -2,7 +2,7 @@
 
 Problems: the quadrotor (4 x 4, u = Omega^2 in [0, 52900]), the ROV LUMA
 (3 x 4, thrusts in [-10, 16] N) and a random 6 x 12 problem (bounds +-1)
-(:mod:`agents.allocator_benchmark`).  Each runs a smooth stream of demands of
+(:mod:`allocenvs.agents.allocator_benchmark`).  Each runs a smooth stream of demands of
 which about half are unattainable; the references, in the same run and on the
 same demands, are a precomputed pseudo-inverse and clip, scipy's BVLS and
 HiGHS, and raw OSQP on both forms of the allocation QP with the allocator's
@@ -23,8 +23,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.allocator_benchmark import markdown, run
-from agents.tabular import write_results
+from allocenvs.agents.allocator_benchmark import markdown, run
+from allocenvs.agents.tabular import write_results
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -25,8 +25,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from agents.classical import controller_for
-from agents.tabular import markdown_table, progress, write_results
+from allocenvs.agents.classical import controller_for
+from allocenvs.agents.tabular import markdown_table, progress, write_results
 from allocenvs.allocation import ALLOCATORS, AllocationResult, AllocatorLike
 from allocenvs.envs import ENV_IDS, RobotEnv
 

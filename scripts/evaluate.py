@@ -24,9 +24,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.rl.cli import add_task_arguments, task_from_args
-from agents.rl.evaluation import episode_means_table, evaluate
-from agents.tabular import write_results
+from allocenvs.agents.rl.cli import add_task_arguments, task_from_args
+from allocenvs.agents.rl.evaluation import episode_means_table, evaluate
+from allocenvs.agents.tabular import write_results
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,8 +15,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from agents.evaluation import classical_grid
-from agents.tabular import markdown_table, write_results
+from allocenvs.agents.evaluation import classical_grid
+from allocenvs.agents.tabular import markdown_table, write_results
 from allocenvs.allocation import ALLOCATOR_ALIASES, ALLOCATORS
 from allocenvs.envs import ENV_IDS
 

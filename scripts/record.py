@@ -20,8 +20,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.rl.cli import add_task_arguments, task_from_args
-from agents.rl.video import record_episode, write_video
+from allocenvs.agents.rl.cli import add_task_arguments, task_from_args
+from allocenvs.agents.rl.video import record_episode, write_video
 
 
 def main(argv: list[str] | None = None) -> int:

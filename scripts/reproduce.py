@@ -18,9 +18,9 @@ import sys
 import time
 from pathlib import Path
 
-from agents.executor import add_executor_arguments, make_executor
-from agents.reproduce import GRID_ALLOCATORS, PRESETS, ROBOTS, reproduce
-from agents.runs import robot_name
+from allocenvs.agents.executor import add_executor_arguments, make_executor
+from allocenvs.agents.reproduce import GRID_ALLOCATORS, PRESETS, ROBOTS, reproduce
+from allocenvs.agents.runs import robot_name
 from allocenvs.allocation import ALLOCATOR_ALIASES
 
 

@@ -31,11 +31,11 @@ import sys
 import time
 from pathlib import Path
 
-from agents.executor import add_executor_arguments
-from agents.rl import pipeline
-from agents.rl.results_report import write_rl_results_report
-from agents.rl.speed import ppo_speed
-from agents.tabular import markdown_table, write_results
+from allocenvs.agents.executor import add_executor_arguments
+from allocenvs.agents.rl import pipeline
+from allocenvs.agents.rl.results_report import write_rl_results_report
+from allocenvs.agents.rl.speed import ppo_speed
+from allocenvs.agents.tabular import markdown_table, write_results
 from allocenvs.envs import ENV_IDS
 
 STAGES = ("screen", "train", "evaluate", "report", "all", "speed")

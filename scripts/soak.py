@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import argparse
 
-from agents.soak import SECTIONS, soak
+from allocenvs.agents.soak import SECTIONS, soak
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -22,11 +22,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.executor import add_executor_arguments
-from agents.rl.config import ALGOS, RunConfig, parse_env_kwargs
-from agents.rl.envs import ALLOCATOR_CHOICES
-from agents.rl.training import train_sweep
-from agents.tabular import markdown_table, write_results
+from allocenvs.agents.executor import add_executor_arguments
+from allocenvs.agents.rl.config import ALGOS, RunConfig, parse_env_kwargs
+from allocenvs.agents.rl.envs import ALLOCATOR_CHOICES
+from allocenvs.agents.rl.training import train_sweep
+from allocenvs.agents.tabular import markdown_table, write_results
 from allocenvs.envs import ENV_IDS
 
 

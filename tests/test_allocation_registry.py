@@ -161,7 +161,8 @@ def test_unknown_name_suggests_nearest() -> None:
 
 def test_allocation_layer_imports_no_gymnasium_and_nothing_above() -> None:
     root = Path(__file__).resolve().parents[1] / "allocenvs" / "allocation"
-    forbidden = ("gymnasium", "allocenvs.envs", "allocenvs.plants", "agents", "scripts", "torch")
+    forbidden = ("gymnasium", "allocenvs.envs", "allocenvs.plants", "allocenvs.agents", "scripts",
+                 "torch")  # fmt: skip
     for path in root.glob("*.py"):
         tree = ast.parse(path.read_text())
         for node in ast.walk(tree):

@@ -19,7 +19,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import allocenvs  # noqa: F401  (registers the ids)
-from agents.classical.object_inverse_dynamics import ObjectInverseDynamicsController
+from allocenvs.agents.classical.object_inverse_dynamics import ObjectInverseDynamicsController
 from allocenvs.allocation import grasp_matrix, load_sharing_closed_form
 from allocenvs.envs.coop_manipulators import CHI_C0, CoopManipulatorsEnv
 from allocenvs.envs.reference import trajectory_416

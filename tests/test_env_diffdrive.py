@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.classical import AicardiController
+from allocenvs.agents.classical import AicardiController
 from allocenvs.envs.diffdrive import DiffDriveEnv, waypoints
 from allocenvs.plants.diffdrive import DiffDriveParams
 

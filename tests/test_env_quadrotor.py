@@ -19,8 +19,8 @@ from scipy.linalg import expm
 from scipy.optimize import lsq_linear
 
 import allocenvs  # noqa: F401  (registers the ids)
-from agents.classical import controller_for
-from agents.classical.quadrotor_backstepping import QuadrotorController
+from allocenvs.agents.classical import controller_for
+from allocenvs.agents.classical.quadrotor_backstepping import QuadrotorController
 from allocenvs.envs.quadrotor import OBS_INDEX, QuadrotorEnv
 from allocenvs.plants import quadrotor as plant
 

@@ -9,8 +9,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.classical import controller_for
-from agents.classical.rov_pd import ROVPDController
+from allocenvs.agents.classical import controller_for
+from allocenvs.agents.classical.rov_pd import ROVPDController
 from allocenvs.envs import attainable_box
 from allocenvs.envs.rov import OBS_INDEX, TRAJECTORIES, ROVEnv
 from allocenvs.plants import rov as plant

@@ -452,7 +452,7 @@ def test_crashing_earns_less_than_flying_on_badly(env_id: str) -> None:
 def _reward_run(env_id: str) -> tuple[gym.Env, list[np.ndarray]]:
     """A short run, in states where every term of the env's reward is large (see below)."""
     if env_id == "DiffDrive-Alloc-v0":
-        from agents.classical import AicardiController
+        from allocenvs.agents.classical import AicardiController
 
         ctrl = AicardiController()
         return make(env_id), [ctrl]  # closed loop: it reaches waypoints (the waypoint term)

@@ -3,7 +3,7 @@
 Each test steps the same env with the same policy in a plain loop, computes the
 scores from ``info`` with numpy by their definitions (VCE, eq. 2.56; DE, eq.
 2.57; the env's samples; divergence at any step) and compares them with
-:func:`agents.episode.run_episode`'s :class:`~agents.episode.Score`.
+:func:`allocenvs.agents.episode.run_episode`'s :class:`~allocenvs.agents.episode.Score`.
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.classical import AicardiController, controller_for
-from agents.episode import SCORE_COLUMNS, Task, _steps_are_the_robots, run_episode
-from agents.evaluation import TASK_COLUMNS, classical_grid
+from allocenvs.agents.classical import AicardiController, controller_for
+from allocenvs.agents.episode import SCORE_COLUMNS, Task, _steps_are_the_robots, run_episode
+from allocenvs.agents.evaluation import TASK_COLUMNS, classical_grid
 
 
 def _hand_scores(env: gym.Env[Any, Any], policy: Any, options: dict[str, Any], start: int = 0,

@@ -1,5 +1,10 @@
 """Imports point downward only: core < allocation, plants < envs < agents < scripts.
 
+The repository's ``agents/`` folder is imported as ``allocenvs.agents`` (the
+link ``allocenvs/agents``; the name ``agents`` belongs to other distributions,
+README "Installing"), so its modules are named so here, and nothing imports a
+top-level ``agents``.
+
 Read from the source with ``ast`` (relative imports resolved), so a lazy import
 inside a function counts as much as one at the top of a module.  A private
 (underscore) module or name of ``allocenvs`` is for its own package: a script
@@ -22,8 +27,8 @@ ALLOWED: dict[str, set[str]] = {
     "allocenvs.allocation": {"allocenvs.core"},
     "allocenvs.plants": {"allocenvs.core"},
     "allocenvs.envs": {"allocenvs.core", "allocenvs.allocation", "allocenvs.plants"},
-    "agents": {"allocenvs"},
-    "scripts": {"allocenvs", "agents"},
+    "allocenvs.agents": {"allocenvs"},
+    "scripts": {"allocenvs"},
 }
 #: third-party packages a layer must not use
 FORBIDDEN_THIRD_PARTY = {
@@ -37,6 +42,8 @@ FORBIDDEN_THIRD_PARTY = {
 def _module_name(path: Path) -> str:
     rel = path.relative_to(ROOT).with_suffix("")
     parts = list(rel.parts)
+    if parts[0] == "agents":  # the folder's import name
+        parts = ["allocenvs", *parts]
     if parts[-1] == "__init__":
         parts = parts[:-1]
     return ".".join(parts)
@@ -107,7 +114,7 @@ def _files() -> list[Path]:
         p
         for top in ("allocenvs", "agents", "scripts")
         for p in (ROOT / top).rglob("*.py")
-        if "__pycache__" not in p.parts
+        if "__pycache__" not in p.parts and not p.is_relative_to(ROOT / "allocenvs" / "agents")
     )
 
 
@@ -118,10 +125,12 @@ def test_imports_point_downward(path: Path) -> None:
     imported = _imports(path)
     if layer != "scripts":
         assert not any(m == "scripts" or m.startswith("scripts.") for m in imported), module
+    top_agents = sorted(m for m in imported if m == "agents" or m.startswith("agents."))
+    assert not top_agents, f"{module} imports {top_agents}: the import name is allocenvs.agents"
     if layer is None:  # allocenvs/__init__.py and other top-level glue
-        assert not any(m.startswith("agents") for m in imported), module
+        assert not any(m.startswith("allocenvs.agents") for m in imported), module
         return
-    first_party = {m for m in imported if m.split(".")[0] in ("allocenvs", "agents")}
+    first_party = {m for m in imported if m.split(".")[0] == "allocenvs"}
     allowed = ALLOWED[layer] | {layer}
     bad = sorted(
         m for m in first_party if not any(m == a or m.startswith(a + ".") for a in allowed)
@@ -153,9 +162,10 @@ def test_no_private_module_of_another_package(path: Path) -> None:
         ("scripts.x", False, "from allocenvs.allocation import _qp_common",
          ["allocenvs.allocation._qp_common"]),
         ("scripts.x", False, "import allocenvs.envs._base as b", ["allocenvs.envs._base"]),
-        ("agents.x", False, "from allocenvs.envs._base import RobotEnv",
+        ("allocenvs.agents.x", False, "from allocenvs.envs._base import RobotEnv",
          ["allocenvs.envs._base", "allocenvs.envs._base.RobotEnv"]),
-        ("agents.rl.x", False, "from allocenvs.allocation.pseudo_inverse import _pinv_weighted",
+        ("allocenvs.agents.rl.x", False,
+         "from allocenvs.allocation.pseudo_inverse import _pinv_weighted",
          ["allocenvs.allocation.pseudo_inverse._pinv_weighted"]),
         ("allocenvs.envs.x", False, "from ..allocation._base import Allocator",
          ["allocenvs.allocation._base", "allocenvs.allocation._base.Allocator"]),
@@ -165,7 +175,8 @@ def test_no_private_module_of_another_package(path: Path) -> None:
         ("allocenvs.allocation", True, "from ._base import Allocator", []),
         ("scripts.x", False, "from allocenvs.core.jit import njit_cached", []),
         ("scripts.x", False, "from allocenvs import __version__", []),
-        ("agents.x", False, "from agents.classical._policy import ClassicalPolicy", []),
+        ("allocenvs.agents.x", False,
+         "from allocenvs.agents.classical._policy import ClassicalPolicy", []),
     ],
 )  # fmt: skip
 def test_the_checker_sees_private_imports(

@@ -1,4 +1,4 @@
-"""agents.metrics: a run's scores, against numpy over the same samples.
+"""allocenvs.agents.metrics: a run's scores, against numpy over the same samples.
 
 ``MetricAccumulator`` on random sequences with the sampling rules of its
 docstring (from ``METRIC_START`` on, every ``METRIC_INTERVAL``), and a real
@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from agents.metrics import MetricAccumulator
-from agents.runs import LOG_INTERVAL, RunSpec, run
+from allocenvs.agents.metrics import MetricAccumulator
+from allocenvs.agents.runs import LOG_INTERVAL, RunSpec, run
 
 
 @pytest.mark.parametrize(

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from agents.classical.quadrotor_backstepping import attitude_command
+from allocenvs.agents.classical.quadrotor_backstepping import attitude_command
 from allocenvs.plants import diffdrive, quadrotor, rov
 
 FloatArray = np.ndarray

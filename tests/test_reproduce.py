@@ -19,13 +19,13 @@ import numpy as np
 import pytest
 from scriptload import load
 
-from agents.claims import check_claims
-from agents.executor import LocalExecutor
-from agents.reproduce import GRID_ALLOCATORS, ROV_FAULT, grid
-from agents.reproduction_report import write_reproduction_report
-from agents.result_rows import read_results
-from agents.runs import run
-from agents.thesis import ALGORITHMS, TABLES
+from allocenvs.agents.claims import check_claims
+from allocenvs.agents.executor import LocalExecutor
+from allocenvs.agents.reproduce import GRID_ALLOCATORS, ROV_FAULT, grid
+from allocenvs.agents.reproduction_report import write_reproduction_report
+from allocenvs.agents.result_rows import read_results
+from allocenvs.agents.runs import run
+from allocenvs.agents.thesis import ALGORITHMS, TABLES
 
 ROOT = Path(__file__).resolve().parents[1]
 COLUMNS = ["robot", "preset", "allocator", "trajectory", "vce_max", "vce_mean", "de_max",
@@ -167,13 +167,13 @@ def test_the_executors_give_identical_rows() -> None:
     serial = rows(LocalExecutor(1))
     assert rows(LocalExecutor(2)) == serial
     pytest.importorskip("ray")
-    from agents.executor import RayExecutor
+    from allocenvs.agents.executor import RayExecutor
 
     assert rows(RayExecutor("local", num_cpus=2)) == serial
 
 
 def test_thesis_numbers_are_the_tables_own() -> None:
-    """agents.thesis against the verbatim quote of the tables (docs/thesis_tables.txt).
+    """allocenvs.agents.thesis against the verbatim quote of the tables (docs/thesis_tables.txt).
 
     Where the dissertation's text is at hand (``ALLOCENVS_DISSERTATION`` or the path next
     to the project), every quoted row is also found in it.

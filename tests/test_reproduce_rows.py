@@ -18,8 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from agents.reproduce import grid, open_questions
-from agents.runs import RunSpec, robot_name, run
+from allocenvs.agents.reproduce import grid, open_questions
+from allocenvs.agents.runs import RunSpec, robot_name, run
 
 DATA = Path(__file__).parent / "data" / "results_quick_e683dab.csv"
 with open(DATA, newline="") as _fh:

@@ -19,9 +19,9 @@ import pytest
 import yaml
 from scriptload import load
 
-from agents.classical import controller_for
-from agents.episode import SCORE_COLUMNS, run_episode
-from agents.rl.config import (
+from allocenvs.agents.classical import controller_for
+from allocenvs.agents.episode import SCORE_COLUMNS, run_episode
+from allocenvs.agents.rl.config import (
     ALGOS,
     RunConfig,
     hyperparams_file,
@@ -29,14 +29,14 @@ from agents.rl.config import (
     model_kwargs,
     parse_env_kwargs,
 )
-from agents.rl.envs import (
+from allocenvs.agents.rl.envs import (
     EPISODE_METRICS,
     BodyFrameErrors,
     EpisodeMetrics,
     rl_task,
     task_kwargs,
 )
-from agents.rl.evaluation import (
+from allocenvs.agents.rl.evaluation import (
     EVAL_COLUMNS,
     ClassicalAgent,
     PolicyAgent,
@@ -44,9 +44,9 @@ from agents.rl.evaluation import (
     evaluate,
     load_agent,
 )
-from agents.rl.pipeline import SCREEN_CANDIDATES, SCREENED
-from agents.rl.training import build_model, make_vec_env, train
-from agents.runs import RunSpec, run
+from allocenvs.agents.rl.pipeline import SCREEN_CANDIDATES, SCREENED
+from allocenvs.agents.rl.training import build_model, make_vec_env, train
+from allocenvs.agents.runs import RunSpec, run
 from allocenvs.envs import ENV_IDS, RECOMMENDED_ALLOCATORS
 
 ROOT = Path(__file__).resolve().parents[1]

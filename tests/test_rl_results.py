@@ -1,4 +1,4 @@
-"""agents.rl.curves: the statistics of the RL tables, against numpy on known data.
+"""allocenvs.agents.rl.curves: the statistics of the RL tables, against numpy on known data.
 
 Learning curves from Monitor files written here (SB3's format: a JSON header
 line, then ``r,l,t``), binned means against ``np.histogram``, and the
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.rl.curves import (
+from allocenvs.agents.rl.curves import (
     aggregate,
     binned_curve,
     final_return,
@@ -22,8 +22,8 @@ from agents.rl.curves import (
     mean_spread,
     steps_to_reach,
 )
-from agents.rl.pipeline import read_eval
-from agents.tabular import write_results
+from allocenvs.agents.rl.pipeline import read_eval
+from allocenvs.agents.tabular import write_results
 
 
 def _monitor(folder: Path, name: str, lengths: list[int], returns: list[float]) -> None:

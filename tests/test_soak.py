@@ -58,7 +58,7 @@ def test_soak_table_is_the_documented_markdown() -> None:
     """The report's table, from a hand-made tally, line by line (written out by hand)."""
     from collections import Counter
 
-    from agents.soak import table
+    from allocenvs.agents.soak import table
     from allocenvs.allocation.soak import Tally
 
     gates = Counter({"contract": 4, "qp_met": 2})

@@ -1,4 +1,4 @@
-"""agents.tabular: a CSV written by the package's writer read back typed, column by column.
+"""allocenvs.agents.tabular: a CSV written by the package's writer read back typed, by column.
 
 The rows carry the values that a string reader gets wrong: NaN and infinities, ``None``
 (written as an empty cell), empty strings, booleans, ints beside floats, a float
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from agents.tabular import as_float, read_rows, write_results
+from allocenvs.agents.tabular import as_float, read_rows, write_results
 
 TYPES = {"name": str, "x": float, "n": int, "ok": bool, "note": str}
 

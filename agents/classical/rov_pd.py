@@ -60,7 +60,7 @@ class ROVPDController(ClassicalPolicy):
     params : ROVParams, optional
         The plant the law linearises: its masses and its ``frame`` (module
         docstring).  Default ``ROVParams()`` (the body-frame plant); build the
-        controller with :func:`agents.classical.controller_for` to take the
+        controller with :func:`allocenvs.agents.classical.controller_for` to take the
         env's.
     K_P, K_D : array_like, shape (3,) or scalar
         Diagonal gains for ``[x, y, psi]``; Table 4.9 by default.

@@ -1,16 +1,17 @@
 """Reinforcement learning through allocation: SB3 / RL Zoo training and one evaluation.
 
-* :mod:`agents.rl.envs`: the RL task of an env id (:func:`rl_task`, RL Zoo's
+* :mod:`allocenvs.agents.rl.envs`: the RL task of an env id (:func:`rl_task`, RL Zoo's
   ``env_wrapper``), the episode scores (:class:`EpisodeMetrics`);
-* :mod:`agents.rl.config`: hyperparameters in RL Zoo's YAML format
+* :mod:`allocenvs.agents.rl.config`: hyperparameters in RL Zoo's YAML format
   (``agents/rl/hyperparams/<algo>.yml``) and the run config saved beside a model;
-* :mod:`agents.rl.training`: the vectorised env of an entry, one run, a sweep;
-* :mod:`agents.rl.callbacks`: VCE, DE and the saturation rate in TensorBoard;
-* :mod:`agents.rl.evaluation`: classical controllers and policies scored on one task
-  (through the one runner, :mod:`agents.episode`);
-* :mod:`agents.rl.video`: a video of an agent on a task;
-* :mod:`agents.rl.pipeline`, :mod:`agents.rl.curves`, :mod:`agents.rl.results_report`,
-  :mod:`agents.rl.speed`: the RL results (screen, train, evaluate; learning curves and
+* :mod:`allocenvs.agents.rl.training`: the vectorised env of an entry, one run, a sweep;
+* :mod:`allocenvs.agents.rl.callbacks`: VCE, DE and the saturation rate in TensorBoard;
+* :mod:`allocenvs.agents.rl.evaluation`: classical controllers and policies scored on one task
+  (through the one runner, :mod:`allocenvs.agents.episode`);
+* :mod:`allocenvs.agents.rl.video`: a video of an agent on a task;
+* :mod:`~allocenvs.agents.rl.pipeline`, :mod:`~allocenvs.agents.rl.curves`,
+  :mod:`~allocenvs.agents.rl.results_report`,
+  :mod:`allocenvs.agents.rl.speed`: the RL results (screen, train, evaluate; learning curves and
   statistics over seeds; ``docs/rl_results.md``; PPO's speed).
 
 Stable-Baselines3 and RL Zoo are the ``rl`` extra: ``pip install -e ".[rl]"``.

@@ -19,13 +19,13 @@ class AllocationMetricsCallback(BaseCallback):
     Per rollout (what the policy did while collecting it), from every step's
     ``info``: ``alloc/step_vce_mean``, ``alloc/step_de_mean`` and
     ``alloc/step_saturation_rate`` (the fraction of steps with an actuator at a
-    limit).  Per episode, from the scores :class:`~agents.rl.envs.EpisodeMetrics`
+    limit).  Per episode, from the scores :class:`~allocenvs.agents.rl.envs.EpisodeMetrics`
     adds at its end (the dissertation's sampling), averaged over the last
     ``window`` episodes as SB3 averages ``rollout/ep_rew_mean``:
-    ``alloc/ep_<score>`` for each of :data:`~agents.rl.envs.EPISODE_METRICS`.
+    ``alloc/ep_<score>`` for each of :data:`~allocenvs.agents.rl.envs.EPISODE_METRICS`.
     The logger writes them wherever it writes (TensorBoard, CSV, stdout).
 
-    Works with RL Zoo: ``callback: agents.rl.callbacks.AllocationMetricsCallback``.
+    Works with RL Zoo: ``callback: allocenvs.agents.rl.callbacks.AllocationMetricsCallback``.
     """
 
     def __init__(self, window: int = 100, verbose: int = 0) -> None:

@@ -1,6 +1,6 @@
-"""Learning curves of the RL runs and the statistics over seeds (:mod:`agents.rl.results_report`).
+"""Learning curves of the RL runs and the statistics over seeds (:mod:`.results_report`).
 
-Everything here reads what :func:`~agents.rl.training.train` wrote (the
+Everything here reads what :func:`~allocenvs.agents.rl.training.train` wrote (the
 Monitor files); nothing is estimated that was not measured.
 
 * :func:`learning_curve`: episode returns of a run against the env steps at

@@ -8,7 +8,7 @@ agents/rl/hyperparams/ppo.yml``), innermost first:
    in its step (the action is the demand ``nu_d``), or the raw plant
    (``allocator=None``, :data:`RAW`: the action is the actuator command ``u``);
 2. :class:`EpisodeMetrics`: the dissertation's scores of the episode (VCE, DE,
-   tracking RMSE, saturation rate, divergence; :mod:`agents.metrics`, the
+   tracking RMSE, saturation rate, divergence; :mod:`allocenvs.agents.metrics`, the
    reproduction runner's sampling) added to the info of its last step;
 3. SB3's ``Monitor`` (episode return and length; the scores as
    ``info_keywords``, so they land in ``monitor.csv`` and ``info["episode"]``);
@@ -71,9 +71,9 @@ EPISODE_METRICS: tuple[str, ...] = tuple(
 class EpisodeMetrics(gym.Wrapper[Any, Any, Any, Any]):
     """Adds the episode's scores to the info of its last step (SB3's ``Monitor`` reads them).
 
-    The scores of :class:`agents.episode.EpisodeScorer`, the one runner's, so
-    SB3's ``evaluate_policy``, the training logs and :func:`agents.episode.run_episode`
-    give the same numbers: every column of :data:`agents.episode.SCORE_COLUMNS`
+    The scores of :class:`allocenvs.agents.episode.EpisodeScorer`, the one runner's, so
+    SB3's ``evaluate_policy``, the training logs and :func:`allocenvs.agents.episode.run_episode`
+    give the same numbers: every column of :data:`allocenvs.agents.episode.SCORE_COLUMNS`
     but ``return`` (the ``Monitor``'s ``r``), of which :data:`EPISODE_METRICS`
     are the numeric ones the callbacks log.  Put it inside SB3's ``Monitor``,
     which reads ``info_keywords`` only at the end of an episode.

@@ -1,26 +1,26 @@
 """One evaluation for classical controllers and trained policies, on the same task.
 
-A :class:`~agents.episode.Task` is the one description of what is scored: the
+A :class:`~allocenvs.agents.episode.Task` is the one description of what is scored: the
 env id, the allocator in the action path, the trajectory and the robot's
 constructor arguments (e.g. the control period).  Each agent builds its own env
 for the task:
 
 * :class:`ClassicalAgent`: the physical env (``gym.make``, physical demand
   space and observations) with the dissertation's controller built for it by
-  :func:`agents.classical.controller_for`, which refuses the raw plant, a
+  :func:`allocenvs.agents.classical.controller_for`, which refuses the raw plant, a
   rescaled action space and normalised observations;
 * :class:`PolicyAgent`: the env the policy was trained on (its zoo entry's
   wrappers: ``RescaleAction``; its frozen ``VecNormalize`` statistics), with
   the task's trajectory and constructor arguments.
 
-Both are run and scored by the one runner, :func:`agents.episode.run_episode`
-(the reproduction's numbers, :func:`agents.runs.run`): the policy acts on its
+Both are run and scored by the one runner, :func:`allocenvs.agents.episode.run_episode`
+(the reproduction's numbers, :func:`allocenvs.agents.runs.run`): the policy acts on its
 env stack, a policy trained under ``VecNormalize`` through
 :class:`NormalizedPolicy` (its frozen statistics applied to each observation),
 and the return is the sum of the env's own reward, never a normalised one.
 SB3's ``evaluate_policy`` over ``Monitor(EpisodeMetrics(env))`` gives the same
-scores (:class:`~agents.rl.envs.EpisodeMetrics` keeps the runner's
-:class:`~agents.episode.EpisodeScorer`).
+scores (:class:`~allocenvs.agents.rl.envs.EpisodeMetrics` keeps the runner's
+:class:`~allocenvs.agents.episode.EpisodeScorer`).
 """
 
 from __future__ import annotations
@@ -247,7 +247,7 @@ def evaluate(agent: Agent, task: Task, episodes: int = 1, seed: int = 0) -> list
     """Score ``agent`` on ``task`` for ``episodes`` episodes; one row per episode.
 
     The rows start with :data:`EVAL_COLUMNS`, then the rest of
-    :data:`agents.episode.SCORE_COLUMNS` (``de_max``, ``effort_mean``, ...), then
+    :data:`allocenvs.agents.episode.SCORE_COLUMNS` (``de_max``, ``effort_mean``, ...), then
     ``episode``, ``seed``, ``env_id``, ``control_dt`` and ``model``.  The first
     episode's reset is seeded with ``seed``, the next ones go on from its RNG
     (as a vectorised env's automatic resets do).

@@ -10,7 +10,7 @@ folder ``out``:
   trajectories, one row per episode (``eval.csv``, read back typed by
   :func:`read_eval`).
 
-The tables are :mod:`agents.rl.results_report`'s.
+The tables are :mod:`allocenvs.agents.rl.results_report`'s.
 """
 
 from __future__ import annotations

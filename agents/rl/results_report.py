@@ -1,7 +1,7 @@
 """The RL results' tables: ``rl_results.md`` and the learning curves (``scripts/rl_results.py``).
 
 :func:`write_rl_results_report` reads what the stages of
-:mod:`agents.rl.pipeline` wrote (the runs' folders and ``eval.csv``) and
+:mod:`allocenvs.agents.rl.pipeline` wrote (the runs' folders and ``eval.csv``) and
 writes, per robot, the training table, the tracking RMSE per thesis
 trajectory and the allocation's numbers, means over the seeds with
 [min, max], and ``curves_<Robot>.png``.

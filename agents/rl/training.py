@@ -4,11 +4,11 @@
 builds from the same entry (SB3's ``make_vec_env`` with the entry's
 ``env_wrapper``, ``monitor_kwargs``, ``n_envs`` and ``normalize``), so a
 policy trained by ``scripts/train.py`` and one trained by ``rl_zoo3.train``
-see the same env.  :func:`train` runs one :class:`~agents.rl.config.RunConfig`
+see the same env.  :func:`train` runs one :class:`~allocenvs.agents.rl.config.RunConfig`
 and writes ``model.zip``, ``config.yaml``, ``vecnormalize.pkl`` (when the
 entry normalises), TensorBoard logs and SB3's ``progress.csv`` (``tb/``) and
 the Monitor files (``monitor/``, the learning curves).  :func:`train_sweep`
-sends several through :func:`agents.executor.make_executor`.
+sends several through :func:`allocenvs.agents.executor.make_executor`.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def make_vec_env(
     allocator : str
         ``"raw"`` (the raw plant, action ``u``), a registry name, or ``"none"``.
     hyperparams : mapping
-        The zoo entry (:func:`~agents.rl.config.load_hyperparams`): its
+        The zoo entry (:func:`~allocenvs.agents.rl.config.load_hyperparams`): its
         ``env_wrapper`` (the RL task), ``monitor_kwargs``, ``n_envs``,
         ``normalize``, ``vec_env_wrapper`` and ``env_kwargs`` are used.
     n_envs : int, optional
@@ -247,7 +247,7 @@ def train_sweep(
 ) -> list[TrainResult]:
     """Train every config: one alone into ``out``, several into ``out/<label>``.
 
-    Through :func:`agents.executor.make_executor` (``workers`` local processes,
+    Through :func:`allocenvs.agents.executor.make_executor` (``workers`` local processes,
     or Ray tasks with ``ray="local"``, ``"auto"`` or an address).
     """
     from ..executor import make_executor

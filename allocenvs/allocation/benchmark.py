@@ -18,7 +18,7 @@ OSQP runs twice: at the allocator's defaults with the case's weights
 Each OSQP row also gets its largest relative cost error against BVLS
 (:func:`qp_cost_error`), because a fast raw form that stops early is no
 reference for speed.  :func:`run_case` measures all of it for one case;
-``scripts/benchmark_allocators.py`` (through :mod:`agents.allocator_benchmark`)
+``scripts/benchmark_allocators.py`` (through :mod:`allocenvs.agents.allocator_benchmark`)
 runs the robots' cases and prints the tables.
 """
 

@@ -22,7 +22,7 @@ the attainability promises
 functions the contract tests use).  A required check that ran on too few calls
 to mean anything (:func:`silent_gates`) is a violation too
 (:func:`flag_silent_gates`).  ``scripts/soak.py`` runs it (and the env soak,
-:mod:`agents.soak`) and prints the tallies.
+:mod:`allocenvs.agents.soak`) and prints the tallies.
 """
 
 from __future__ import annotations

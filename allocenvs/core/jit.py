@@ -66,10 +66,10 @@ def _in_package(py_file: str) -> bool:
         return False
 
 
-def _package_stamped(base: type) -> type:
+def _package_stamped(base: Any) -> type:
     """``base`` (a numba cache locator) for this package's files, stamped by the package."""
 
-    class PackageStamped(base):  # type: ignore[misc, valid-type]
+    class PackageStamped(base):
         def get_source_stamp(self) -> Any:
             return (super().get_source_stamp(), package_digest())
 
@@ -87,7 +87,8 @@ def _install_package_locators() -> None:
     """Put package-stamped versions of numba's file locators first in its search."""
     impl = getattr(_caching, "CacheImpl", None) or getattr(_caching, "_CacheImpl", None)
     names = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")
-    bases = [getattr(_caching, n, None) or getattr(_caching, "_" + n, None) for n in names]
+    bases: list[Any] = [getattr(_caching, n, None) or getattr(_caching, "_" + n, None)
+                        for n in names]  # fmt: skip
     classes = getattr(impl, "_locator_classes", None)
     if not isinstance(classes, list) or any(b is None for b in bases):
         return  # an unknown numba: its own per-file stamps stay

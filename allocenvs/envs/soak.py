@@ -1,7 +1,7 @@
 """The env soak: every env id x allocator x preset stepped with random and extreme demands.
 
 :func:`soak_env` is the ``env`` section of ``scripts/soak.py`` (the report:
-:mod:`agents.soak`); the allocators' own soak is
+:mod:`allocenvs.agents.soak`); the allocators' own soak is
 :mod:`allocenvs.allocation.soak`.  Not an episode runner: it steps short
 random stretches of episodes with faults, resets and demands no controller
 would make, and checks every step's record against its contract.

@@ -6,7 +6,7 @@
 #
 # RL Zoo reads the entry of the env id it trains (or `default`); it does not
 # merge entries, so the shared settings are the anchor `_cpu`, merged into each.
-# The task lives in the env wrapper (agents.rl.envs.rl_task): training on the
+# The task lives in the env wrapper (allocenvs.agents.rl.envs.rl_task): training on the
 # random tasks, and the control period for the 1 kHz robots.  RL Zoo replaces
 # a file's env_kwargs with --env-kwargs, so nothing the task needs is there.
 #
@@ -28,19 +28,19 @@ _cpu: &cpu
   # initial action std e^-1 = 0.37 of the half range: std 1 flips the quadrotor
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
   monitor_kwargs: "dict(info_keywords=('tracking_rmse', 'vce_mean', 'vce_max', 'de_mean', 'de_max', 'saturation_rate', 'diverged', 'final_error'))"
-  callback: agents.rl.callbacks.AllocationMetricsCallback
+  callback: allocenvs.agents.rl.callbacks.AllocationMetricsCallback
 
 default:
   <<: *cpu
   n_timesteps: !!float 1e6
   env_wrapper:
-    - agents.rl.envs.rl_task
+    - allocenvs.agents.rl.envs.rl_task
 
 DiffDrive-Alloc-v0:
   <<: *cpu
   n_timesteps: !!float 4e5
   env_wrapper:
-    - agents.rl.envs.rl_task
+    - allocenvs.agents.rl.envs.rl_task
 
 ROV-Alloc-v0:
   <<: *cpu
@@ -48,16 +48,16 @@ ROV-Alloc-v0:
   # no damping in the plant: the horizon is 10 s (200 steps of 0.05 s)
   gamma: 0.995
   env_wrapper:
-    - agents.rl.envs.rl_task:
+    - allocenvs.agents.rl.envs.rl_task:
         control_dt: 0.05
         physics_dt: 0.001
-    - agents.rl.envs.BodyFrameErrors
+    - allocenvs.agents.rl.envs.BodyFrameErrors
 
 Quadrotor-Alloc-v0:
   <<: *cpu
   n_timesteps: !!float 1e6
   env_wrapper:
-    - agents.rl.envs.rl_task:
+    - allocenvs.agents.rl.envs.rl_task:
         control_dt: 0.02
         physics_dt: 0.001
 
@@ -65,4 +65,4 @@ CoopManipulators-Alloc-v0:
   <<: *cpu
   n_timesteps: !!float 2e5
   env_wrapper:
-    - agents.rl.envs.rl_task
+    - allocenvs.agents.rl.envs.rl_task

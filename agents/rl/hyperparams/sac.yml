@@ -24,25 +24,25 @@ _cpu: &cpu
   ent_coef: auto
   policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-1.0)"
   monitor_kwargs: "dict(info_keywords=('tracking_rmse', 'vce_mean', 'vce_max', 'de_mean', 'de_max', 'saturation_rate', 'diverged', 'final_error'))"
-  callback: agents.rl.callbacks.AllocationMetricsCallback
+  callback: allocenvs.agents.rl.callbacks.AllocationMetricsCallback
 
 default:
   <<: *cpu
   n_timesteps: !!float 3e5
   env_wrapper:
-    - agents.rl.envs.rl_task
+    - allocenvs.agents.rl.envs.rl_task
 
 DiffDrive-Alloc-v0:
   <<: *cpu
   n_timesteps: !!float 2e5
   env_wrapper:
-    - agents.rl.envs.rl_task
+    - allocenvs.agents.rl.envs.rl_task
 
 ROV-Alloc-v0:
   <<: *cpu
   n_timesteps: !!float 3e5
   env_wrapper:
-    - agents.rl.envs.rl_task:
+    - allocenvs.agents.rl.envs.rl_task:
         control_dt: 0.05
         physics_dt: 0.001
 
@@ -50,7 +50,7 @@ Quadrotor-Alloc-v0:
   <<: *cpu
   n_timesteps: !!float 3e5
   env_wrapper:
-    - agents.rl.envs.rl_task:
+    - allocenvs.agents.rl.envs.rl_task:
         control_dt: 0.02
         physics_dt: 0.001
 
@@ -58,4 +58,4 @@ CoopManipulators-Alloc-v0:
   <<: *cpu
   n_timesteps: !!float 2e5
   env_wrapper:
-    - agents.rl.envs.rl_task
+    - allocenvs.agents.rl.envs.rl_task
