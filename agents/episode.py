@@ -20,24 +20,25 @@ own ``evaluate_policy`` and the training logs report the same numbers).
 
 The definitions (one place, so they cannot drift apart):
 
-==================== ===================================================================
-column               meaning
-==================== ===================================================================
-``return``           sum of the rewards of the env the policy acts on (the robot's own)
-``tracking_rmse``    RMS of the tracking error over the samples (:mod:`allocenvs.agents.metrics`)
-``vce_mean/max``     mean and maximum VCE (eq. 2.56) over the samples
-``de_mean/max``      mean and maximum DE (eq. 2.57) over the samples
-``saturation_rate``  fraction of samples with an actuator at a limit
-``effort_mean/max``  mean and maximum over the samples of ``max_i |u_i| / reach_i``, the
-                     largest command relative to its nominal limit (``max(|u_min|, |u_max|)``)
-``diverged``         the robot was lost at some step (the env's divergence criterion,
-                     checked after every step), or the env ended the episode for it
-``termination``      why the env ended the episode ("diverged", "non-finite state"), or ""
-``final_error``      the tracking error after the last step
-``steps``            the demands made; ``sim_s`` = steps x control_dt
-``samples``          the steps the scores count (the env's ``METRIC_START``,
-                     ``METRIC_INTERVAL``; a run's ``metric_start`` may move the start)
-==================== ===================================================================
+| column | meaning |
+|---|---|
+| ``return`` | sum of the rewards of the env the policy acts on (the robot's own) |
+| ``tracking_rmse`` | RMS of the tracking error over the samples (:mod:`allocenvs.agents.metrics`) |
+| ``vce_mean/max`` | mean and maximum VCE (eq. 2.56) over the samples |
+| ``de_mean/max`` | mean and maximum DE (eq. 2.57) over the samples |
+| ``saturation_rate`` | fraction of samples with an actuator at a limit |
+| ``effort_mean/max`` | mean and maximum effort over the samples (below) |
+| ``diverged`` | the robot was lost at some step (below), or the env ended the episode for it |
+| ``termination`` | why the env ended the episode ("diverged", "non-finite state"), or "" |
+| ``final_error`` | the tracking error after the last step |
+| ``steps`` | the demands made; ``sim_s`` = steps x control_dt |
+| ``samples`` | the steps the scores count (below) |
+
+A step's effort is ``max_i |u_i| / reach_i``, the largest command relative to its
+nominal limit ``reach_i = max(|u_min_i|, |u_max_i|)``.  The robot is lost when the
+env's divergence criterion holds, checked after every step.  The samples are the
+steps from the env's ``METRIC_START`` on, every ``METRIC_INTERVAL`` (a run's
+``metric_start`` may move the start).
 """
 
 from __future__ import annotations

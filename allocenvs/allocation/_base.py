@@ -129,6 +129,8 @@ class Allocator(Configurable, abc.ABC):
     **options
         The method's options (its ``OPTIONS``); an unknown one is a ``TypeError``.
 
+    Notes
+    -----
     Subclasses declare their options as :class:`Option` class attributes,
     build their data in ``_setup`` (and, if cheaper, refresh it in
     ``_on_update``), and implement the one solve hook

@@ -196,8 +196,11 @@ class OSQPAllocator(Allocator):
     ----------
     B, u_min, u_max
         See :class:`~allocenvs.allocation.Allocator`; infinite bounds are allowed.
-    gamma, Wv, Wu, u_pref
-        As for :class:`~allocenvs.allocation.wls.WLS` (default ``gamma = 1e6``).
+    gamma : float
+        Weight of the virtual-control error (default ``1e6``), as for
+        :class:`~allocenvs.allocation.wls.WLS`.
+    Wv, Wu, u_pref : array_like, optional
+        As for :class:`~allocenvs.allocation.wls.WLS`.
     eps_abs, eps_rel : float
         OSQP's convergence tolerances.
     max_iter : int

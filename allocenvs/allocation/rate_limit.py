@@ -102,6 +102,8 @@ class RateLimited(Configurable):
         The command before the first call; default: the first call is limited
         by the position bounds only.
 
+    Notes
+    -----
     The demand policy, the tolerance of "met" and the statuses are the inner
     allocator's, for its current bounds (the rate window of the last call).
     """

@@ -112,7 +112,9 @@ class SequentialDesaturation(Allocator):
     shift_axes : sequence of int, optional
         Axes along whose pseudo-inverse direction the command may be shifted
         freely (PX4 airmode: ``[0]``, the collective thrust).
-    Wu, u_pref, rcond
+    Wu, u_pref : array_like, optional
+        As for :class:`~allocenvs.allocation.pseudo_inverse.PseudoInverse`.
+    rcond : float
         As for :class:`~allocenvs.allocation.pseudo_inverse.PseudoInverse`.
     """
 
