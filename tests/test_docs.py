@@ -5,6 +5,9 @@ Code, tests and docs cite a departure from the dissertation by id: ``I-nn``
 choice of this library). Each cited id must have a ``### <id> <title>``
 heading in docs/departures.md. The shipped code and README must not point at
 material outside the repository, such as the team's working notes.
+
+The documentation site (mkdocs.yml) lists every page under docs/ in its nav, and
+README keeps the commands a first visit needs, with links that resolve.
 """
 
 from __future__ import annotations
@@ -112,3 +115,59 @@ def test_departure_ids_unique_ordered_and_titled() -> None:
     if untitled:
         problems.append("headings without a title: " + ", ".join(untitled))
     assert not problems, "docs/departures.md:\n  " + "\n  ".join(problems)
+
+
+# ------------------------------------------------------------------ the documentation site
+MKDOCS = ROOT / "mkdocs.yml"
+README = ROOT / "README.md"
+#: the commands README must show as they are: the main job, the tests, the docs served locally
+README_COMMANDS = (
+    "bash scripts/reproduce.sh     # the main job",
+    "bash scripts/run_tests.sh     # ruff, mypy and the test suite",
+    ".venv/bin/mkdocs serve",
+)
+LINK_RE = re.compile(r"\]\(([^)\s]+)\)")
+
+
+def nav_pages(node: object) -> Iterator[str]:
+    """Every page path named in mkdocs.yml's ``nav`` (nested sections included)."""
+    if isinstance(node, str):
+        if not re.match(r"[a-z][a-z0-9+.-]*://", node):
+            yield node
+    elif isinstance(node, list):
+        for item in node:
+            yield from nav_pages(item)
+    elif isinstance(node, dict):
+        for value in node.values():
+            yield from nav_pages(value)
+
+
+def test_every_docs_page_is_in_the_nav() -> None:
+    import yaml  # the rl and test extras have pyyaml
+
+    config = yaml.safe_load(MKDOCS.read_text(encoding="utf-8"))
+    docs_dir = ROOT / config.get("docs_dir", "docs")
+    in_nav = set(nav_pages(config["nav"]))
+    pages = {p.relative_to(docs_dir).as_posix() for p in docs_dir.rglob("*.md")}
+    orphans = sorted(pages - in_nav)
+    assert not orphans, "pages under docs/ that mkdocs.yml's nav does not list:\n  " + (
+        "\n  ".join(orphans)
+    )
+
+
+def test_readme_keeps_the_commands() -> None:
+    text = README.read_text(encoding="utf-8")
+    missing = [c for c in README_COMMANDS if c not in text]
+    assert not missing, "README.md lost the commands: " + ", ".join(map(repr, missing))
+
+
+def test_readme_links_resolve() -> None:
+    text = README.read_text(encoding="utf-8")
+    broken = []
+    for target in LINK_RE.findall(text):
+        if re.match(r"[a-z][a-z0-9+.-]*:", target) or target.startswith("#"):
+            continue
+        path = target.split("#", 1)[0]
+        if not (ROOT / path).exists():
+            broken.append(target)
+    assert not broken, "README.md links to files that do not exist: " + ", ".join(broken)
