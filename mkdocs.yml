@@ -8,6 +8,11 @@ docs_dir: docs
 site_dir: site
 strict: true
 use_directory_urls: true
+# the hook below is site machinery, not a page
+exclude_docs: |
+  _hooks/
+hooks:
+  - docs/_hooks/rst_roles.py
 
 theme:
   name: material
