@@ -1,67 +1,11 @@
 """Regenerate the dissertation's chapters 4 and 5: every table beside ours, its figures, its claims,
 the open questions answered.  The project's main job.
 
-Usage::
-
-    python scripts/reproduce.py                          # everything, into results/
-    python scripts/reproduce.py --quick --out /tmp/q     # short horizons (CI)
-    python scripts/reproduce.py --robots ROV-Alloc-v0 --allocators wls dca --trajectories 1
-    python scripts/reproduce.py --workers 2              # local processes (default: all cores)
-    python scripts/reproduce.py --ray local              # or --ray auto / ray://host:10001
+The same command as ``allocenvs reproduce``, from a clone; its code, options and
+usage are in :mod:`allocenvs.agents.cli.reproduce`.
 """
 
-from __future__ import annotations
-
-import argparse
-import json
-import sys
-import time
-from pathlib import Path
-
-from allocenvs.agents.executor import add_executor_arguments, make_executor
-from allocenvs.agents.reproduce import GRID_ALLOCATORS, PRESETS, ROBOTS, reproduce
-from allocenvs.agents.runs import robot_name
-from allocenvs.allocation import ALLOCATOR_ALIASES
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=Path("results"), help="output folder")
-    short = {robot_name(r): r for r in ROBOTS}  # "ROV" for "ROV-Alloc-v0"
-    parser.add_argument("--robots", nargs="+", choices=[*ROBOTS, *short], default=list(ROBOTS),
-                        help="ids or their short names (ROV, ...)")  # fmt: skip
-    names = sorted({a for v in GRID_ALLOCATORS.values() for a in v})
-    # the grid names the pseudo-inverse by the dissertation's "none"; its registry name is pinv
-    aliases = {canonical: alias for alias, canonical in ALLOCATOR_ALIASES.items()}
-    parser.add_argument("--allocators", nargs="+", choices=names + sorted(aliases), default=None,
-                        help="only these (default: each robot's list)")  # fmt: skip
-    parser.add_argument("--trajectories", nargs="+", type=int, choices=[1, 2, 3], default=[1, 2, 3])
-    parser.add_argument("--preset", nargs="+", choices=PRESETS, default=list(PRESETS),
-                        dest="presets")  # fmt: skip
-    parser.add_argument("--quick", action="store_true", help="short horizons (CI)")
-    add_executor_arguments(parser, workers=None)
-    parser.add_argument("--no-questions", action="store_true", help="the grid only")
-    parser.add_argument("--no-figures", action="store_true", help="no PNG figures")
-    args = parser.parse_args(argv)
-    args.robots = [short.get(r, r) for r in args.robots]
-    if args.allocators is not None:
-        args.allocators = [aliases.get(a, a) for a in args.allocators]
-    t0 = time.perf_counter()
-    executor = make_executor(args.workers, args.ray)
-    try:
-        timings = reproduce(args.out, args.robots, args.allocators, args.trajectories,
-                            args.presets, quick=args.quick, executor=executor,
-                            questions=not args.no_questions,
-                            figures=not args.no_figures)  # fmt: skip
-    finally:
-        executor.close()
-    timings["total_s"] = time.perf_counter() - t0
-    (args.out / "timings.json").write_text(json.dumps(timings, indent=2))
-    print(f"wrote {args.out / 'report.md'} and {args.out / 'results.csv'}: "
-          + json.dumps({k: round(v, 1) if isinstance(v, float) else v
-                        for k, v in timings.items()}), file=sys.stderr)  # fmt: skip
-    return 0
-
+from allocenvs.agents.cli.reproduce import main
 
 if __name__ == "__main__":
     raise SystemExit(main())
