@@ -50,6 +50,8 @@ plugins:
         python:
           paths: [.]
           options:
+            extensions:
+              - docs/_hooks/option_signatures.py:OptionSignatures
             docstring_style: numpy
             docstring_section_style: table
             show_source: false
@@ -65,8 +67,6 @@ plugins:
             filters: ["!^_"]
             show_if_no_docstring: false
             heading_level: 2
-            docstring_options:
-              warn_unknown_params: false
 
 nav:
   - Getting started: index.md
