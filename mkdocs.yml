@@ -13,6 +13,10 @@ exclude_docs: |
   _hooks/
 hooks:
   - docs/_hooks/rst_roles.py
+# mkdocs serve rebuilds when a docstring changes, too
+watch:
+  - allocenvs
+  - agents
 
 theme:
   name: material
