@@ -202,7 +202,7 @@ def table_run(allocator: str, trajectory: int) -> dict[str, Any]:
 def test_thesis_tables_4_15_to_4_17(trajectory: int) -> None:
     """Tables 4.15-4.17, per allocator, and the orderings between DCA and Simplex they show.
 
-    Our magnitudes are lower than the tables' (README, "How close to the thesis"): the
+    Our magnitudes are lower than the tables' (docs/reproduction.md, "What it reproduces"): the
     printed averages are doubtful (3.19 twice, then 0.13 for the hardest trajectory, I-38)
     and no departure accounts for the rest, so the table values are *ceilings* here, not
     targets; the floor is what no allocator can beat, the l2 distance to the attainable set

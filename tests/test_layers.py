@@ -2,7 +2,7 @@
 
 The repository's ``agents/`` folder is imported as ``allocenvs.agents`` (the
 link ``allocenvs/agents``; the name ``agents`` belongs to other distributions,
-README "Installing"), so its modules are named so here, and nothing imports a
+docs/installing.md), so its modules are named so here, and nothing imports a
 top-level ``agents``.
 
 Read from the source with ``ast`` (relative imports resolved), so a lazy import
