@@ -55,7 +55,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         "--hyperparams",
         type=Path,
         default=None,
-        help="an RL Zoo hyperparameter file (default: agents/rl/hyperparams/ALGO.yml)",
+        help="an RL Zoo hyperparameter file (default: the installed hyperparams/ALGO.yml)",
     )
     parser.add_argument(
         "--env-kwargs",

@@ -1,4 +1,4 @@
-"""Command-line pieces shared by the agent scripts (``scripts/evaluate.py``, ``scripts/record.py``).
+"""Command-line pieces shared by ``allocenvs evaluate`` and ``allocenvs record``.
 
 Both take an agent (``classical`` or a ``model.zip``) and a task described the
 same way; :func:`add_task_arguments` declares those options and
