@@ -8,6 +8,8 @@ imported only when an id is made.  The allocation layer,
 
 from .envs.registration import register_envs
 
+#: the release (PEP 440); the one source of the distribution's version, which
+#: pyproject.toml reads from here ([tool.setuptools.dynamic]); CHANGELOG.md lists the releases
 __version__ = "0.1.0"
 
 register_envs()
