@@ -153,17 +153,19 @@ def test_the_wheel_carries_the_package_and_its_data_and_nothing_else(
 
 def test_the_sdist_builds_the_wheel(dists: tuple[Path, Path, Path]) -> None:
     """``python -m build`` built the wheel from the sdist, so the sdist has what the
-    wheel needs; the sdist also keeps the link's target as files."""
-    _, sdist, _ = dists
-    version = _version()
+    wheel needs; it carries allocenvs/agents as plain files (no link, no top-level agents/),
+    so it unpacks and builds where links do not exist."""
     import tarfile
 
+    _, sdist, _ = dists
+    assert sdist.name == f"allocenvs-{_version()}.tar.gz"
     with tarfile.open(sdist) as t:
-        names = {n.split("/", 1)[1] for n in t.getnames() if "/" in n}
+        members = {m.name.split("/", 1)[1]: m for m in t.getmembers() if "/" in m.name}
     for needed in ("pyproject.toml", "README.md", "LICENSE", "allocenvs/__init__.py",
                    "allocenvs/py.typed", "allocenvs/agents/rl/hyperparams/ppo.yml"):  # fmt: skip
-        assert needed in names, f"{needed} not in {sdist.name}"
-    assert sdist.name == f"allocenvs-{version}.tar.gz"
+        assert needed in members, f"{needed} not in {sdist.name}"
+    assert not [n for n, m in members.items() if m.issym() or m.islnk()]
+    assert not [n for n in members if n.startswith("agents/")]
 
 
 # ------------------------------------------------------------------ the fresh venv
