@@ -67,4 +67,8 @@ def test_benchmark_envs_short_run(tmp_path: Path, capsys: pytest.CaptureFixture)
         assert float(r["real_time_factor"]) > 0
         assert 0.0 <= float(r["allocation_share"]) < 1.0
         assert (r["allocator"] == "raw") == (float(r["allocation_share"]) == 0.0)
+        # the reset as a ratio to the same row's step: its milliseconds over the step's
+        ratio = float(r["reset_ms"]) * 1e-3 * float(r["steps_per_s"])
+        assert float(r["reset_ms"]) > 0 and float(r["reset_in_steps"]) == pytest.approx(ratio)
+    assert "| reset (ms) | reset / step |" in table
     assert "render frames/s" in table

@@ -5,7 +5,9 @@ demands are the realistic ones, about as often saturated as in the
 experiments), and only ``env.step`` is timed.  Reported per row: steps/s,
 the real-time factor (simulated seconds per wall second, ``control_dt`` x
 steps/s) and the allocation's share of the step time (the allocator's own
-call, timed inside the env, over the whole step).  A second table gives the
+call, timed inside the env, over the whole step), and the time of a
+``reset()`` (the median of ``RESETS``, each with trajectory 1) in milliseconds and
+as a ratio to the same row's step.  A second table gives the
 frames per second of ``render()`` in ``rgb_array`` mode, per id.
 
 Usage (``python scripts/benchmark_envs.py`` in a clone takes the same options)::
@@ -51,6 +53,10 @@ class TimedAllocator:
         return getattr(self.inner, name)
 
 
+#: resets timed per row (their median is reported)
+RESETS = 11
+
+
 def bench(env_id: str, allocator: str | None, steps: int) -> dict[str, Any]:
     """Time ``steps`` env steps (after a warm-up) with the classical controller's demands."""
     ref = gym.make(f"allocenvs:{env_id}", preset="thesis")  # the controller's env
@@ -82,6 +88,12 @@ def bench(env_id: str, allocator: str | None, steps: int) -> dict[str, Any]:
             obs, _ = env.reset(seed=0, options={"trajectory": 1})
             ctrl.reset()
     rate = done / spent
+    resets = []
+    for _ in range(RESETS):
+        t0 = time.perf_counter()
+        env.reset(seed=0, options={"trajectory": 1})
+        resets.append(time.perf_counter() - t0)
+    reset_s = float(np.median(resets))
     return {
         "env": env_id,
         "allocator": allocator or "raw",
@@ -90,6 +102,8 @@ def bench(env_id: str, allocator: str | None, steps: int) -> dict[str, Any]:
         "real_time_factor": rate * float(base.control_dt),
         "us_per_step": 1e6 / rate,
         "allocation_share": (timed.seconds / spent) if timed is not None else 0.0,
+        "reset_ms": 1e3 * reset_s,
+        "reset_in_steps": reset_s * rate,
     }
 
 
@@ -117,6 +131,8 @@ STEP_COLUMNS = {
     "vs_raw": "steps/s vs the raw plant",
     "real_time_factor": "real-time factor",
     "allocation_share": "allocation share",
+    "reset_ms": "reset (ms)",
+    "reset_in_steps": "reset / step",
 }
 FORMATS = {
     "steps_per_s": lambda v: f"{v:.0f}",
@@ -126,6 +142,8 @@ FORMATS = {
     "allocation_share": lambda v: f"{100 * v:.0f} %",
     "frames_per_s": lambda v: f"{v:.1f}",
     "control_dt_s": lambda v: f"{v:g}",
+    "reset_ms": lambda v: f"{v:.2f}",
+    "reset_in_steps": lambda v: f"{v:.0f}×",
 }  # fmt: skip
 
 
