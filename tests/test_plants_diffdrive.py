@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from zoh import held_trajectory
 
 from allocenvs.plants import diffdrive
 
@@ -50,20 +50,8 @@ def varying_command(t: float) -> FloatArray:
 
 
 def oracle(x0: FloatArray, command: Callable[[float], FloatArray], hold: float) -> FloatArray:
-    states = [np.array([x0[0], x0[1], math.cos(x0[2]), math.sin(x0[2])])]
-    for k in range(round(DURATION / hold)):
-        u = command(k * hold)
-        sol = solve_ivp(
-            lambda t, s, u=u: complex_rhs(s, u),
-            (0.0, hold),
-            states[-1],
-            method="DOP853",
-            rtol=1e-10,
-            atol=1e-12,
-        )
-        assert sol.success
-        states.append(sol.y[:, -1])
-    return np.array(states)
+    s0 = np.array([x0[0], x0[1], math.cos(x0[2]), math.sin(x0[2])])
+    return held_trajectory(complex_rhs, s0, command, hold, DURATION)
 
 
 X0 = np.array([1.0, -2.0, 0.3])

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
+from zoh import held_trajectory
 
 from allocenvs.plants import quadrotor
 
@@ -120,23 +120,9 @@ def oracle(case: str, command: Callable[[float], FloatArray], hold: float) -> Fl
     spec = CASES[case][1]
     rhs = make_rhs(**spec)
     n = 16 if spec["rotor_lag"] else 12
-    states = [X0[:n].copy()]
-    for k in range(round(DURATION / hold)):
-        u = command(k * hold)
-        # max_step keeps DOP853 well inside its stability region for the 20 ms rotor lag,
-        # where its error estimate alone lets the rotor speeds drift by ~1e-7 rad/s
-        sol = solve_ivp(
-            lambda t, s, u=u: rhs(s, u),
-            (0.0, hold),
-            states[-1],
-            method="DOP853",
-            rtol=1e-10,
-            atol=1e-12,
-            max_step=0.05,
-        )
-        assert sol.success
-        states.append(sol.y[:, -1])
-    return np.array(states)
+    # max_step keeps DOP853 well inside its stability region for the 20 ms rotor lag,
+    # where its error estimate alone lets the rotor speeds drift by ~1e-7 rad/s
+    return held_trajectory(rhs, X0[:n], command, hold, DURATION, max_step=0.05)
 
 
 def package(case: str, command: Callable[[float], FloatArray], hold: float) -> FloatArray:

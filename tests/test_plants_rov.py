@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from zoh import held_trajectory
 
 from allocenvs.plants import rov
 
@@ -104,20 +104,7 @@ def oracle(
     hold: float,
 ) -> FloatArray:
     """The reference trajectory at the hold instants, the command held over each interval."""
-    states = [np.array(x0, dtype=float)]
-    for k in range(round(DURATION / hold)):
-        tau = thruster_wrench(command(k * hold), printed)
-        sol = solve_ivp(
-            lambda t, s, tau=tau: rhs(s, tau),
-            (0.0, hold),
-            states[-1],
-            method="DOP853",
-            rtol=1e-10,
-            atol=1e-12,
-        )
-        assert sol.success
-        states.append(sol.y[:, -1])
-    return np.array(states)
+    return held_trajectory(rhs, x0, lambda t: thruster_wrench(command(t), printed), hold, DURATION)
 
 
 def package(
