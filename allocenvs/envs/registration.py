@@ -106,5 +106,6 @@ def register_envs() -> None:
         gym.register(
             id=env_id,
             entry_point="allocenvs.envs.registration:make_alloc_env",
+            vector_entry_point="allocenvs.envs.vector:make_alloc_vector_env",
             kwargs={"env_cls": path, "allocator": RECOMMENDED_ALLOCATORS[env_id]},
         )
