@@ -50,6 +50,8 @@ from ..allocation._finish import affine, finish, matvec, max_abs
 from ..allocation.pseudo_inverse import PseudoInverse
 from ..allocation.wls import WLS, wls_active_set
 from ..core.jit import njit_cached
+from ..plants import quadrotor as plant_quadrotor
+from ..plants import rov as plant_rov
 from ._base import DemandBounds, FloatArray, RobotEnv, StepRecord
 from ._fast import actuate, clip_demand
 from .quadrotor import QuadrotorEnv
@@ -410,24 +412,11 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         self._max_iter = int(alloc.max_iter) if isinstance(alloc, WLS) else 0
         self._warm = bool(alloc.warm_start) if isinstance(alloc, WLS) else True
         # the robot: its record (state, observation, the step's numbers) in one array
+        self._read_settings()
         if self._robot == _QUAD:
-            q = r0
-            assert isinstance(q, QuadrotorEnv)
-            ns, self._task, d, extra = (
-                q.state.shape[0],
-                np.array([q.divergence_distance, q.divergence_angle]),
-                4,
-                1,
-            )
+            ns, d, extra = plant_quadrotor.N_STATE, 4, 1
         else:
-            v = r0
-            assert isinstance(v, ROVEnv)
-            ns, self._task, d, extra = (
-                v._x.shape[0],
-                np.array([v.divergence_distance, v.psi_weight, float(v._inertial)]),
-                3,
-                3,
-            )
+            ns, d, extra = plant_rov.N_STATE, 3, 3
         n_obs = _dim(self.single_observation_space)
         self._ns, self._c = ns, ns + n_obs
         q0 = self._c + 2 * n + 2 * m
@@ -455,6 +444,17 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         self._all.flags.writeable = False
         self._names = np.array(STATUS_NAMES, dtype=object)
         self._n, self._m = n, m
+
+    def _read_settings(self) -> None:
+        """The robots' settings the kernel reads (robot 0's: every robot has the same)."""
+        r0 = self.robots[0]
+        if isinstance(r0, QuadrotorEnv):
+            self._task = np.array([r0.divergence_distance, r0.divergence_angle])
+        else:
+            assert isinstance(r0, ROVEnv)
+            self._task = np.array([r0.divergence_distance, r0.psi_weight, float(r0._inertial)])
+        self._settings = (r0._n_steps, r0.dt, r0.n_substeps)
+        self._tod = bool(r0.terminate_on_divergence)
 
     def _columns(self, rec: FloatArray) -> dict[str, FloatArray]:
         """Views of ``rec`` by ``info`` key (the allocation's and the robot's float keys)."""
@@ -631,7 +631,7 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         if a.shape != (N, n_act):
             raise ValueError(f"actions has shape {a.shape}, expected ({N}, {n_act})")
         a = np.ascontiguousarray(a)
-        r0 = self.robots[0]
+        n_steps, dt, n_sub = self._settings
         next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
         resetting = self._autoreset.copy() if next_step else np.zeros(N, dtype=np.bool_)
         active = ~resetting
@@ -651,10 +651,9 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
             self._Ba, self._a_lo, self._a_hi, self._dlim, self._tol_abs, self._tol_rel,
             self._P, self._off, self._A, self._Wv_s, self._b_tail, self._U, self._W, self._cold,
             self._max_iter, self._warm, self._rec, self._ns, self._table, self._base, self._k,
-            r0._n_steps, r0.dt, self._p, r0.n_substeps, self._task, self._circle,
-            r0.terminate_on_divergence, self._obs, self._reward, self._terminated,
-            self._truncated, self._sat, self._status, self._iters, self._ending,
-            self.step_diverged,
+            n_steps, dt, self._p, n_sub, self._task, self._circle, self._tod, self._obs,
+            self._reward, self._terminated, self._truncated, self._sat, self._status,
+            self._iters, self._ending, self.step_diverged,
         )  # fmt: skip
         if bad >= 0:
             what = "finite" if self._method == _RAW else "free of NaN"
@@ -742,17 +741,29 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         return self.call(name)
 
     def set_attr(self, name: str, values: Any) -> None:
-        """Set ``name`` on every robot's env (one value, or one per robot)."""
+        """Set ``name`` on every robot's env; the robots share their settings in the kernel,
+        so one value for all (a list or tuple of ``num_envs`` equal values is accepted)."""
         vals = list(values) if isinstance(values, list | tuple) else [values] * self.num_envs
-        if len(vals) != self.num_envs:
-            raise ValueError(f"values must have num_envs = {self.num_envs} entries")
-        for env, v in zip(self.envs, vals, strict=True):
-            env.set_wrapper_attr(name, v)
+        if len(vals) != self.num_envs or any(not _same(v, vals[0]) for v in vals):
+            raise ValueError(
+                f"values must be one value for every robot (the kernel shares {name!r}), "
+                f"got {values!r}"
+            )
+        for env in self.envs:
+            env.set_wrapper_attr(name, vals[0])
+        self._read_settings()
 
     def close_extras(self, **kwargs: Any) -> None:
         """Close every robot's env."""
         for env in self.envs:
             env.close()
+
+
+def _same(a: Any, b: Any) -> bool:
+    try:
+        return bool(np.all(np.asarray(a) == np.asarray(b)))
+    except (TypeError, ValueError):
+        return a is b
 
 
 def _dim(space: gym.Space[Any]) -> int:
