@@ -20,7 +20,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 import allocenvs  # noqa: F401  (registers the ids)
 from allocenvs.envs.vector import NATIVE_ALLOCATORS, AllocVectorEnv, native_support
 
-NATIVE_IDS = ("Quadrotor-Alloc-v0", "ROV-Alloc-v0")
+NATIVE_IDS = ("Quadrotor-Alloc-v0", "ROV-Alloc-v0", "DiffDrive-Alloc-v0")
 N = 3
 
 
@@ -119,8 +119,11 @@ def _run(vec: Any, ref: Any, steps: int, seed: int = 7) -> int:
 @pytest.mark.parametrize("allocator", NATIVE_ALLOCATORS)
 @pytest.mark.parametrize("env_id", NATIVE_IDS)
 def test_vector_env_equals_single_envs(env_id: str, allocator: str | None, mode: Any) -> None:
-    # 1 ms control, episodes of 40 steps: truncations and (random demands) divergences
-    vec, ref = _pair(env_id, mode, allocator=allocator, duration=0.04)
+    # 40 steps an episode: truncations and (random demands) divergences; the Roomba at its
+    # 0.1 s with two physics sub-steps, reaching waypoints with a generous epsilon
+    extra = {"physics_dt": 0.05, "epsilon": 1.0} if env_id.startswith("DiffDrive") else {}
+    dt = 0.1 if extra else 1e-3
+    vec, ref = _pair(env_id, mode, allocator=allocator, duration=40 * dt, **extra)
     assert isinstance(vec, AllocVectorEnv)
     assert vec.metadata["autoreset_mode"] == mode
     assert _run(vec, ref, 100) >= N  # several resets inside the run
@@ -138,8 +141,9 @@ def test_vector_env_equals_single_envs_rl_task(env_id: str, allocator: str | Non
 @pytest.mark.parametrize("env_id", NATIVE_IDS)
 def test_vector_env_equals_single_envs_thesis_preset(env_id: str) -> None:
     # unbounded demands, some beyond the demand limit (solved scaled down)
+    dt = 0.1 if env_id.startswith("DiffDrive") else 1e-3
     vec, ref = _pair(env_id, AutoresetMode.NEXT_STEP, allocator="wls", preset="thesis",
-                     duration=0.03)  # fmt: skip
+                     duration=30 * dt)  # fmt: skip
     _run(vec, ref, 70)
 
 
@@ -151,11 +155,20 @@ def test_fault_in_one_robot_mid_batch(env_id: str) -> None:
         {"faults": [{"actuator": 0, "time": 0.02, "effectiveness": 0.5}], "faults_known": False},
         {"faults": [{"actuator": 2, "time": 0.015, "effectiveness": 0.3}]},
     ]
+    if env_id.startswith("DiffDrive"):  # two wheels; faults at 1-2 s of 0.1 s steps
+        faults = [{}, *[{**f, "faults": [{**f["faults"][0], "actuator": j % 2,
+                                          "time": 10 * f["faults"][0]["time"] * 10}]}
+                        for j, f in enumerate(faults[1:])]]  # fmt: skip
+    kw = (
+        {"duration": 5.0, "terminate_at_goal": True}
+        if env_id.startswith("DiffDrive")
+        else {"duration": 0.05}
+    )
     vec, ref = _pair(env_id, AutoresetMode.NEXT_STEP, reset_options=faults, n=4,
-                     allocator="wls", duration=0.05)  # fmt: skip
+                     allocator="wls", **kw)  # fmt: skip
     _run(vec, ref, 120)
     # robot 0 has no fault: it matches a run of its own
-    solo, _ = _pair(env_id, AutoresetMode.NEXT_STEP, n=1, allocator="wls", duration=0.05)
+    solo, _ = _pair(env_id, AutoresetMode.NEXT_STEP, n=1, allocator="wls", **kw)
     vec.reset(seed=3)
     solo.reset(seed=3)
     rng = np.random.default_rng(0)
@@ -263,7 +276,7 @@ def test_support_and_fallback() -> None:
     assert not native_support("CoopManipulators-Alloc-v0", "sla")
     # where there is no kernel, make_vec still works: Gymnasium's SyncVectorEnv
     for env_id, alloc in [("ROV-Alloc-v0", "osqp"), ("CoopManipulators-Alloc-v0", "sla"),
-                          ("DiffDrive-Alloc-v0", "wls")]:  # fmt: skip
+                          ("DiffDrive-Alloc-v0", "dca")]:  # fmt: skip
         env = gym.make_vec(f"allocenvs:{env_id}", num_envs=2, allocator=alloc)
         assert isinstance(env, SyncVectorEnv)
         env.close()

@@ -3,9 +3,10 @@
 ``gym.make_vec("allocenvs:Quadrotor-Alloc-v0", num_envs=N,
 vectorization_mode="vector_entry_point", allocator="wls")`` returns an
 :class:`AllocVectorEnv` where :func:`native_support` says the id and the
-allocator have a batched kernel (today: the quadrotor and the ROV, with the
-raw plant, ``"pinv"``/``"none"`` or ``"wls"``), and Gymnasium's
-``SyncVectorEnv`` over ``gym.make`` otherwise (the Roomba, the arms, the other
+allocator have a batched kernel (today: the quadrotor, the ROV and the Roomba,
+with the raw plant, ``"pinv"``/``"none"`` or ``"wls"``), and Gymnasium's
+``SyncVectorEnv`` over ``gym.make`` otherwise (the arms, whose step is
+dominated by the UR5 kinematics and the load-sharing allocator, the other
 allocators, a rate-limited allocator).
 
 What is batched and what is not.  A step of all ``N`` robots is one call of a
@@ -50,10 +51,13 @@ from ..allocation._finish import affine, finish, matvec, max_abs
 from ..allocation.pseudo_inverse import PseudoInverse
 from ..allocation.wls import WLS, wls_active_set
 from ..core.jit import njit_cached
+from ..core.spatial import wrap_angle
 from ..plants import quadrotor as plant_quadrotor
 from ..plants import rov as plant_rov
+from ..plants.diffdrive import step_unchecked as _diff_step
 from ._base import DemandBounds, FloatArray, RobotEnv, StepRecord
 from ._fast import actuate, clip_demand
+from .diffdrive import DiffDriveEnv
 from .quadrotor import QuadrotorEnv
 from .quadrotor import _advance_and_observe as _quad_advance
 from .registration import ENV_IDS, RECOMMENDED_ALLOCATORS, _load, env_class, make_alloc_env
@@ -65,8 +69,8 @@ __all__ = ["NATIVE_ALLOCATORS", "AllocVectorEnv", "make_alloc_vector_env", "nati
 #: allocators with a batched kernel (None: the raw plant); "none" is pinv's alias
 NATIVE_ALLOCATORS: tuple[str | None, ...] = (None, "pinv", "wls")
 #: robots with a batched kernel, by class, and the kernel's robot code
-_ROBOTS: dict[type[RobotEnv], int] = {QuadrotorEnv: 0, ROVEnv: 1}
-_QUAD, _ROV = 0, 1
+_ROBOTS: dict[type[RobotEnv], int] = {QuadrotorEnv: 0, ROVEnv: 1, DiffDriveEnv: 2}
+_QUAD, _ROV, _DIFF = 0, 1, 2
 _RAW, _PINV, _WLS = 0, 1, 2
 #: status codes of the kernel -> info["alloc_status"]
 STATUS_NAMES = ("optimal", "saturated", "max_iter", "failed", "raw", "reset")
@@ -154,19 +158,13 @@ def _step_batch(
     method: int,
     active: np.ndarray,
     actions: np.ndarray,
-    dlo: np.ndarray,
-    dhi: np.ndarray,
+    dbox: np.ndarray,
     B: np.ndarray,
-    lim_lo: np.ndarray,
-    lim_hi: np.ndarray,
-    gain: np.ndarray,
-    scaled: np.ndarray,
+    box: np.ndarray,
+    scal: np.ndarray,
+    ints: np.ndarray,
+    flags: np.ndarray,
     Ba: np.ndarray,
-    a_lo: np.ndarray,
-    a_hi: np.ndarray,
-    dlim: np.ndarray,
-    tol_abs: np.ndarray,
-    tol_rel: np.ndarray,
     P: np.ndarray,
     off: np.ndarray,
     A: np.ndarray,
@@ -174,14 +172,11 @@ def _step_batch(
     b_tail: np.ndarray,
     U: np.ndarray,
     W: np.ndarray,
-    cold: np.ndarray,
     max_iter: int,
     warm: bool,
     rec: np.ndarray,
     ns: int,
     table: np.ndarray,
-    base: np.ndarray,
-    k: np.ndarray,
     n_steps: int,
     dt: float,
     p: np.ndarray,
@@ -191,24 +186,33 @@ def _step_batch(
     tod: bool,
     obs: np.ndarray,
     reward: np.ndarray,
-    terminated: np.ndarray,
-    truncated: np.ndarray,
     sat: np.ndarray,
-    status: np.ndarray,
-    iters: np.ndarray,
-    ending: np.ndarray,
-    lost_now: np.ndarray,
 ) -> int:
     """One step of every ``active`` robot; returns -1, or the first robot whose action is
     invalid (NaN; not finite for the raw plant), before anything has moved.
 
     ``rec`` (N, K) holds each robot's record, in the columns of :func:`_columns`: the
     plant state, the observation (float64), then ``nu_d, u_cmd, u, nu, vce, de,
-    tracking error, reward term, time`` and the robot's extra (the quadrotor's attitude
-    filter bandwidth, the ROV's raw reference input).  ``task``: the quadrotor's
-    ``[divergence_distance, divergence_angle]``, the ROV's ``[divergence_distance,
-    psi_weight, inertial]``; ``circle``: the ROV's task circle per robot.
+    tracking error, reward (tracking term), time`` and the robot's extra (the
+    quadrotor's attitude filter bandwidth, the ROV's raw reference input, the Roomba's
+    waypoint term).  ``task``: the quadrotor's ``[divergence_distance,
+    divergence_angle]``, the ROV's ``[divergence_distance, psi_weight, inertial]``, the
+    Roomba's ``[divergence_distance, epsilon, terminate_at_goal]``; ``circle``: the
+    ROV's task circle per robot; ``table``: the reference rows (the Roomba's waypoints).
+    The per-robot arrays come packed (fewer arguments, a cheaper call): ``box`` (N, 6, m) holds the
+    plant's ``u_min, u_max, gain`` and the allocator's ``u_min, u_max`` and cold start;
+    ``scal`` (N, 3) the allocator's demand limit and tolerances; ``ints`` (9, N) the
+    step counts, table bases, statuses, iterations and endings (and the Roomba's
+    waypoint index, waypoints reached, goal counted, number of waypoints); ``flags`` (4, N) the
+    fault scaling, terminated, truncated and lost; ``dbox`` (2, n) the demand box.
     """
+    lim_lo, lim_hi, gain = box[:, 0], box[:, 1], box[:, 2]
+    a_lo, a_hi, cold = box[:, 3], box[:, 4], box[:, 5]
+    dlim, tol_abs, tol_rel = scal[:, 0], scal[:, 1], scal[:, 2]
+    k, base, status, iters, ending = ints[0], ints[1], ints[2], ints[3], ints[4]
+    # (the Roomba's waypoint index, waypoints reached, goal counted, count: ints[5:9])
+    scaled, terminated, truncated, lost_now = flags[0], flags[1], flags[2], flags[3]
+    dlo, dhi = dbox[0], dbox[1]
     N, n_act = actions.shape
     for i in range(N):
         if active[i]:
@@ -233,8 +237,10 @@ def _step_batch(
                                       warm)  # fmt: skip
         u, at, nu, v_e, d_e = actuate(u_cmd, lim_lo[i], lim_hi[i], gain[i], B, nu_d)
         ua = u * gain[i] if scaled[i] else u
-        row = table[i, k[i] + 1 - base[i]]
+        row = table[i, k[i] + 1 - base[i]] if robot != _DIFF else table[i, 0]
         x = rec[i, 0:ns].copy()
+        goal_done = False
+        tracking = 0.0
         buf = rec[i, ns:c]
         if robot == _QUAD:
             s_new, err2 = _quad_advance(x, ua, dt, p, n_sub, row, buf)
@@ -243,12 +249,49 @@ def _step_batch(
             lim = task[1]
             div = not (err2 <= task[0] ** 2 and abs(s_new[3]) <= lim and abs(s_new[4]) <= lim)
             e = math.sqrt(err2)
-        else:
+        elif robot == _ROV:
             s_new = _rov_advance(x, ua, dt, p, n_sub, task[2] != 0.0, row, buf)
             ex, ey, epsi = buf[18], buf[19], buf[20]
             r = dt * math.exp(-(ex * ex + ey * ey + task[1] * epsi * epsi))
             e = math.hypot(ex, ey)
             div = not e <= task[0]
+        else:  # the Roomba: exact arcs, then the waypoint switch of DiffDriveEnv._switch
+            h = dt / n_sub
+            s_new = x
+            for _ in range(n_sub):
+                s_new = _diff_step(s_new, ua, h, p)
+            idx, n_wp = ints[5, i], ints[8, i]
+            wp = table[i]
+            count = 0
+            while math.hypot(wp[idx, 0] - s_new[0], wp[idx, 1] - s_new[1]) <= task[1]:
+                if idx < n_wp - 1:
+                    idx += 1
+                    count += 1
+                else:
+                    if ints[7, i] == 0:
+                        count += 1
+                        ints[7, i] = 1
+                    break
+            ints[5, i] = idx
+            ints[6, i] += count
+            gx, gy = wp[idx, 0], wp[idx, 1]
+            dx, dy = gx - s_new[0], gy - s_new[1]
+            theta = math.atan2(dy, dx)
+            e = math.hypot(dx, dy)
+            buf[0] = s_new[0]
+            buf[1] = s_new[1]
+            buf[2] = wrap_angle(s_new[2])
+            buf[3] = gx
+            buf[4] = gy
+            buf[5] = e
+            buf[6] = wrap_angle(theta - s_new[2])
+            buf[7] = theta
+            buf[8] = idx / max(1, n_wp - 1)
+            tracking = dt * math.exp(-e * e)
+            rec[i, c + 2 * n + 2 * m + 5] = float(count)  # the reward's waypoint term
+            r = tracking + float(count)
+            div = not e <= task[0]
+            goal_done = task[2] != 0.0 and ints[7, i] != 0
         rec[i, 0:ns] = s_new
         k[i] += 1
         finite = True
@@ -258,7 +301,7 @@ def _step_batch(
                 finite = False
             obs[i, j] = o
         lost = tod and div
-        term = (not finite) or lost
+        term = (not finite) or lost or (robot == _DIFF and goal_done)
         terminated[i] = term
         truncated[i] = (not term) and k[i] >= n_steps
         ending[i] = 0 if (finite and not lost) else (1 if finite else 2)
@@ -279,7 +322,7 @@ def _step_batch(
         rec[i, q] = v_e
         rec[i, q + 1] = d_e
         rec[i, q + 2] = e
-        rec[i, q + 3] = r
+        rec[i, q + 3] = tracking if robot == _DIFF else r
         rec[i, q + 4] = t
         if robot == _ROV:  # the raw reference input now, as ROVEnv._raw_now
             a_, w_, cx, cy, ph, psi_r = (circle[i, 0], circle[i, 1], circle[i, 2],
@@ -394,11 +437,20 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         lo, hi = r0._demand_lo, r0._demand_hi
         self._dlo = np.zeros(n) if lo is None else np.ascontiguousarray(lo, dtype=np.float64)
         self._dhi = np.zeros(n) if hi is None else np.ascontiguousarray(hi, dtype=np.float64)
-        self._lim_lo, self._lim_hi, self._gain = np.zeros((N, m)), np.zeros((N, m)), np.ones((N, m))
-        self._scaled = np.zeros(N, dtype=np.bool_)
+        # the per-robot arrays, packed as the kernel takes them (_step_batch), and views
+        self._box = np.zeros((N, 6, m))
+        self._box[:, 2] = 1.0
+        self._lim_lo, self._lim_hi, self._gain = self._box[:, 0], self._box[:, 1], self._box[:, 2]
+        self._a_lo, self._a_hi, self._cold = self._box[:, 3], self._box[:, 4], self._box[:, 5]
+        self._scal = np.zeros((N, 3))
+        self._ints = np.zeros((9, N), dtype=np.int64)
+        self._k, self._base, self._status, self._iters, self._ending = self._ints[:5]
+        self._flags = np.zeros((4, N), dtype=np.bool_)
+        self._scaled, self._terminated, self._truncated = self._flags[:3]
+        #: whether each robot is lost after the last step (its ``diverged()``), before any reset
+        self.step_diverged = self._flags[3]
+        self._dbox = np.stack([self._dlo, self._dhi])
         self._Ba = np.zeros((N, n, m))
-        self._a_lo, self._a_hi = np.zeros((N, m)), np.zeros((N, m))
-        self._dlim, self._tol_abs, self._tol_rel = np.zeros(N), np.zeros(N), np.zeros(N)
         pinv, wls = self._method == _PINV, self._method == _WLS
         self._P = np.zeros((N, m, n) if pinv else (1, 1, 1))
         self._off = np.zeros((N, m) if pinv else (1, 1))
@@ -407,7 +459,6 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         self._b_tail = np.zeros((N, m) if wls else (1, 1))
         self._U = np.zeros((N, m) if wls else (1, 1))
         self._W = np.zeros((N, m) if wls else (1, 1), dtype=np.int64)
-        self._cold = np.zeros((N, m) if wls else (1, 1))
         alloc = r0.allocator
         self._max_iter = int(alloc.max_iter) if isinstance(alloc, WLS) else 0
         self._warm = bool(alloc.warm_start) if isinstance(alloc, WLS) else True
@@ -415,8 +466,10 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         self._read_settings()
         if self._robot == _QUAD:
             ns, d, extra = plant_quadrotor.N_STATE, 4, 1
-        else:
+        elif self._robot == _ROV:
             ns, d, extra = plant_rov.N_STATE, 3, 3
+        else:
+            ns, d, extra = 3, 0, 1
         n_obs = _dim(self.single_observation_space)
         self._ns, self._c = ns, ns + n_obs
         q0 = self._c + 2 * n + 2 * m
@@ -424,73 +477,88 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         self._rec = np.zeros((N, q0 + 5 + extra))
         self._circle = np.zeros((N, 6))
         self._p = np.ascontiguousarray(r0._p)  # type: ignore[attr-defined]
-        self._table = np.zeros((N, _TABLE_BLOCK, 3 * d))
-        self._base = np.zeros(N, dtype=np.int64)
-        self._k = np.zeros(N, dtype=np.int64)
+        # the reference rows a block at a time (the Roomba: its waypoints, grown as needed)
+        self._table = np.zeros((N, _TABLE_BLOCK, 3 * d) if d else (N, 16, 2))
         # what the last step (or reset) did, per robot, beside the record
         self._obs = np.zeros((N, n_obs), dtype=np.float32)
         self._reward = np.zeros(N)
         self._has_terms = np.zeros(N, dtype=np.bool_)
-        self._terminated = np.zeros(N, dtype=np.bool_)
-        self._truncated = np.zeros(N, dtype=np.bool_)
         self._sat = np.zeros((N, m), dtype=np.bool_)
-        self._status = np.zeros(N, dtype=np.int64)
-        self._iters = np.zeros(N, dtype=np.int64)
-        self._ending = np.zeros(N, dtype=np.int64)
-        #: whether each robot is lost after the last step (its ``diverged()``), before any reset
-        self.step_diverged = np.zeros(N, dtype=np.bool_)
         self._fault_robots: list[int] = []
         self._all = np.ones(N, dtype=np.bool_)
         self._all.flags.writeable = False
         self._names = np.array(STATUS_NAMES, dtype=object)
         self._n, self._m = n, m
+        self._everyone = np.ones(N, dtype=np.bool_)  # (writeable: one kernel signature)
+        self._none = np.zeros(N, dtype=np.bool_)
+        self._none.flags.writeable = False
+        self._act_shape = (N, _dim(self.single_action_space))
+        self._refill_in = 0
+        self._col_index = self._column_index()
+        self._mask_keys = [f"_{key}" for key, _ in self._col_index] + [
+            "_saturated", "_alloc_status", "_alloc_iterations", "_reward_terms",
+        ]  # fmt: skip
+        if self._robot == _DIFF:
+            self._mask_keys += [
+                "_reference_rate", "_reference_acceleration", "_waypoint_index",
+                "_waypoints_reached", "_n_waypoints",
+            ]  # fmt: skip
 
     def _read_settings(self) -> None:
         """The robots' settings the kernel reads (robot 0's: every robot has the same)."""
         r0 = self.robots[0]
         if isinstance(r0, QuadrotorEnv):
             self._task = np.array([r0.divergence_distance, r0.divergence_angle])
+        elif isinstance(r0, DiffDriveEnv):
+            self._task = np.array([r0.divergence_distance, r0.epsilon, float(r0.terminate_at_goal)])
         else:
             assert isinstance(r0, ROVEnv)
             self._task = np.array([r0.divergence_distance, r0.psi_weight, float(r0._inertial)])
         self._settings = (r0._n_steps, r0.dt, r0.n_substeps)
         self._tod = bool(r0.terminate_on_divergence)
 
-    def _columns(self, rec: FloatArray) -> dict[str, FloatArray]:
-        """Views of ``rec`` by ``info`` key (the allocation's and the robot's float keys)."""
+    def _column_index(self) -> list[tuple[str, tuple[slice, slice | int]]]:
+        """Where each float ``info`` key sits in the record (:func:`_step_batch`'s columns)."""
         n, m, c, q, ns = self._n, self._m, self._c, self._q, self._ns
         o = ns  # the observation's columns
+        cols: dict[str, slice | int]
         if self._robot == _QUAD:
-            task = {
-                "state": rec[:, 0:ns],
-                "reference": rec[:, o + 16 : o + 20],
-                "reference_rate": rec[:, o + 20 : o + 24],
-                "reference_acceleration": rec[:, o + 24 : o + 28],
-                "attitude_filter_bandwidth": rec[:, q + 5],
+            cols = {
+                "state": slice(0, ns),
+                "reference": slice(o + 16, o + 20),
+                "reference_rate": slice(o + 20, o + 24),
+                "reference_acceleration": slice(o + 24, o + 28),
+                "attitude_filter_bandwidth": q + 5,
             }
+        elif self._robot == _DIFF:
+            cols = {"state": slice(0, ns), "reference": slice(o + 3, o + 5)}
         else:
-            task = {
-                "state": rec[:, 0:ns],
-                "eta": rec[:, o : o + 3],
-                "eta_dot": rec[:, o + 3 : o + 6],
-                "nu_b": rec[:, o + 6 : o + 9],
-                "reference": rec[:, o + 9 : o + 12],
-                "reference_rate": rec[:, o + 12 : o + 15],
-                "reference_acceleration": rec[:, o + 15 : o + 18],
-                "reference_input": rec[:, q + 5 : q + 8],
-                "psi_error": rec[:, o + 20],
+            cols = {
+                "state": slice(0, ns),
+                "eta": slice(o, o + 3),
+                "eta_dot": slice(o + 3, o + 6),
+                "nu_b": slice(o + 6, o + 9),
+                "reference": slice(o + 9, o + 12),
+                "reference_rate": slice(o + 12, o + 15),
+                "reference_acceleration": slice(o + 15, o + 18),
+                "reference_input": slice(q + 5, q + 8),
+                "psi_error": o + 20,
             }
-        task.update({
-            "tracking_error": rec[:, q + 2],
-            "nu_d": rec[:, c : c + n],
-            "u_cmd": rec[:, c + n : c + n + m],
-            "u": rec[:, c + n + m : c + n + 2 * m],
-            "nu": rec[:, c + n + 2 * m : c + 2 * n + 2 * m],
-            "vce": rec[:, q],
-            "de": rec[:, q + 1],
-            "time": rec[:, q + 4],
+        cols.update({
+            "tracking_error": q + 2,
+            "nu_d": slice(c, c + n),
+            "u_cmd": slice(c + n, c + n + m),
+            "u": slice(c + n + m, c + n + 2 * m),
+            "nu": slice(c + n + 2 * m, c + 2 * n + 2 * m),
+            "vce": q,
+            "de": q + 1,
+            "time": q + 4,
         })  # fmt: skip
-        return task
+        return [(key, (slice(None), col)) for key, col in cols.items()]
+
+    def _columns(self, rec: FloatArray) -> dict[str, FloatArray]:
+        """Views of ``rec`` by ``info`` key (the allocation's and the robot's float keys)."""
+        return {key: rec[index] for key, index in self._col_index}
 
     def _load_allocator(self, i: int) -> None:
         alloc = self.robots[i].allocator
@@ -499,8 +567,7 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         assert isinstance(alloc, PseudoInverse | WLS)
         self._Ba[i] = alloc.B
         self._a_lo[i], self._a_hi[i] = alloc.u_min, alloc.u_max
-        self._dlim[i] = alloc.demand_limit
-        self._tol_abs[i], self._tol_rel[i] = alloc.attain_tolerance
+        self._scal[i] = (alloc.demand_limit, *alloc.attain_tolerance)
         if isinstance(alloc, PseudoInverse):
             self._P[i], self._off[i] = alloc.P, alloc._offset
         else:
@@ -521,9 +588,20 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
 
     def _load_table(self, i: int, start: int) -> None:
         robot = self.robots[i]
+        if isinstance(robot, DiffDriveEnv):  # the waypoints, whole
+            wp = robot.waypoints
+            if wp.shape[0] > self._table.shape[1]:
+                grown = np.zeros((self.num_envs, 2 * wp.shape[0], 2))
+                grown[:, : self._table.shape[1]] = self._table
+                self._table = grown
+            self._table[i, : wp.shape[0]] = wp
+            self._ints[5:9, i] = (robot.index, robot.reached, robot._goal_counted, wp.shape[0])
+            self._base[i] = 1 << 40  # never refilled
+            return
         tab = robot._table  # type: ignore[attr-defined]
         self._table[i] = tab.rows(start + _TABLE_BLOCK)[start:]
         self._base[i] = start
+        self._refill_in = 0
 
     def _load_reset(self, i: int) -> None:
         """Load robot ``i``, just reset, into the batch (its state, task, allocator, record)."""
@@ -537,6 +615,9 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         if self._robot == _QUAD:
             assert isinstance(r, QuadrotorEnv)
             self._rec[i, ns : self._c] = r._buf
+        elif isinstance(r, DiffDriveEnv):
+            self._rec[i, ns : self._c] = r._observation()
+            self._rec[i, ns + 3 : ns + 5] = r.waypoints[r.index]  # float64, as info has it
         else:
             assert isinstance(r, ROVEnv)
             self._rec[i, ns : self._c] = r._obs
@@ -568,6 +649,11 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
             r.state = row[:ns].copy()
             r._buf[:] = row[ns:c]
             r._err2 = float(row[q + 2]) ** 2
+        elif isinstance(r, DiffDriveEnv):
+            r.state = row[:ns].copy()
+            r.index, r.reached = int(self._ints[5, i]), int(self._ints[6, i])
+            r._goal_counted = bool(self._ints[7, i])
+            r._new_reached = int(row[q + 5]) if self._status[i] != _ST_RESET else r._new_reached
         else:
             assert isinstance(r, ROVEnv)
             r._x = row[:ns].copy()
@@ -575,7 +661,11 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         self._store_allocator(i)
         if self._status[i] != _ST_RESET:
             cols = {key: np.copy(v[0]) for key, v in self._columns(self._rec[i : i + 1]).items()}
-            terms = {"tracking": float(row[q + 3])} if self._has_terms[i] else {}
+            terms: dict[str, float] = {}
+            if self._has_terms[i]:
+                terms["tracking"] = float(row[q + 3])
+                if self._robot == _DIFF:
+                    terms["waypoint"] = float(row[q + 5])
             r.last_step = StepRecord(
                 cols["nu_d"], cols["u_cmd"], cols["u"], cols["nu"], float(cols["vce"]),
                 float(cols["de"]), self._sat[i].copy(), STATUS_NAMES[self._status[i]],
@@ -626,15 +716,16 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         if not self._started:
             raise gym.error.ResetNeeded("call reset() before step()")
         N = self.num_envs
-        a = np.asarray(actions, dtype=np.float64)
-        n_act = _dim(self.single_action_space)
-        if a.shape != (N, n_act):
-            raise ValueError(f"actions has shape {a.shape}, expected ({N}, {n_act})")
-        a = np.ascontiguousarray(a)
+        a = actions
+        if not (type(a) is np.ndarray and a.dtype == np.float64 and a.flags.c_contiguous):
+            a = np.ascontiguousarray(actions, dtype=np.float64)
+        if a.shape != self._act_shape:
+            raise ValueError(f"actions has shape {a.shape}, expected {self._act_shape}")
         n_steps, dt, n_sub = self._settings
         next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
-        resetting = self._autoreset.copy() if next_step else np.zeros(N, dtype=np.bool_)
-        active = ~resetting
+        any_reset = next_step and bool(self._autoreset.any())
+        resetting = self._autoreset if any_reset else self._none
+        active = ~resetting if any_reset else self._everyone
         for i in self._fault_robots:
             r = self.robots[i]
             if active[i] and r._faults.pending(int(self._k[i]) * r.control_dt):
@@ -642,24 +733,23 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
                 r._apply_faults()
                 self._load_plant(i)
                 self._load_allocator(i)
-        # a table block runs out: refill (the rows an episode reaches, a block at a time)
-        for j in np.flatnonzero(active & (self._k + 1 >= self._base + _TABLE_BLOCK)).tolist():
-            self._load_table(j, int(self._k[j]) + 1)
+        if self._refill_in <= 0:  # a table block runs out: the next rows the episodes reach
+            for j in np.flatnonzero(self._k + 1 >= self._base + _TABLE_BLOCK).tolist():
+                self._load_table(j, int(self._k[j]) + 1)
+            self._refill_in = int(np.min(self._base + (_TABLE_BLOCK - 1) - self._k))
+        self._refill_in -= 1
         bad = _step_batch(
-            self._robot, self._method, active, a, self._dlo, self._dhi, self._B,
-            self._lim_lo, self._lim_hi, self._gain, self._scaled,
-            self._Ba, self._a_lo, self._a_hi, self._dlim, self._tol_abs, self._tol_rel,
-            self._P, self._off, self._A, self._Wv_s, self._b_tail, self._U, self._W, self._cold,
-            self._max_iter, self._warm, self._rec, self._ns, self._table, self._base, self._k,
-            n_steps, dt, self._p, n_sub, self._task, self._circle, self._tod, self._obs,
-            self._reward, self._terminated, self._truncated, self._sat, self._status,
-            self._iters, self._ending, self.step_diverged,
+            self._robot, self._method, active, a, self._dbox, self._B, self._box, self._scal,
+            self._ints, self._flags, self._Ba, self._P, self._off, self._A, self._Wv_s,
+            self._b_tail, self._U, self._W, self._max_iter, self._warm, self._rec, self._ns,
+            self._table, n_steps, dt, self._p, n_sub, self._task, self._circle, self._tod,
+            self._obs, self._reward, self._sat,
         )  # fmt: skip
         if bad >= 0:
             what = "finite" if self._method == _RAW else "free of NaN"
             raise ValueError(f"actions[{bad}] (env {bad}) must be {what}, got {a[bad]}")
         self._has_terms[active] = True
-        if self._autoreset.any():
+        if any_reset:
             self.step_diverged[resetting] = False
             for j in np.flatnonzero(resetting).tolist():
                 self._reset_robot(j, None, {})
@@ -691,17 +781,23 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         info["saturated"] = self._sat.copy()
         info["alloc_status"] = self._names[self._status]
         info["alloc_iterations"] = self._iters.copy()
-        terms = self._has_terms if rows is None else self._has_terms & rows
+        terms = self._has_terms.copy() if rows is None else self._has_terms & rows
         if terms.any():
-            tracking = rec[:, q + 3]
-            if not terms.all():
-                tracking = np.where(terms, tracking, 0.0)
-            info["reward_terms"] = {"tracking": tracking, "_tracking": terms.copy()}
+            names = [("tracking", q + 3)] + ([("waypoint", q + 5)] if self._robot == _DIFF else [])
+            info["reward_terms"] = {}
+            for name, col in names:
+                values = rec[:, col] if terms.all() else np.where(terms, rec[:, col], 0.0)
+                info["reward_terms"][name], info["reward_terms"][f"_{name}"] = values, terms
         else:
             info["reward_terms"] = {}
+        if self._robot == _DIFF:
+            info["reference_rate"] = np.zeros((N, 2))
+            info["reference_acceleration"] = np.zeros((N, 2))
+            info["waypoint_index"] = self._ints[5].copy()
+            info["waypoints_reached"] = self._ints[6].copy()
+            info["n_waypoints"] = self._ints[8].copy()
         full = self._all if rows is None else rows.copy()
-        for key in list(info):
-            info[f"_{key}"] = full
+        info.update(dict.fromkeys(self._mask_keys, full))
         ended = self._ending != 0
         if rows is not None:
             ended &= rows
