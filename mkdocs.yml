@@ -82,6 +82,7 @@ nav:
       - ROV (LUMA): envs/rov.md
       - Quadrotor: envs/quadrotor.md
       - CoopManipulators (two UR5 arms): envs/coop_manipulators.md
+      - Vector env: envs/vector.md
   - Allocation: allocation.md
   - Reproduction: reproduction.md
   - RL through allocation:

@@ -47,9 +47,9 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from ..allocation import ALLOCATOR_ALIASES, AllocatorLike
-from ..allocation._finish import affine, finish, matvec, max_abs
+from ..allocation.kernels import affine, finish, matvec, max_abs, wls_active_set
 from ..allocation.pseudo_inverse import PseudoInverse
-from ..allocation.wls import WLS, wls_active_set
+from ..allocation.wls import WLS
 from ..core.jit import njit_cached
 from ..core.spatial import wrap_angle
 from ..plants import quadrotor as plant_quadrotor
