@@ -284,9 +284,9 @@ class QuadrotorEnv(RobotEnv):
         self.state = state
         # reference filters at rest at chi(0) (U-08); chi(0) = 0 for the thesis runs
         k = np.full(4, self.bandwidth)
-        chunk = max(1, min(self._n_steps + 1, 20_000))
-        self._table = ReferenceTable(self._raw_reference, k, k, self.dt,
-                                     chi0=state[[0, 1, 2, 5]], chunk=chunk)  # fmt: skip
+        # (rows computed as the episode reaches them: the reset computes the first chunk)
+        self._table = ReferenceTable(self._raw_reference, k, k, self.dt, chi0=state[[0, 1, 2, 5]],
+                                     size_hint=self._n_steps + 1)  # fmt: skip
         self._buf[_K_ATT] = self.attitude_bandwidth
         self._err2 = _observe(self.state, self._table.row(0), self._buf)
 

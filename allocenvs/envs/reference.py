@@ -11,14 +11,19 @@ in the observable canonical realisation ``x = [x1, x2]``:
 
 Discretisation (docs/departures.md, U-08): the outputs are read at the start
 of a step with the current ``r``; the state then advances by the exact
-zero-order-hold transition over ``dt`` (matrix exponential, computed once).
+zero-order-hold transition over ``dt`` (the matrix exponential, computed once
+per distinct ``(k1, k2, dt)`` and cached: a reset to the same task, or DoFs that
+share their poles, reuse it).
 The state starts at rest at ``chi(0)``: ``x1 = chi(0)``,
 ``x2 = (k1 + k2) chi(0)``, so ``chi_d(0) = chi(0)`` and ``chi_d'(0) = 0``.
 
 Two ways to use it, one arithmetic: :class:`ReferenceModel` steps the filters
 with an input known only as it comes (a controller's own attitude commands),
 :class:`ReferenceTable` computes the outputs for a reference known in advance
-(an env's task), a chunk of steps at a time, so that an env step reads one row.
+(an env's task), so that an env step reads one row; it computes them lazily, a
+small chunk of steps at a time as the episode reaches them (a reset computes
+the first chunk only), with rows bit-identical to those of a table computed in
+one go.
 
 The module also holds the harmonic task of the two-arm env: :func:`harmonic`,
 ``centre + amp cos(omega t + phase)`` per axis with its derivatives, and the
@@ -30,6 +35,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -51,15 +57,30 @@ __all__ = [
 ]
 
 
+@lru_cache(maxsize=1024)
+def _zoh_pair(k1: float, k2: float, dt: float) -> tuple[FloatArray, FloatArray]:
+    """``(Phi, Gam)`` of one DoF, ``expm`` of the augmented matrix (read-only, cached)."""
+    s, p = k1 + k2, k1 * k2
+    E = expm(np.array([[-s, 1.0, 0.0], [-p, 0.0, p], [0.0, 0.0, 0.0]]) * dt)
+    phi, gam = E[:2, :2].copy(), E[:2, 2].copy()
+    phi.flags.writeable = gam.flags.writeable = False
+    return phi, gam
+
+
 def zoh_transition(k1: FloatArray, k2: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
-    """Exact ZOH transition ``(Phi, Gam)``, shapes ``(d, 2, 2)`` and ``(d, 2)``, per DoF."""
+    """Exact ZOH transition ``(Phi, Gam)``, shapes ``(d, 2, 2)`` and ``(d, 2)``, per DoF.
+
+    ``scipy.linalg.expm`` of the augmented matrix ``[[A, b], [0, 0]] dt``, once per
+    distinct ``(k1, k2, dt)``: the answers are cached (the last 1024), so an env
+    that resets to the same task, or whose DoFs share their poles, computes it
+    once; the numbers are those of the call itself, to the last bit.
+    """
     d = k1.shape[0]
     phi = np.empty((d, 2, 2))
     gam = np.empty((d, 2))
+    h = float(dt)
     for i in range(d):
-        s, p = k1[i] + k2[i], k1[i] * k2[i]
-        E = expm(np.array([[-s, 1.0, 0.0], [-p, 0.0, p], [0.0, 0.0, 0.0]]) * dt)
-        phi[i], gam[i] = E[:2, :2], E[:2, 2]
+        phi[i], gam[i] = _zoh_pair(float(k1[i]), float(k2[i]), h)
     return phi, gam
 
 
@@ -176,13 +197,23 @@ class ReferenceTable:
 
     Row ``k`` is ``[chi_d (d), chi_d' (d), chi_d'' (d)]`` at ``t = k dt``, exactly
     what :class:`ReferenceModel` gives when stepped with ``outputs(r(t_k))``
-    then ``advance(r(t_k))`` from rest at ``chi0``.  The rows are computed in
-    chunks of ``chunk`` steps as the episode reaches them (read-only views).
+    then ``advance(r(t_k))`` from rest at ``chi0``.
+
+    The rows are computed lazily, ``chunk`` at a time as the episode reaches
+    them: building the table (an env's reset) computes the first chunk only,
+    and a step that reads past the rows computed so far computes the next
+    chunk.  The filter is sequential, its state carrying over from one chunk
+    to the next, and ``raw`` is evaluated elementwise in time, so the rows do
+    not depend on the chunk size: they are bit-identical to a table computed
+    in one go.  Rows are read-only views of one buffer, sized for ``size_hint``
+    rows and doubled when a step reads past it.
 
     Parameters
     ----------
     raw : callable
-        ``raw(t)`` for an array of times (N,) returns the references (N, d).
+        ``raw(t)`` for an array of times (N,) returns the references (N, d);
+        row ``j`` must depend on ``t[j]`` alone (the rows then do not depend
+        on how they are chunked).
     k1, k2 : array_like
         Poles per DoF.
     dt : float
@@ -191,6 +222,9 @@ class ReferenceTable:
         Initial filter output (at rest).
     chunk : int
         Rows computed at a time.
+    size_hint : int
+        Rows the buffer holds before it must grow (an env gives its episode's
+        ``n_steps + 1``); nothing is computed for them until they are read.
     """
 
     def __init__(
@@ -200,7 +234,8 @@ class ReferenceTable:
         k2: ArrayLike,
         dt: float,
         chi0: ArrayLike = 0.0,
-        chunk: int = 10_000,
+        chunk: int = 128,
+        size_hint: int = 0,
     ) -> None:
         model = ReferenceModel(k1, k2, dt)
         model.reset(chi0)
@@ -208,30 +243,39 @@ class ReferenceTable:
         self._raw = raw
         self._chunk = max(1, int(chunk))
         self.size = model.size
-        self._table = np.empty((0, 3 * self.size))
+        self._buf = np.empty((max(self._chunk, int(size_hint)), 3 * self.size))
+        self._view = self._readonly(self._buf)
+        self._n = 0  # rows computed so far
         self._extend()
+
+    @staticmethod
+    def _readonly(buf: FloatArray) -> FloatArray:
+        view = buf.view()
+        view.flags.writeable = False
+        return view
 
     def _extend(self) -> None:
         m = self._model
-        start = self._table.shape[0]
+        start, stop = self._n, self._n + self._chunk
+        if stop > self._buf.shape[0]:  # past the hint: double the buffer
+            buf = np.empty((max(stop, 2 * self._buf.shape[0]), 3 * self.size))
+            buf[:start] = self._buf[:start]
+            self._buf, self._view = buf, self._readonly(buf)
         t = (start + np.arange(self._chunk, dtype=np.float64)) * m.dt
         r = np.ascontiguousarray(self._raw(t), dtype=np.float64)
-        out = np.empty((self._chunk, 3 * self.size))
-        filter_sequence(m._phi, m._gam, m._ksum, m._kprod, r, m.x, out)
-        table = np.concatenate([self._table, out]) if start else out
-        table.flags.writeable = False
-        self._table = table
+        filter_sequence(m._phi, m._gam, m._ksum, m._kprod, r, m.x, self._buf[start:stop])
+        self._n = stop
 
     def row(self, k: int) -> FloatArray:
         """Row ``k`` (a read-only view)."""
-        while k >= self._table.shape[0]:
+        while k >= self._n:
             self._extend()
-        return self._table[k]
+        return self._view[k]
 
     def rows(self, n: int) -> FloatArray:
         """The first ``n`` rows (for plotting the path)."""
         self.row(n - 1)
-        return self._table[:n]
+        return self._view[:n]
 
 
 # ---------------------------------------------------------------------------

@@ -301,9 +301,9 @@ class ROVEnv(RobotEnv):
         else:
             self._circle = (TRAJECTORIES[int(traj)], OMEGA, 0.0, 0.0, 0.0, PSI_R)
         self._x = x0
-        chunk = max(1, min(self._n_steps + 1, 20_000))
+        # (rows computed as the episode reaches them: the reset computes the first chunk)
         self._table = ReferenceTable(self.reference_input, *REFERENCE_POLES, dt=self.dt,
-                                     chi0=x0[:3], chunk=chunk)  # fmt: skip
+                                     chi0=x0[:3], size_hint=self._n_steps + 1)  # fmt: skip
         _observe(self._x, self._inertial, self._table.row(0), self._obs)
 
     def _advance(self, u: FloatArray) -> None:
