@@ -389,7 +389,6 @@ class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
                 f"unknown reset options {unknown}; {type(self).__name__} takes "
                 f"{list(self.RESET_OPTIONS)}"
             )
-        n_u = self._u_min.shape[0]
         faults = FaultSchedule.parse(
             options.get("faults"), self._u_min, self._u_max, options.get("faults_known", True)
         )
@@ -397,17 +396,7 @@ class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
         self._broken = None
         self._reset_task(options)
         self._faults = faults
-        self._lim_lo, self._lim_hi, self._gain = (
-            self._u_min.copy(),
-            self._u_max.copy(),
-            np.ones(n_u),
-        )
-        if self.allocator is not None:
-            # a fault of the last episode (or a user's update) must not outlive it
-            self.allocator.update(B=self.effectiveness_matrix(), u_min=self._u_min,
-                                  u_max=self._u_max)  # fmt: skip
-            self.allocator.reset()
-        self._apply_faults()
+        self._apply_faults(reset=True)
         u0 = np.clip(self._u_rest, self._lim_lo, self._lim_hi)
         B0 = self._true_B(self.effectiveness_matrix())
         nu0 = B0 @ u0
@@ -504,14 +493,39 @@ class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
         """``B`` as the allocator is told it: with the known effectiveness losses."""
         return B * self._faults.known_gain if self._faults.known_scaled else B
 
-    def _apply_faults(self) -> None:
-        """Bring the plant (and, if known, the allocator) to the faults active now."""
+    def _apply_faults(self, reset: bool = False) -> None:
+        """Bring the plant (and, if known, the allocator) to the faults active now.
+
+        With ``reset`` (the episode's start) the allocator is first brought back to
+        the nominal ``B`` and limits, so that a fault of the last episode (or a
+        user's ``update``) does not outlive it, and ``reset()``; the faults active
+        at ``t = 0``, if known, then reach it by an ``update``, as any later fault
+        does.  An ``update`` to the data the allocator already holds is skipped (the
+        nominal ones after a nominal episode; no fault at ``t = 0``): every
+        allocator's state after ``reset()`` is a function of its data and options,
+        so such an ``update`` changes nothing, and it costs as much as a few steps
+        (factorisations, an SVD, a solver's set-up).
+        """
         f = self._faults
         lo, hi, gain = f.apply(self.time, self._u_min, self._u_max)
         self._lim_lo, self._lim_hi, self._gain = lo, hi, gain
-        if self.allocator is not None and f.known:
-            self.allocator.update(B=self._allocator_B(self.effectiveness_matrix()),
-                                  u_min=lo, u_max=hi)  # fmt: skip
+        alloc = self.allocator
+        if alloc is None:
+            return
+
+        def _holds(B: FloatArray, u_min: FloatArray, u_max: FloatArray) -> bool:
+            return bool(np.array_equal(alloc.B, B) and np.array_equal(alloc.u_min, u_min)
+                        and np.array_equal(alloc.u_max, u_max))  # fmt: skip
+
+        B = self.effectiveness_matrix()
+        if reset:
+            if not _holds(B, self._u_min, self._u_max):
+                alloc.update(B=B, u_min=self._u_min, u_max=self._u_max)
+            alloc.reset()
+        if f.known:
+            B = self._allocator_B(B)
+            if not (reset and _holds(B, lo, hi)):
+                alloc.update(B=B, u_min=lo, u_max=hi)
 
     # ------------------------------------------------------------- rendering
     def _render_ranges(
