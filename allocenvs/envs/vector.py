@@ -187,6 +187,7 @@ def _step_batch(
     obs: np.ndarray,
     reward: np.ndarray,
     sat: np.ndarray,
+    summary: np.ndarray,
 ) -> int:
     """One step of every ``active`` robot; returns -1, or the first robot whose action is
     invalid (NaN; not finite for the raw plant), before anything has moved.
@@ -223,6 +224,8 @@ def _step_batch(
     n_obs = obs.shape[1]
     n, m = B.shape
     c = ns + n_obs
+    summary[0] = 0  # robots whose episode ended (terminated or truncated)
+    summary[1] = 0  # robots lost or blown up (an info["termination"])
     for i in range(N):
         if not active[i]:
             continue
@@ -305,6 +308,8 @@ def _step_batch(
         terminated[i] = term
         truncated[i] = (not term) and k[i] >= n_steps
         ending[i] = 0 if (finite and not lost) else (1 if finite else 2)
+        summary[0] += terminated[i] or truncated[i]
+        summary[1] += ending[i] != 0
         lost_now[i] = (not finite) or div
         if finite:
             reward[i] = r
@@ -494,6 +499,8 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         self._none.flags.writeable = False
         self._act_shape = (N, _dim(self.single_action_space))
         self._refill_in = 0
+        self._summary = np.zeros(2, dtype=np.int64)
+        self._terms_full = False  # every robot's info has reward_terms (none was just reset)
         self._col_index = self._column_index()
         self._mask_keys = [f"_{key}" for key, _ in self._col_index] + [
             "_saturated", "_alloc_status", "_alloc_iterations", "_reward_terms",
@@ -628,6 +635,7 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         self._obs[i] = r._observation()
         self._reward[i] = 0.0
         self._has_terms[i] = False
+        self._terms_full = False
         self._terminated[i] = self._truncated[i] = False
         self._sat[i] = info["saturated"]
         self._status[i], self._iters[i] = _ST_RESET, 0
@@ -698,7 +706,7 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
             raise TypeError(f"options['reset_mask'] must be a bool numpy array of shape ({N},)")
         for i in np.flatnonzero(mask):
             self._reset_robot(int(i), seeds[i], options)
-        self._autoreset[mask] = False
+        self._autoreset = self._autoreset & ~mask
         self._started = True
         rows = mask if not mask.all() else None
         return self._obs.copy(), self._info(rows)
@@ -743,22 +751,29 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
             self._ints, self._flags, self._Ba, self._P, self._off, self._A, self._Wv_s,
             self._b_tail, self._U, self._W, self._max_iter, self._warm, self._rec, self._ns,
             self._table, n_steps, dt, self._p, n_sub, self._task, self._circle, self._tod,
-            self._obs, self._reward, self._sat,
+            self._obs, self._reward, self._sat, self._summary,
         )  # fmt: skip
         if bad >= 0:
             what = "finite" if self._method == _RAW else "free of NaN"
             raise ValueError(f"actions[{bad}] (env {bad}) must be {what}, got {a[bad]}")
-        self._has_terms[active] = True
+        n_done, n_ended = int(self._summary[0]), int(self._summary[1])
         if any_reset:
+            self._has_terms[active] = True
             self.step_diverged[resetting] = False
             for j in np.flatnonzero(resetting).tolist():
                 self._reset_robot(j, None, {})
-        done = self._terminated | self._truncated
-        if next_step or not done.any():
-            info = self._info()
-            self._autoreset = done
+        else:
+            self._has_terms.fill(True)
+            self._terms_full = True
+        if not n_done:
+            info = self._info(n_ended=n_ended)
+            self._autoreset = self._none
+        elif next_step:
+            info = self._info(n_ended=n_ended)
+            self._autoreset = self._terminated | self._truncated
         else:  # same-step autoreset: the last step's obs and info go in final_obs, final_info
-            final_info = _restrict(self._info(), done)
+            done = self._terminated | self._truncated
+            final_info = _restrict(self._info(n_ended=n_ended), done)
             final_obs = np.full(N, None, dtype=object)
             ended = (self._reward.copy(), self._terminated.copy(), self._truncated.copy())
             for j in np.flatnonzero(done).tolist():
@@ -772,8 +787,11 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
                 self._truncated.copy(), info)  # fmt: skip
 
     # ------------------------------------------------------------------ info
-    def _info(self, rows: NDArray[np.bool_] | None = None) -> dict[str, Any]:
-        """``info`` as ``SyncVectorEnv`` batches the robots' (all rows, or ``rows`` only)."""
+    def _info(
+        self, rows: NDArray[np.bool_] | None = None, n_ended: int | None = None
+    ) -> dict[str, Any]:
+        """``info`` as ``SyncVectorEnv`` batches the robots' (all rows, or ``rows`` only);
+        ``n_ended``: how many robots have an ending, if known (the kernel counts them)."""
         N = self.num_envs
         q = self._q
         rec = self._rec.copy()
@@ -781,15 +799,18 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         info["saturated"] = self._sat.copy()
         info["alloc_status"] = self._names[self._status]
         info["alloc_iterations"] = self._iters.copy()
-        terms = self._has_terms.copy() if rows is None else self._has_terms & rows
-        if terms.any():
-            names = [("tracking", q + 3)] + ([("waypoint", q + 5)] if self._robot == _DIFF else [])
-            info["reward_terms"] = {}
+        names = [("tracking", q + 3)] + ([("waypoint", q + 5)] if self._robot == _DIFF else [])
+        terms_info: dict[str, Any] = {}
+        if rows is None and self._terms_full:
             for name, col in names:
-                values = rec[:, col] if terms.all() else np.where(terms, rec[:, col], 0.0)
-                info["reward_terms"][name], info["reward_terms"][f"_{name}"] = values, terms
+                terms_info[name], terms_info[f"_{name}"] = rec[:, col], self._all
         else:
-            info["reward_terms"] = {}
+            terms = self._has_terms.copy() if rows is None else self._has_terms & rows
+            if terms.any():
+                for name, col in names:
+                    terms_info[name] = np.where(terms, rec[:, col], 0.0)
+                    terms_info[f"_{name}"] = terms
+        info["reward_terms"] = terms_info
         if self._robot == _DIFF:
             info["reference_rate"] = np.zeros((N, 2))
             info["reference_acceleration"] = np.zeros((N, 2))
@@ -798,10 +819,11 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
             info["n_waypoints"] = self._ints[8].copy()
         full = self._all if rows is None else rows.copy()
         info.update(dict.fromkeys(self._mask_keys, full))
-        ended = self._ending != 0
-        if rows is not None:
-            ended &= rows
-        if ended.any():
+        if n_ended is None or n_ended:
+            ended = self._ending != 0
+            if rows is not None:
+                ended &= rows
+        if (n_ended is None or n_ended) and ended.any():
             term = np.full(N, None, dtype=object)
             for j in np.flatnonzero(ended).tolist():
                 term[j] = _ENDINGS[self._ending[j]]
