@@ -13,3 +13,8 @@ from .envs.registration import register_envs
 __version__ = "0.1.0"
 
 register_envs()
+
+# one core per env process: scipy's bundled OpenBLAS on one thread (allocenvs.core.threads)
+from .core.threads import setup_threads  # noqa: E402
+
+setup_threads()
