@@ -72,3 +72,23 @@ def test_benchmark_envs_short_run(tmp_path: Path, capsys: pytest.CaptureFixture)
         assert float(r["reset_ms"]) > 0 and float(r["reset_in_steps"]) == pytest.approx(ratio)
     assert "| reset (ms) | reset / step |" in table
     assert "render frames/s" in table
+    # the same-run numpy reference and the split of each step into its parts
+    assert "| × numpy RK4 |" in table and "numpy RK4 reference (12-state rigid body" in table
+    assert "| allocation (µs) | plant (µs) | rest (µs) |" in table
+    for r in rows:
+        assert float(r["vs_numpy_rk4"]) > 0
+        assert float(r["plant_us"]) > 0 and float(r["rest_us"]) >= 0
+        assert (r["allocator"] == "raw") == (float(r["alloc_us"]) == 0.0)
+        parts = float(r["alloc_us"]) + float(r["plant_us"]) + float(r["rest_us"])
+        assert parts == pytest.approx(float(r["us_per_step"])) or parts > float(r["us_per_step"])
+    # the reference is a rigid body: at rest under its weight, in free fall without thrust
+    import numpy as np
+
+    from allocenvs.agents.cli import benchmark_envs as rk4
+
+    x = np.zeros(12)
+    hover = np.array([rk4.RK4_MASS * rk4.RK4_GRAVITY, 0.0, 0.0, 0.0])
+    assert np.allclose(rk4.numpy_rk4_step(x, hover), x, atol=1e-15)
+    for _ in range(1000):  # 1 s
+        x = rk4.numpy_rk4_step(x, np.zeros(4))
+    assert x[2] == pytest.approx(-0.5 * rk4.RK4_GRAVITY) and x[8] == pytest.approx(-rk4.RK4_GRAVITY)
