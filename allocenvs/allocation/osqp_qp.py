@@ -115,6 +115,7 @@ reads and changes the same solver object and its warm-start state.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import lru_cache
 from typing import Any, ClassVar
 
 import numpy as np
@@ -146,6 +147,14 @@ _LIMIT = 1e28  # largest |value| handed to OSQP as data
 _SOLVED = (1, 2)  # OSQP_SOLVED, OSQP_SOLVED_INACCURATE
 _ITERATE = (7, 8)  # max iterations, time limit: x is still a usable ADMM iterate
 _FORMS = ("auto", "condensed", "lifted")
+
+
+@lru_cache(maxsize=1)
+def _algebra() -> str:
+    """OSQP's default algebra, looked up once: ``osqp.OSQP()`` looks it up on every call by
+    trying to import each backend (about 0.2 ms of failed imports, a solver set-up at every
+    allocator ``reset``); the same backend is given to it by name instead."""
+    return str(osqp.default_algebra())
 
 
 @njit_cached
@@ -291,7 +300,7 @@ class OSQPAllocator(Allocator):
             self._osqp = self._ext = None
             self._cold = True
             return
-        solver = osqp.OSQP()
+        solver = osqp.OSQP(algebra=_algebra())
         try:
             solver.setup(self._P, self._q0.copy(), self._A, self._l, self._u, **self._settings)
         except Exception as exc:  # OSQP raises its own exception types for bad data
