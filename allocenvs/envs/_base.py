@@ -87,7 +87,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..allocation import ALLOCATOR_ALIASES, ALLOCATORS, AllocatorLike
 from ..core.checks import positive, real_array
-from ._fast import actuate, all_finite32, at_limit_mask, clip_demand, finite_command
+from ._fast import actuate, all_finite32, as_command, at_limit_mask, clip_demand, finite_command
 from ._render import RenderMixin
 from .faults import FaultSchedule
 
@@ -421,6 +421,8 @@ class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
         gives it for the current step, and :attr:`last_step` the allocation's
         numbers, at any time.
         """
+        # (the per-step Python is kept short, issue 17: a float32 or float64 action vector
+        # of the right shape goes to the compiled helpers as it is, any other through _action)
         if self._broken is not None:  # the state blew up: repeat the terminal transition
             return self._broken
         B = self.effectiveness_matrix()  # as the command sees it (it may change over the step)
@@ -428,12 +430,21 @@ class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
         if faults.faults and faults.pending(self._k * self.control_dt):
             self._apply_faults()
         alloc = self.allocator
+        plain = type(action) is np.ndarray and (action.dtype is _F32 or action.dtype is _F64)
         if alloc is None:
-            u_cmd = finite_command(_action(action, self._u_min.shape[0]))
+            if plain and action.shape == self._u_min.shape:
+                u_cmd, finite_u = as_command(action)
+                if not finite_u:
+                    raise ValueError(f"action (u) must be finite, got {u_cmd}")
+            else:
+                u_cmd = finite_command(_action(action, self._u_min.shape[0]))
             nu_d = B @ u_cmd
             status, iterations = "raw", 0
         else:
-            nu_d, nan = clip_demand(_action(action, B.shape[0]), self._demand_lo, self._demand_hi)
+            lo = self._demand_lo
+            assert lo is not None
+            demand = action if plain and action.shape == lo.shape else _action(action, B.shape[0])
+            nu_d, nan = clip_demand(demand, lo, self._demand_hi)
             if nan:
                 raise ValueError(f"action (nu_d) must not contain NaN, got {action}")
             if self.time_varying_effectiveness:
@@ -454,8 +465,10 @@ class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
         terminated = (not finite) or lost or self._task_done()
         truncated = (not terminated) and self._k >= self._n_steps
         ending = None if finite and not lost else ("diverged" if finite else "non-finite state")
-        self.last_step = StepRecord(nu_d, u_cmd, u, nu, vce, de, at_limit, status, iterations,
-                                    terms, ending, self._tracking_error(), B)  # fmt: skip
+        # StepRecord(...) without its Python-level __new__ (the same tuple, a third the time)
+        record = (nu_d, u_cmd, u, nu, vce, de, at_limit, status, iterations, terms, ending,
+                  self._tracking_error(), B)  # fmt: skip
+        self.last_step = _new_tuple(StepRecord, record)
         if not finite:
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
             self._broken = (obs, 0.0, True, False)
@@ -466,23 +479,26 @@ class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def current_info(self) -> dict[str, Any]:
         """``info`` of the current step (or of the reset), the one writer (module docstring)."""
-        r = self.last_step
+        nu_d, u_cmd, u, nu, vce, de, saturated, status, iterations, terms, ending, _, _ = (
+            self.last_step
+        )
         info = self._task_info()
-        info["nu_d"] = r.nu_d
-        info["u_cmd"] = r.u_cmd
-        info["u"] = r.u
-        info["nu"] = r.nu
-        info["vce"] = r.vce
-        info["de"] = r.de
-        info["saturated"] = r.saturated
-        info["alloc_status"] = r.status
-        info["alloc_iterations"] = r.iterations
-        info["reward_terms"] = r.reward_terms
-        info["time"] = self.time
-        if r.termination is not None:
-            info["termination"] = r.termination
-        if self._faults:
-            info["faults"] = self._faults.active(self.time)
+        info["nu_d"] = nu_d
+        info["u_cmd"] = u_cmd
+        info["u"] = u
+        info["nu"] = nu
+        info["vce"] = vce
+        info["de"] = de
+        info["saturated"] = saturated
+        info["alloc_status"] = status
+        info["alloc_iterations"] = iterations
+        info["reward_terms"] = terms
+        t = self._k * self.control_dt  # self.time
+        info["time"] = t
+        if ending is not None:
+            info["termination"] = ending
+        if self._faults.faults:
+            info["faults"] = self._faults.active(t)
         return info
 
     # ---------------------------------------------------------------- faults
@@ -559,6 +575,10 @@ class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def _task_info(self) -> dict[str, Any]:
         raise NotImplementedError
+
+
+_F32, _F64 = np.dtype(np.float32), np.dtype(np.float64)
+_new_tuple = tuple.__new__
 
 
 def _action(action: Any, n: int) -> FloatArray:

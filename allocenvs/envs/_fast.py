@@ -33,7 +33,9 @@ def clip_demand(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarr
     """``(x clipped to [lo, hi] and to +-DEMAND_CLIP, whether x has a NaN)``.
 
     ``+-inf`` is clipped like any other out-of-range value (an unbounded action
-    space admits it; it becomes the largest demand floating point can hold).
+    space admits it; it becomes the largest demand floating point can hold).  ``x``
+    may be float32 (the action as a policy sends it): each entry is widened to
+    float64 exactly before the clip, so the answer is that of ``x.astype(float)``.
     """
     n = x.shape[0]
     out = np.empty(n)
@@ -53,6 +55,21 @@ def _finite(x: np.ndarray) -> bool:
         if not math.isfinite(x[i]):
             return False
     return True
+
+
+@njit_cached
+def as_command(x: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``(x as a new float64 vector, whether every entry is finite)``: the raw plant's action
+    (float32 or float64, widened exactly) in one call instead of a copy and a check."""
+    n = x.shape[0]
+    out = np.empty(n)
+    finite = True
+    for i in range(n):
+        v = x[i]
+        out[i] = v
+        if not math.isfinite(v):
+            finite = False
+    return out, finite
 
 
 def finite_command(u_cmd: np.ndarray) -> np.ndarray:

@@ -112,6 +112,11 @@ class AllocationWrapper(Wrapper[NDArray[np.float32], NDArray[np.float32], Any, A
         low, high = _demand_box(B, u_min, u_max, demand_bounds, demand_margin)
         base._set_allocator(alloc, low, high)
         self._base = base
+        if env is base and type(self).step is Wrapper.step:
+            # the allocation runs inside the env's own step, so this wrapper adds nothing to
+            # it: bound as an attribute of the instance, a step skips this wrapper's frame
+            # (not where a subclass has a step of its own, nor over another wrapper)
+            self.step = base.step  # type: ignore[method-assign]
 
     @property
     def allocator(self) -> AllocatorLike:
