@@ -92,3 +92,9 @@ def test_benchmark_envs_short_run(tmp_path: Path, capsys: pytest.CaptureFixture)
     for _ in range(1000):  # 1 s
         x = rk4.numpy_rk4_step(x, np.zeros(4))
     assert x[2] == pytest.approx(-0.5 * rk4.RK4_GRAVITY) and x[8] == pytest.approx(-rk4.RK4_GRAVITY)
+    # only the rows asked for, steps/s the fastest of --repeats passes
+    argv = ["--steps", "10", "--frames", "2", "--env", "ROV-Alloc-v0", "--allocator", "wls",
+            "--repeats", "2"]  # fmt: skip
+    assert bench.main(argv) == 0
+    table = capsys.readouterr().out
+    assert "| ROV-Alloc-v0 | wls |" in table and "| ROV-Alloc-v0 | raw |" not in table

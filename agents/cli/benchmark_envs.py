@@ -26,11 +26,13 @@ Usage (``python scripts/benchmark_envs.py`` in a clone takes the same options)::
     allocenvs benchmark-envs                 # full run
     allocenvs benchmark-envs --steps 300     # quick run
     allocenvs benchmark-envs --output results/bench_envs
+    allocenvs benchmark-envs --env Quadrotor-Alloc-v0 --allocator wls --allocator raw --repeats 5
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -108,9 +110,11 @@ def _drive(
     return spent, done
 
 
-def bench(env_id: str, allocator: str | None, steps: int) -> dict[str, Any]:
+def bench(env_id: str, allocator: str | None, steps: int, repeats: int = 1) -> dict[str, Any]:
     """Time ``steps`` env steps (after a warm-up) with the classical controller's demands:
-    once with the allocation and the plant timed, once without timers (steps/s)."""
+    once with the allocation and the plant timed, then ``repeats`` times without timers
+    (steps/s: the fastest of those passes; more than one keeps another process's burst of
+    load out of the number)."""
     ref = gym.make(f"allocenvs:{env_id}", preset="thesis")  # the controller's env
     ctrl = controller_for(ref)
     env = gym.make(f"allocenvs:{env_id}", preset="thesis", allocator=allocator)
@@ -135,8 +139,10 @@ def bench(env_id: str, allocator: str | None, steps: int) -> dict[str, Any]:
     plant_s = plant.seconds / done
     del base._advance  # the second pass without timers
     base.allocator = inner
-    spent, done = _drive(env, ctrl, P, allocator is None, steps, lambda: None)
-    rate = done / spent
+    rate = 0.0
+    for _ in range(repeats):
+        spent, done = _drive(env, ctrl, P, allocator is None, steps, lambda: None)
+        rate = max(rate, done / spent)
     resets = []
     for _ in range(RESETS):
         t0 = time.perf_counter()
@@ -196,19 +202,23 @@ def numpy_rk4_step(x: np.ndarray, u: np.ndarray, dt: float = 1e-3) -> np.ndarray
     return x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-def bench_numpy_rk4(steps: int) -> float:
-    """Steps per second of :func:`numpy_rk4_step`, each call timed as ``env.step`` is."""
-    x = np.zeros(12)
-    x[2] = 1.0
-    u = np.array([1.01 * RK4_MASS * RK4_GRAVITY, 1e-5, -1e-5, 2e-5])
-    for _ in range(min(100, steps)):  # warm-up, untimed
-        x = numpy_rk4_step(x, u)
-    spent = 0.0
-    for _ in range(steps):
-        t0 = time.perf_counter()
-        x = numpy_rk4_step(x, u)
-        spent += time.perf_counter() - t0
-    return steps / spent
+def bench_numpy_rk4(steps: int, repeats: int = 1) -> float:
+    """Steps per second of :func:`numpy_rk4_step`, each call timed as ``env.step`` is (the
+    fastest of ``repeats`` passes)."""
+    rate = 0.0
+    for _ in range(repeats):
+        x = np.zeros(12)
+        x[2] = 1.0
+        u = np.array([1.01 * RK4_MASS * RK4_GRAVITY, 1e-5, -1e-5, 2e-5])
+        for _ in range(min(100, steps)):  # warm-up, untimed
+            x = numpy_rk4_step(x, u)
+        spent = 0.0
+        for _ in range(steps):
+            t0 = time.perf_counter()
+            x = numpy_rk4_step(x, u)
+            spent += time.perf_counter() - t0
+        rate = max(rate, steps / spent)
+    return rate
 
 
 def bench_render(env_id: str, frames: int) -> dict[str, Any]:
@@ -265,22 +275,37 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser.add_argument("--frames", type=int, default=50, help="timed frames per id")
     parser.add_argument("--env", action="append", choices=sorted(ENV_IDS), default=None,
                         help="only these ids (repeatable)")  # fmt: skip
+    parser.add_argument(
+        "--allocator",
+        action="append",
+        default=None,
+        help="only these allocators (repeatable; 'raw' for the raw plant)",
+    )
+    parser.add_argument(
+        "--repeats", type=int, default=1, help="untimed-parts passes per row (steps/s: the fastest)"
+    )
     parser.add_argument("--output", type=Path, default=None, help="also write OUTPUT.csv/.md")
     args = parser.parse_args(argv)
     if args.steps < 10:
         parser.error("--steps must be at least 10")
+    if args.repeats < 1:
+        parser.error("--repeats must be at least 1")
     ids = args.env or list(ENV_IDS)
     cases = []
     for env_id in ids:
         arms = env_id == "CoopManipulators-Alloc-v0"
         steps = max(10, args.steps // 10) if arms else args.steps
-        cases += [(env_id, a, steps) for a in (ARM_ALLOCATORS if arms else VEHICLE_ALLOCATORS)]
-    rk4_rate = bench_numpy_rk4(args.steps)  # the same-run reference, before and after the rows
-    rows = [bench(e, a, n) for e, a, n in progress(cases, desc="env benchmark")]
-    rk4_rate = 0.5 * (rk4_rate + bench_numpy_rk4(args.steps))
+        cases += [(env_id, a, steps) for a in (ARM_ALLOCATORS if arms else VEHICLE_ALLOCATORS)
+                  if args.allocator is None or (a or "raw") in args.allocator]  # fmt: skip
+    if not cases:
+        parser.error(f"no row for --allocator {args.allocator}")
+    reps = args.repeats
+    rk4_rate = bench_numpy_rk4(args.steps, reps)  # the same-run reference, before and after
+    rows = [bench(e, a, n, reps) for e, a, n in progress(cases, desc="env benchmark")]
+    rk4_rate = 0.5 * (rk4_rate + bench_numpy_rk4(args.steps, reps))
     raw = {r["env"]: r["steps_per_s"] for r in rows if r["allocator"] == "raw"}
     for r in rows:  # the references, measured in the same run
-        r["vs_raw"] = r["steps_per_s"] / raw[r["env"]]
+        r["vs_raw"] = r["steps_per_s"] / raw[r["env"]] if r["env"] in raw else math.nan
         r["vs_numpy_rk4"] = r["steps_per_s"] / rk4_rate
     renders = [bench_render(e, max(2, args.frames)) for e in progress(ids, desc="render")]
     table = markdown_table(rows, STEP_COLUMNS, FORMATS)
