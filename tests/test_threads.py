@@ -4,8 +4,10 @@ The measurement runs in a fresh interpreter whose environment has none of the
 variables that set BLAS threads (the defaults a user gets).  Process CPU time
 over wall time cannot exceed 1 because of other processes' load (they can
 only lower it), so the bound of 1.1 holds on a busy 2-core machine; above it,
-a second thread of the env process was busy (before the fix, scipy's OpenBLAS
-workers spinning after ``scipy.linalg.expm`` in ``reset``: 1.6-2.0).
+a second thread of the env process was busy (without the limit of
+:mod:`allocenvs.core.threads`, scipy's OpenBLAS workers spinning after
+``scipy.linalg.expm``: in every ROV and quadrotor reset before the reference
+models cached it, in a reset to new poles, the ``"random"`` task, since).
 """
 
 from __future__ import annotations
@@ -48,13 +50,14 @@ CHILD = textwrap.dedent(
             if any(env.step(actions[k])[2:4]):
                 env.reset(seed=k)
         env.reset(seed=1)
+        tasks = type(env.unwrapped).TASKS
         c0, m0, w0 = time.process_time(), time.thread_time(), time.perf_counter()
         n = resets = 0
         while time.perf_counter() - w0 < WALL or resets < 3:
             _, _, terminated, truncated, _ = env.step(actions[n % 1000])
             n += 1
-            if terminated or truncated or n % 200 == 0:
-                env.reset(seed=n)
+            if terminated or truncated or n % 200 == 0:  # every task, "random" (new poles) too
+                env.reset(seed=n, options={"trajectory": tasks[resets % len(tasks)]})
                 resets += 1
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
         main = time.thread_time() - m0

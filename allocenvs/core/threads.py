@@ -5,12 +5,15 @@ from numpy's (``numpy.libs/``); ``scipy.linalg`` and numba's linear algebra
 (which calls scipy's LAPACK) run on it.  Its LU solve (``dgetrs``) goes
 parallel whatever the size, and after every parallel call OpenBLAS's worker
 threads busy-wait for about 0.1 s before they sleep.  The envs call it for
-3x3 and 8x8 problems: ``scipy.linalg.expm`` of the reference models in every
-ROV and quadrotor ``reset`` and of the arms' joint filters when the arms env
-is made.  One such call kept a second core busy for about 110 ms on the 2-core
-development machine, so that stepping with a reset now and then took 1.6-2.0
-cores instead of one, and an env process beside a busy one ran at about half
-its speed.  One thread solves these problems faster, too (no hand-over).
+3x3 problems: ``scipy.linalg.expm`` of the reference models' ZOH in a ROV or
+quadrotor ``reset`` (every reset until the models cached it per pole pair;
+since, a reset to new poles, such as the ``"random"`` task's) and of the arms'
+joint filters when the arms env is made.  One such call kept a second core
+busy for about 110 ms on the 2-core development machine, so that stepping
+with a reset now and then took 1.6-2.0 cores instead of one, and an env
+process beside a busy one ran at about half its speed.  One thread solves
+these problems faster, too (no hand-over: a quadrotor reset took about a
+tenth of the time).
 
 What.  :func:`setup_threads`, called when :mod:`allocenvs` is imported, sets
 scipy's bundled OpenBLAS to one thread.  It leaves alone:
