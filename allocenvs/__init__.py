@@ -4,6 +4,12 @@
 ``ROV-Alloc-v0``, ``Quadrotor-Alloc-v0``, ...); the env modules themselves are
 imported only when an id is made.  The allocation layer,
 :mod:`allocenvs.allocation`, uses no gymnasium.
+
+Importing it also sets scipy's bundled OpenBLAS (``scipy.libs``, which
+``scipy.linalg`` and numba's linear algebra use; not numpy's) to one thread, so
+that an env process stays on one core (:mod:`allocenvs.core.threads`): unless
+``OPENBLAS_NUM_THREADS``, ``GOTO_NUM_THREADS`` or ``OMP_NUM_THREADS`` is set;
+``ALLOCENVS_BLAS_THREADS=keep`` opts out.
 """
 
 from .envs.registration import register_envs
