@@ -217,17 +217,20 @@ def test_every_screened_allocator_is_not_the_baseline_again(env_id: str) -> None
 
 def test_raw_is_the_actuator_box_rescaled() -> None:
     hp = load_hyperparams("ppo", "Quadrotor-Alloc-v0")
-    venv = make_vec_env("Quadrotor-Alloc-v0", "raw", hp, n_envs=1, seed=0)
-    base = venv.envs[0].unwrapped
-    assert base.allocator is None and venv.action_space.shape == (4,)
-    venv.reset()
-    venv.step(np.array([[-1.0, 1.0, 0.0, 0.5]], dtype=np.float32))
-    u_min, u_max = base.actuator_limits
-    np.testing.assert_allclose(
-        base.last_step.u,
-        [u_min[0], u_max[1], 0.5 * (u_min[2] + u_max[2]), u_min[3] + 0.75 * (u_max[3] - u_min[3])],
-        rtol=1e-6,
-    )
+    for vectorized in ("dummy", "native"):  # the DummyVecEnv stack and the native vector env
+        venv = make_vec_env("Quadrotor-Alloc-v0", "raw", hp, n_envs=1, seed=0,
+                            vectorized=vectorized)  # fmt: skip
+        assert venv.get_attr("allocator") == [None] and venv.action_space.shape == (4,)
+        u_min, u_max = venv.get_attr("actuator_limits")[0]
+        venv.reset()
+        _, _, _, infos = venv.step(np.array([[-1.0, 1.0, 0.0, 0.5]], dtype=np.float32))
+        np.testing.assert_allclose(
+            infos[0]["u"],
+            [u_min[0], u_max[1], 0.5 * (u_min[2] + u_max[2]),
+             u_min[3] + 0.75 * (u_max[3] - u_min[3])],
+            rtol=1e-6,
+        )  # fmt: skip
+        venv.close()
     with pytest.raises(ValueError, match="allocator must be one of"):
         make_vec_env("Quadrotor-Alloc-v0", "wsl", hp)
 

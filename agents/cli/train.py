@@ -14,6 +14,10 @@ Usage (``python scripts/train.py`` in a clone takes the same options)::
     allocenvs train --env ROV-Alloc-v0 --allocator raw none wls --seed 0 1 2 \\
         --out runs/rov --workers 2
     allocenvs train --config runs/q/config.yaml --out runs/q_again
+
+``--vectorized`` picks the vectorised env (default ``auto``: the native vector
+env, all robots in one compiled step, where the robot and allocator have one;
+``dummy``: SB3's ``DummyVecEnv`` over one env stack per env, the same episodes).
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from pathlib import Path
 from allocenvs.agents.executor import add_executor_arguments
 from allocenvs.agents.rl.config import ALGOS, RunConfig, parse_env_kwargs
 from allocenvs.agents.rl.envs import ALLOCATOR_CHOICES
-from allocenvs.agents.rl.training import train_sweep
+from allocenvs.agents.rl.training import VECTORIZED, train_sweep
 from allocenvs.agents.tabular import markdown_table, write_results
 from allocenvs.envs import ENV_IDS
 
@@ -70,6 +74,14 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         default=None,
         help="run a saved config.yaml again (the other run options are ignored)",
     )
+    parser.add_argument(
+        "--vectorized",
+        default="auto",
+        choices=VECTORIZED,
+        help="auto: the native vector env where the robot and allocator have one "
+        "(allocenvs.envs.vector.native_support), else DummyVecEnv; native: that or an "
+        "error; dummy: always DummyVecEnv (the same episodes, slower)",
+    )
     add_executor_arguments(parser)  # a sweep's
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
@@ -97,7 +109,12 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                 for seed in (args.seed or [0])
             ]
         results = train_sweep(
-            configs, args.out, workers=args.workers, ray=args.ray, progress_bar=not args.no_progress
+            configs,
+            args.out,
+            workers=args.workers,
+            ray=args.ray,
+            progress_bar=not args.no_progress,
+            vectorized=args.vectorized,
         )
     except (ValueError, TypeError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -17,6 +17,13 @@ agents/rl/hyperparams/ppo.yml``), innermost first:
 5. (vectorised) ``DummyVecEnv`` and, if the hyperparameters say so,
    ``VecNormalize``.
 
+Where the robot and the allocator have a native vector env
+(:func:`allocenvs.envs.vector.native_support`), :func:`make_vec_env` puts one
+:class:`~allocenvs.agents.rl.vec.NativeVecEnv` in place of steps 1-5 but the
+``VecNormalize``: the same observations, rewards, infos, scores and Monitor
+files, all robots stepped in one compiled call (``vectorized="dummy"`` keeps this
+stack; RL Zoo always builds this one).
+
 Steps 2 and 4 are :func:`rl_task`, which the hyperparameter files name as
 the ``env_wrapper`` (RL Zoo's key), with the task's settings as its keyword
 arguments: training on the ``"random"`` tasks (D-11) and, for the 1 kHz

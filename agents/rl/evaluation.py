@@ -172,6 +172,7 @@ class PolicyAgent:
             seed=seed,
             env_kwargs=kwargs,
             stats_path=norm,
+            vectorized="dummy",  # the runner steps one gym env; same episodes as the native
         )
         policy: Any = self.model
         if isinstance(venv, VecNormalize):

@@ -26,7 +26,11 @@ from .callbacks import AllocationMetricsCallback
 from .config import RunConfig, algo_class, model_kwargs, normalize_kwargs, versions
 from .envs import allocator_kwarg, env_factory
 
-__all__ = ["TrainResult", "make_vec_env", "monitor_kwargs", "train", "train_sweep"]
+__all__ = ["VECTORIZED", "TrainResult", "make_vec_env", "monitor_kwargs", "train", "train_sweep"]
+
+#: how :func:`make_vec_env` vectorises: ``"auto"`` (the native vector env where it exists,
+#: else ``DummyVecEnv``), ``"native"`` (the native one, or an error) or ``"dummy"``
+VECTORIZED: tuple[str, ...] = ("auto", "native", "dummy")
 
 
 def monitor_kwargs(hyperparams: Mapping[str, Any]) -> dict[str, Any]:
@@ -56,8 +60,16 @@ def make_vec_env(
     env_kwargs: Mapping[str, Any] | None = None,
     normalize: bool = True,
     stats_path: str | Path | None = None,
+    vectorized: str = "auto",
 ) -> Any:
     """The training env of ``env_id`` x ``allocator`` under a zoo entry (``hyperparams``).
+
+    Where :func:`allocenvs.envs.vector.native_support` holds and the entry's
+    ``env_wrapper`` is the RL task (:func:`~allocenvs.agents.rl.vec.native_plan`),
+    the envs are one :class:`~allocenvs.agents.rl.vec.NativeVecEnv` (all robots in
+    one compiled step, the same observations, rewards, infos and Monitor files);
+    elsewhere, or with ``vectorized="dummy"``, SB3's ``make_vec_env`` over
+    ``DummyVecEnv`` (the stack of :mod:`allocenvs.agents.rl.envs`).
 
     Parameters
     ----------
@@ -84,6 +96,9 @@ def make_vec_env(
         Load ``VecNormalize`` statistics from this file (a trained policy's
         ``vecnormalize.pkl``) and freeze them: ``training=False``,
         ``norm_reward=False``, as for evaluation.
+    vectorized : str
+        One of :data:`VECTORIZED`: ``"auto"`` (default), ``"native"`` (a
+        ``ValueError`` where there is no native vector env) or ``"dummy"``.
     """
     from rl_zoo3.utils import get_wrapper_class
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
@@ -96,15 +111,32 @@ def make_vec_env(
     n = int(hyperparams.get("n_envs", 1)) if n_envs is None else int(n_envs)
     if n < 1:
         raise ValueError(f"n_envs must be a positive integer, got {n_envs!r}")
-    venv = sb3_make_vec_env(
-        env_factory(env_id, **kwargs),
-        n_envs=n,
-        seed=seed,
-        monitor_dir=None if monitor_dir is None else str(monitor_dir),
-        wrapper_class=get_wrapper_class(dict(hyperparams)),
-        vec_env_cls=DummyVecEnv,
-        monitor_kwargs=monitor_kwargs(hyperparams),
-    )
+    if vectorized not in VECTORIZED:
+        raise ValueError(f"vectorized must be one of {', '.join(VECTORIZED)}, got {vectorized!r}")
+    venv: Any = None
+    if vectorized != "dummy":
+        from .vec import NativeVecEnv, native_plan
+
+        alloc = kwargs.pop("allocator")
+        plan = native_plan(env_id, alloc, hyperparams, kwargs, monitor_kwargs(hyperparams))
+        kwargs["allocator"] = alloc
+        if not isinstance(plan, str):
+            venv = NativeVecEnv(plan, n, monitor_dir)
+            venv.seed(seed)
+            if seed is not None:
+                venv.action_space.seed(seed)
+        elif vectorized == "native":
+            raise ValueError(f"vectorized='native': {plan}")
+    if venv is None:
+        venv = sb3_make_vec_env(
+            env_factory(env_id, **kwargs),
+            n_envs=n,
+            seed=seed,
+            monitor_dir=None if monitor_dir is None else str(monitor_dir),
+            wrapper_class=get_wrapper_class(dict(hyperparams)),
+            vec_env_cls=DummyVecEnv,
+            monitor_kwargs=monitor_kwargs(hyperparams),
+        )
     vec_wrapper: Any = get_wrapper_class(dict(hyperparams), "vec_env_wrapper")
     if vec_wrapper is not None:
         venv = vec_wrapper(venv)
@@ -169,12 +201,16 @@ def build_model(config: RunConfig, venv: Any, log_dir: Path | None) -> Any:
     return model
 
 
-def train(config: RunConfig, out: str | Path, progress_bar: bool = True) -> TrainResult:
+def train(
+    config: RunConfig, out: str | Path, progress_bar: bool = True, vectorized: str = "auto"
+) -> TrainResult:
     """Train ``config`` and write ``out/model.zip``, ``config.yaml`` and the logs.
 
     One BLAS/torch thread (the runs are the parallelism, and on a small CPU
     more threads only contend).  ``config.yaml`` is written before training
-    starts (so a crashed run can be inspected) and again with the results.
+    starts (so a crashed run can be inspected) and again with the results
+    (``result.vec_env``: the vectorised env it trained on, see ``vectorized``
+    of :func:`make_vec_env`).
     """
     import torch
 
@@ -190,6 +226,7 @@ def train(config: RunConfig, out: str | Path, progress_bar: bool = True) -> Trai
         seed=config.seed,
         monitor_dir=out_dir / "monitor",
         env_kwargs=config.env_kwargs,
+        vectorized=vectorized,
     )
     model = build_model(config, venv, out_dir / "tb")
     t0 = time.perf_counter()
@@ -211,6 +248,7 @@ def train(config: RunConfig, out: str | Path, progress_bar: bool = True) -> Trai
         "steps_per_s": round(result.steps_per_s, 1),
         "cpu": _cpu_name(),
         "vecnormalize": isinstance(norm, VecNormalize),
+        "vec_env": type(venv.unwrapped).__name__,
     }
     config.save(out_dir / "config.yaml", info)
     venv.close()
@@ -232,10 +270,11 @@ def _cpu_name() -> str:
 class _Job:
     config: RunConfig
     out: str
+    vectorized: str = "auto"
 
 
 def _run_job(job: _Job) -> TrainResult:
-    return train(job.config, job.out, progress_bar=False)
+    return train(job.config, job.out, progress_bar=False, vectorized=job.vectorized)
 
 
 def train_sweep(
@@ -244,11 +283,13 @@ def train_sweep(
     workers: int = 1,
     ray: str | None = None,
     progress_bar: bool = True,
+    vectorized: str = "auto",
 ) -> list[TrainResult]:
     """Train every config: one alone into ``out``, several into ``out/<label>``.
 
     Through :func:`allocenvs.agents.executor.make_executor` (``workers`` local processes,
-    or Ray tasks with ``ray="local"``, ``"auto"`` or an address).
+    or Ray tasks with ``ray="local"``, ``"auto"`` or an address).  ``vectorized``: as
+    for :func:`make_vec_env`.
     """
     from ..executor import make_executor
 
@@ -260,8 +301,8 @@ def train_sweep(
         raise ValueError(f"the sweep trains the same run twice: {', '.join(dupes)}")
     root = Path(out)
     if len(configs) == 1 and ray is None:
-        return [train(configs[0], root, progress_bar=progress_bar)]
-    jobs = [_Job(c, str(root / c.label)) for c in configs]
+        return [train(configs[0], root, progress_bar=progress_bar, vectorized=vectorized)]
+    jobs = [_Job(c, str(root / c.label), vectorized) for c in configs]
     executor = make_executor(workers, ray)
     try:
         done = {job.out: res for job, res in executor.map(_run_job, jobs, desc="training")}
