@@ -14,8 +14,10 @@ Stages, each resumable (finished runs are kept), into ``--out`` (default
   (``eval.csv``);
 * ``report``: ``rl_results.md`` (tables) and ``curves_<Robot>.png``;
 * ``all``: the four in turn;
-* ``speed``: training steps/s, SB3's default PPO against the shipped settings
-  (``speed.csv``; not part of ``all``).
+* ``speed``: PPO's training steps/s per robot: SB3's default PPO and the
+  shipped settings on the ``DummyVecEnv`` stack, the shipped settings on the
+  native vector env (``speed.csv``; ``--speed-steps``, ``--speed-runs``,
+  ``--speed-repeats``; not part of ``all``).
 
 Usage (``python scripts/rl_results.py`` in a clone takes the same options)::
 
@@ -34,7 +36,7 @@ from pathlib import Path
 from allocenvs.agents.executor import add_executor_arguments
 from allocenvs.agents.rl import pipeline
 from allocenvs.agents.rl.results_report import write_rl_results_report
-from allocenvs.agents.rl.speed import ppo_speed
+from allocenvs.agents.rl.speed import SPEED_RUNS, ppo_speed
 from allocenvs.agents.tabular import markdown_table, write_results
 from allocenvs.envs import ENV_IDS
 
@@ -60,6 +62,22 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         default=None,
         help="a PPO file in RL Zoo's format (default: the shipped one)",
     )
+    parser.add_argument(
+        "--speed-steps", type=int, default=16384, help="speed: env steps per run (16384)"
+    )
+    parser.add_argument(
+        "--speed-runs",
+        nargs="+",
+        choices=list(SPEED_RUNS),
+        default=list(SPEED_RUNS),
+        help="speed: the runs per robot (default: all three)",
+    )
+    parser.add_argument(
+        "--speed-repeats",
+        type=int,
+        default=1,
+        help="speed: run the list this many times, interleaved, and keep each run's best",
+    )
     args = parser.parse_args(argv)
     stages = ("screen", "train", "evaluate", "report") if args.stage == "all" else (args.stage,)
     par = {"workers": args.workers, "ray": args.ray, "hyperparams": args.hyperparams}
@@ -82,7 +100,13 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                     **par,
                 )
             elif stage == "speed":
-                rows = ppo_speed(args.envs, hyperparams=args.hyperparams)
+                rows = ppo_speed(
+                    args.envs,
+                    args.speed_steps,
+                    args.hyperparams,
+                    args.speed_runs,
+                    args.speed_repeats,
+                )
                 table = markdown_table(rows, list(rows[0]))
                 write_results(rows, table, args.out / "speed")
                 print(table)
