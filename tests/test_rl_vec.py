@@ -297,3 +297,28 @@ def test_a_step_info_is_a_dict_to_its_readers() -> None:
     assert info.pop("vce") == eager["vce"] and "vce" not in info.keys()
     ref.close()
     vec.close()
+
+
+def test_the_speed_stage_times_both_stacks(tmp_path: Path) -> None:
+    import yaml
+
+    from allocenvs.agents.rl.config import hyperparams_file
+    from allocenvs.agents.rl.speed import ppo_speed
+
+    table = yaml.safe_load(hyperparams_file("ppo").read_text())
+    for key, entry in table.items():
+        if not key.startswith("_"):
+            entry.update(n_envs=2, n_steps=16, batch_size=32, n_epochs=1)
+    path = tmp_path / "ppo.yml"
+    path.write_text(yaml.safe_dump(table))
+    rows = ppo_speed(["ROV-Alloc-v0", "CoopManipulators-Alloc-v0"], steps=32, hyperparams=path,
+                     runs=["shipped", "shipped native"], repeats=2)  # fmt: skip
+    rov, arms = rows
+    assert rov["shipped steps/s"] > 0 and rov["shipped native steps/s"] > 0
+    assert rov["native ratio"] > 0
+    assert arms["shipped native steps/s"] == arms["native ratio"] == ""  # no native arms
+    assert "ratio" not in rov  # no SB3-defaults run asked for
+    with pytest.raises(ValueError, match="runs must be among"):
+        ppo_speed(["ROV-Alloc-v0"], runs=["fast"])
+    with pytest.raises(ValueError, match="repeats"):
+        ppo_speed(["ROV-Alloc-v0"], repeats=0)

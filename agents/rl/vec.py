@@ -23,9 +23,12 @@ robots stepped in one compiled call:
   (``r`` rounded to 6 digits, ``l``, ``t``, the ``info_keywords``), the rows going
   to the same ``<rank>.monitor.csv`` files through SB3's ``ResultsWriter``.
 
-The scores are kept as arrays over the envs and updated with numpy each
-step; per env Python work happens only where an episode ends (its score row,
-its ``Monitor`` row) and in the per-env ``info`` dicts SB3 wants.  With the
+The scores are kept as arrays over the envs and updated each step by one
+compiled loop (the scalar code's operations, in its order); per env Python
+work happens only where an episode ends (its score row, its ``Monitor`` row).
+A step's per-env ``info`` is a ``dict`` that reads a key from the batched
+``info`` when it is asked for (SB3 and the callbacks read three) and fills in
+every key when the whole dict is looked at (iterated, compared, copied).  With the
 same seed (env ``i`` reset with ``seed + i``, SB3's ``VecEnv.seed``) the two
 stacks give the same episodes: ``tests/test_rl_vec.py`` holds observations,
 rewards, dones and infos to the ``DummyVecEnv`` stack's within 1e-12.
@@ -315,7 +318,14 @@ class _EnvInfo(dict[str, Any]):
         return value
 
     def __contains__(self, key: object) -> bool:
-        return dict.__contains__(self, key) or (isinstance(key, str) and self._lookup(key)[0])
+        if dict.__contains__(self, key):
+            return True
+        if not isinstance(key, str):
+            return False
+        found, value = self._lookup(key)
+        if found:  # kept: ``if key in info: info[key]`` looks it up once
+            dict.__setitem__(self, key, value)
+        return found
 
     def __delitem__(self, key: str) -> None:
         self._fill()
