@@ -20,7 +20,7 @@ import numpy as np
 
 from allocenvs.envs import env_class
 
-__all__ = ["VECTOR_CASES", "vector_speed"]
+__all__ = ["VECTOR_CASES", "VECTOR_COLUMNS", "vector_speed"]
 
 #: (id, allocator, control_dt) rows of the benchmark (the issue's targets)
 VECTOR_CASES: tuple[tuple[str, str | None, float], ...] = (
@@ -28,7 +28,18 @@ VECTOR_CASES: tuple[tuple[str, str | None, float], ...] = (
     ("Quadrotor-Alloc-v0", "wls", 0.02),
     ("ROV-Alloc-v0", "wls", 1e-3),
     ("ROV-Alloc-v0", "wls", 0.02),
+    ("DiffDrive-Alloc-v0", "wls", 0.1),
 )
+#: the columns of a row and their headings
+VECTOR_COLUMNS: dict[str, str] = {
+    "env_id": "vector env",
+    "allocator": "allocator",
+    "control_dt": "control_dt (s)",
+    "N": "N",
+    "native steps/s": "native robot-steps/s",
+    "sync steps/s": "SyncVectorEnv robot-steps/s",
+    "native / sync": "native / sync",
+}
 
 
 def _feedback(env: Any) -> Any:

@@ -56,9 +56,21 @@ def test_benchmark_envs_short_run(tmp_path: Path, capsys: pytest.CaptureFixture)
     bench = load("benchmark_envs")
     out = tmp_path / "envs"
     argv = ["--steps", "20", "--frames", "2", "--env", "Quadrotor-Alloc-v0", "--env",
-            "CoopManipulators-Alloc-v0", "--output", str(out)]  # fmt: skip
+            "CoopManipulators-Alloc-v0", "--output", str(out), "--vector-steps", "30",
+            "--vector-n", "2"]  # fmt: skip
     assert bench.main(argv) == 0
     table = capsys.readouterr().out
+    # the vector-env table: the quadrotor's rows only (the ids asked for), at N = 2
+    assert "| native robot-steps/s | SyncVectorEnv robot-steps/s | native / sync |" in table
+    with open(out.with_name("envs_vector.csv")) as fh:
+        vrows = list(csv.DictReader(fh))
+    assert {(r["env_id"], r["control_dt"], r["N"]) for r in vrows} == {
+        ("Quadrotor-Alloc-v0", "0.001", "2"),
+        ("Quadrotor-Alloc-v0", "0.02", "2"),
+    }
+    for r in vrows:
+        ratio = float(r["native steps/s"]) / float(r["sync steps/s"])
+        assert float(r["native / sync"]) == pytest.approx(ratio, rel=0.06, abs=0.06)
     assert "| Quadrotor-Alloc-v0 | wls | 0.001 |" in table
     assert "| CoopManipulators-Alloc-v0 | sla |" in table
     with open(out.with_suffix(".csv")) as fh:
@@ -94,7 +106,8 @@ def test_benchmark_envs_short_run(tmp_path: Path, capsys: pytest.CaptureFixture)
     assert x[2] == pytest.approx(-0.5 * rk4.RK4_GRAVITY) and x[8] == pytest.approx(-rk4.RK4_GRAVITY)
     # only the rows asked for, steps/s the fastest of --repeats passes
     argv = ["--steps", "10", "--frames", "2", "--env", "ROV-Alloc-v0", "--allocator", "wls",
-            "--repeats", "2"]  # fmt: skip
+            "--repeats", "2", "--vector-steps", "0"]  # fmt: skip
     assert bench.main(argv) == 0
     table = capsys.readouterr().out
+    assert "native / sync" not in table
     assert "| ROV-Alloc-v0 | wls |" in table and "| ROV-Alloc-v0 | raw |" not in table

@@ -19,12 +19,16 @@ Same-run reference (issue 17): :func:`numpy_rk4_step`, one RK4 step of a
 at 1 ms, written with numpy operations the way a numpy user would write it,
 is timed in the same run; each row's steps/s is also given as a multiple of
 its steps/s (``× numpy RK4``).  A second table gives the
-frames per second of ``render()`` in ``rgb_array`` mode, per id.
+frames per second of ``render()`` in ``rgb_array`` mode, per id.  A third
+(``--vector-steps``, 0 for none) times the native vector env against
+Gymnasium's ``SyncVectorEnv`` over single envs, same run, for the rows of
+:data:`allocenvs.agents.vector_speed.VECTOR_CASES` at ``--vector-n`` robots
+(8 and 64 by default; :func:`allocenvs.agents.vector_speed.vector_speed`).
 
 Usage (``python scripts/benchmark_envs.py`` in a clone takes the same options)::
 
     allocenvs benchmark-envs                 # full run
-    allocenvs benchmark-envs --steps 300     # quick run
+    allocenvs benchmark-envs --steps 300 --vector-steps 100   # quick run
     allocenvs benchmark-envs --output results/bench_envs
     allocenvs benchmark-envs --env Quadrotor-Alloc-v0 --allocator wls --allocator raw --repeats 5
 """
@@ -43,6 +47,7 @@ import numpy as np
 
 from allocenvs.agents.classical import controller_for
 from allocenvs.agents.tabular import markdown_table, progress, write_results
+from allocenvs.agents.vector_speed import VECTOR_CASES, VECTOR_COLUMNS, vector_speed
 from allocenvs.allocation import ALLOCATORS, AllocationResult, AllocatorLike
 from allocenvs.envs import ENV_IDS, RobotEnv
 
@@ -284,12 +289,24 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser.add_argument(
         "--repeats", type=int, default=1, help="untimed-parts passes per row (steps/s: the fastest)"
     )
+    parser.add_argument(
+        "--vector-steps", type=int, default=1000,
+        help="vector steps per row of the vector-env table (0: no table)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--vector-n", type=int, action="append", default=None,
+        help="robots per vector env (repeatable; default 8 and 64)",
+    )  # fmt: skip
     parser.add_argument("--output", type=Path, default=None, help="also write OUTPUT.csv/.md")
     args = parser.parse_args(argv)
     if args.steps < 10:
         parser.error("--steps must be at least 10")
     if args.repeats < 1:
         parser.error("--repeats must be at least 1")
+    if args.vector_steps < 0:
+        parser.error("--vector-steps must be 0 (no table) or positive")
+    if any(n < 1 for n in args.vector_n or ()):
+        parser.error("--vector-n must be at least 1")
     ids = args.env or list(ENV_IDS)
     cases = []
     for env_id in ids:
@@ -315,8 +332,18 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         f"\n\nnumpy RK4 reference (12-state rigid body, one RK4 step at 1 ms, "
         f"numpy_rk4_step): {rk4_rate:.0f} steps/s, {1e6 / rk4_rate:.1f} µs/step"
     )
+    vector_rows = []
+    if args.vector_steps:
+        vcases = [(e, a, dt, n) for e, a, dt in VECTOR_CASES if e in ids
+                  for n in (args.vector_n or [8, 64])]  # fmt: skip
+        vector_rows = [vector_speed(e, a, dt, n, args.vector_steps)
+                       for e, a, dt, n in progress(vcases, desc="vector env")]  # fmt: skip
+        if vector_rows:
+            table += "\n\n" + markdown_table(vector_rows, VECTOR_COLUMNS, FORMATS)
     print(table)
     if args.output is not None:
         write_results(rows, table, args.output)
         write_results(renders, table, args.output.with_name(args.output.name + "_render"))
+        if vector_rows:
+            write_results(vector_rows, table, args.output.with_name(args.output.name + "_vector"))
     return 0
