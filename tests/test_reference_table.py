@@ -60,11 +60,16 @@ CASES = {
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-@pytest.mark.parametrize("chunk", [1, 7, 128, 500])
-def test_lazy_rows_are_bit_identical_to_a_one_shot_table(case: str, chunk: int) -> None:
+@pytest.mark.parametrize(
+    ("chunk", "max_chunk"), [(1, 1), (7, 7), (128, 128), (1, 1024), (16, 1024), (7, 100)]
+)
+def test_lazy_rows_are_bit_identical_to_a_one_shot_table(
+    case: str, chunk: int, max_chunk: int
+) -> None:
     raw, k1, k2, dt, chi0 = CASES[case]()
     expected = _one_shot(raw, k1, k2, dt, chi0, N)
-    table = ReferenceTable(raw, k1, k2, dt, chi0=chi0, chunk=chunk, size_hint=300)
+    table = ReferenceTable(raw, k1, k2, dt, chi0=chi0, chunk=chunk, max_chunk=max_chunk,
+                           size_hint=300)  # fmt: skip
     got = np.array([table.row(k) for k in range(N)])  # read one at a time, as an episode does
     np.testing.assert_array_equal(got, expected)
     np.testing.assert_array_equal(table.rows(N), expected)
@@ -86,6 +91,9 @@ def test_a_jump_far_ahead_and_the_buffer_growing_keep_the_rows() -> None:
     np.testing.assert_array_equal(early, expected[3])  # a view of the old buffer, unchanged
     np.testing.assert_array_equal(table.rows(N), expected)
     assert not table.row(0).flags.writeable and not table.rows(10).flags.writeable
+    at_once = ReferenceTable(raw, k1, k2, dt, chi0=chi0, chunk=5, size_hint=8)
+    np.testing.assert_array_equal(at_once.rows(N), expected)  # the missing rows in one chunk
+    np.testing.assert_array_equal(at_once.row(N + 40), _one_shot(raw, k1, k2, dt, chi0, N + 41)[-1])
     with pytest.raises(ValueError):
         table.row(0)[0] = 1.0
 
@@ -103,11 +111,11 @@ def test_a_reset_computes_the_first_chunk_only_and_steps_read_on(make) -> None: 
     env.reset(seed=0, options={"trajectory": "random"})
     table = env._table
     assert table is not None
-    assert table._n == table._chunk < env._n_steps + 1  # not the whole episode
-    steps = table._chunk + 3
-    for _ in range(steps):
+    first = 16
+    assert table._n == first < env._n_steps + 1  # not the whole episode
+    for _ in range(first + 3):  # the step reads row k + 1: the next chunk, twice as long
         env.step(np.zeros(env.action_space.shape))
-    assert table._n == 2 * table._chunk
+    assert table._n == first + 2 * first
     # and the env read the same rows as a table computed at once for the whole episode
     raw = env._raw_reference if isinstance(env, QuadrotorEnv) else env.reference_input
     expected = _one_shot(raw, table._model.k1, table._model.k2, env.dt,

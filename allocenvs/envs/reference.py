@@ -20,10 +20,9 @@ The state starts at rest at ``chi(0)``: ``x1 = chi(0)``,
 Two ways to use it, one arithmetic: :class:`ReferenceModel` steps the filters
 with an input known only as it comes (a controller's own attitude commands),
 :class:`ReferenceTable` computes the outputs for a reference known in advance
-(an env's task), so that an env step reads one row; it computes them lazily, a
-small chunk of steps at a time as the episode reaches them (a reset computes
-the first chunk only), with rows bit-identical to those of a table computed in
-one go.
+(an env's task), so that an env step reads one row; it computes them lazily,
+in chunks as the episode reaches them (a reset computes the first 16 rows
+only), with rows bit-identical to those of a table computed in one go.
 
 The module also holds the harmonic task of the two-arm env: :func:`harmonic`,
 ``centre + amp cos(omega t + phase)`` per axis with its derivatives, and the
@@ -199,14 +198,16 @@ class ReferenceTable:
     what :class:`ReferenceModel` gives when stepped with ``outputs(r(t_k))``
     then ``advance(r(t_k))`` from rest at ``chi0``.
 
-    The rows are computed lazily, ``chunk`` at a time as the episode reaches
-    them: building the table (an env's reset) computes the first chunk only,
-    and a step that reads past the rows computed so far computes the next
-    chunk.  The filter is sequential, its state carrying over from one chunk
-    to the next, and ``raw`` is evaluated elementwise in time, so the rows do
-    not depend on the chunk size: they are bit-identical to a table computed
-    in one go.  Rows are read-only views of one buffer, sized for ``size_hint``
-    rows and doubled when a step reads past it.
+    The rows are computed lazily, in chunks as the episode reaches them:
+    building the table (an env's reset) computes the first ``chunk`` rows
+    only, and a step that reads past the rows computed so far computes the
+    next chunk, each twice the one before up to ``max_chunk`` rows (a reset
+    stays cheap, and a long episode extends the table a few times only).  The
+    filter is sequential, its state carrying over from one chunk to the next,
+    and ``raw`` is evaluated elementwise in time, so the rows do not depend on
+    the chunks: they are bit-identical to a table computed in one go.  Rows
+    are read-only views of one buffer, sized for ``size_hint`` rows and
+    doubled when a step reads past it.
 
     Parameters
     ----------
@@ -221,7 +222,9 @@ class ReferenceTable:
     chi0 : array_like
         Initial filter output (at rest).
     chunk : int
-        Rows computed at a time.
+        Rows of the first chunk (the reset's).
+    max_chunk : int
+        Rows of a chunk at most (at least ``chunk``).
     size_hint : int
         Rows the buffer holds before it must grow (an env gives its episode's
         ``n_steps + 1``); nothing is computed for them until they are read.
@@ -234,14 +237,16 @@ class ReferenceTable:
         k2: ArrayLike,
         dt: float,
         chi0: ArrayLike = 0.0,
-        chunk: int = 128,
+        chunk: int = 16,
+        max_chunk: int = 1024,
         size_hint: int = 0,
     ) -> None:
         model = ReferenceModel(k1, k2, dt)
         model.reset(chi0)
         self._model = model
         self._raw = raw
-        self._chunk = max(1, int(chunk))
+        self._chunk = max(1, int(chunk))  # the next chunk's rows
+        self._max_chunk = max(self._chunk, int(max_chunk))
         self.size = model.size
         self._buf = np.empty((max(self._chunk, int(size_hint)), 3 * self.size))
         self._view = self._readonly(self._buf)
@@ -254,17 +259,20 @@ class ReferenceTable:
         view.flags.writeable = False
         return view
 
-    def _extend(self) -> None:
+    def _extend(self, rows: int = 0) -> None:
+        """Compute the next chunk, of at least ``rows`` rows."""
         m = self._model
-        start, stop = self._n, self._n + self._chunk
+        n = max(self._chunk, rows)
+        start, stop = self._n, self._n + n
         if stop > self._buf.shape[0]:  # past the hint: double the buffer
             buf = np.empty((max(stop, 2 * self._buf.shape[0]), 3 * self.size))
             buf[:start] = self._buf[:start]
             self._buf, self._view = buf, self._readonly(buf)
-        t = (start + np.arange(self._chunk, dtype=np.float64)) * m.dt
+        t = (start + np.arange(n, dtype=np.float64)) * m.dt
         r = np.ascontiguousarray(self._raw(t), dtype=np.float64)
         filter_sequence(m._phi, m._gam, m._ksum, m._kprod, r, m.x, self._buf[start:stop])
         self._n = stop
+        self._chunk = min(2 * self._chunk, self._max_chunk)
 
     def row(self, k: int) -> FloatArray:
         """Row ``k`` (a read-only view)."""
@@ -273,8 +281,9 @@ class ReferenceTable:
         return self._view[k]
 
     def rows(self, n: int) -> FloatArray:
-        """The first ``n`` rows (for plotting the path)."""
-        self.row(n - 1)
+        """The first ``n`` rows (a read-only view; those not computed yet in one chunk)."""
+        if n > self._n:
+            self._extend(n - self._n)
         return self._view[:n]
 
 
