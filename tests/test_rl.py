@@ -570,6 +570,9 @@ def test_classical_misuse_is_an_error(tmp_path: Path, capsys: pytest.CaptureFixt
         controller_for(NormalizeObservation(make()))
     hp = load_hyperparams("ppo", "DiffDrive-Alloc-v0")
     with pytest.raises(ValueError, match="RescaleAction"):
+        controller_for(make_vec_env("DiffDrive-Alloc-v0", "wls", hp, n_envs=1, normalize=False,
+                                    vectorized="dummy"))  # fmt: skip
+    with pytest.raises(TypeError, match="use DummyVecEnv"):  # the native one: no envs to check
         controller_for(make_vec_env("DiffDrive-Alloc-v0", "wls", hp, n_envs=1, normalize=False))
 
 

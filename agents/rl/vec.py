@@ -425,10 +425,11 @@ class NativeVecEnv(VecEnv):
         self, plan: NativePlan, n_envs: int, monitor_dir: str | Path | None = None
     ) -> None:
         self.plan = plan
-        self.venv = AllocVectorEnv(
+        #: the Gymnasium vector env beneath (not ``venv``: that names a ``VecEnvWrapper``'s)
+        self.vector_env = AllocVectorEnv(
             f"allocenvs:{plan.env_id}", n_envs, autoreset_mode="SameStep", **plan.make_kwargs
         )
-        venv = self.venv
+        venv = self.vector_env
         robots = venv.robots
         box = venv.single_action_space
         assert isinstance(box, gym.spaces.Box)
@@ -508,7 +509,7 @@ class NativeVecEnv(VecEnv):
             np.ascontiguousarray(step["tracking_error"], dtype=f64),
             np.ascontiguousarray(step["saturated"], dtype=np.bool_),
             np.ascontiguousarray(step["u"], dtype=f64), self._reach,
-            self.venv.step_diverged, np.ascontiguousarray(reward, dtype=f64), self._rewards,
+            self.vector_env.step_diverged, np.ascontiguousarray(reward, dtype=f64), self._rewards,
             self._n, self._sat, self._vce_max, self._de_max, self._vce_sum, self._de_sum,
             self._err2_sum, self._effort_max, self._effort_sum, self._lost,
         )  # fmt: skip
@@ -570,7 +571,7 @@ class NativeVecEnv(VecEnv):
             options: dict[str, Any] = dict(self._options[idx[0]])
             if len(groups) > 1:
                 options["reset_mask"] = mask
-            obs, info = self.venv.reset(seed=list(seeds), options=options)
+            obs, info = self.vector_env.reset(seed=list(seeds), options=options)
             every_row = _rows(info, N)
             for i in idx:
                 rows_info[i] = every_row[i]
@@ -591,7 +592,7 @@ class NativeVecEnv(VecEnv):
         a = np.asarray(actions)
         if self._to_env is not None:
             a = self._to_env(a)
-        obs, reward, terminated, truncated, info = self.venv.step(a)
+        obs, reward, terminated, truncated, info = self.vector_env.step(a)
         done = terminated | truncated
         ended = np.flatnonzero(done).tolist()
         final = info.get("final_info") if ended else None
@@ -637,7 +638,7 @@ class NativeVecEnv(VecEnv):
         return ep
 
     def close(self) -> None:
-        self.venv.close()
+        self.vector_env.close()
         for w in self._writers:
             w.close()
         self._writers = []
@@ -655,16 +656,16 @@ class NativeVecEnv(VecEnv):
         adapter's, as the outermost wrapper of the ``DummyVecEnv`` stack gives them)."""
         idx = self._indices(indices)
         if attr_name == "render_mode":
-            return [self.venv.render_mode for _ in idx]
+            return [self.vector_env.render_mode for _ in idx]
         if attr_name in ("action_space", "observation_space"):
             return [getattr(self, attr_name) for _ in idx]
-        values = self.venv.get_attr(attr_name)
+        values = self.vector_env.get_attr(attr_name)
         return [values[i] for i in idx]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         """Set ``attr_name`` on each env's ``gym.make`` env (not read back into the batch)."""
         for i in self._indices(indices):
-            self.venv.envs[i].set_wrapper_attr(attr_name, value)
+            self.vector_env.envs[i].set_wrapper_attr(attr_name, value)
 
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kwargs: Any
@@ -675,7 +676,7 @@ class NativeVecEnv(VecEnv):
             raise NotImplementedError(
                 "env_method on some envs only: AllocVectorEnv.call reaches every robot"
             )
-        return list(self.venv.call(method_name, *method_args, **kwargs))
+        return list(self.vector_env.call(method_name, *method_args, **kwargs))
 
     def env_is_wrapped(
         self, wrapper_class: type[gym.Wrapper[Any, Any, Any, Any]], indices: VecEnvIndices = None
@@ -692,9 +693,9 @@ class NativeVecEnv(VecEnv):
         if self.plan.body_frame:
             emulated.append(BodyFrameErrors)
         inside = any(issubclass(w, wrapper_class) for w in emulated)
-        return [inside or is_wrapped(self.venv.envs[i], wrapper_class)
+        return [inside or is_wrapped(self.vector_env.envs[i], wrapper_class)
                 for i in self._indices(indices)]  # fmt: skip
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         """Robot 0's frame (the native vector env draws robot 0 only)."""
-        return [self.venv.render()]
+        return [self.vector_env.render()]
