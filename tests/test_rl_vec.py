@@ -322,3 +322,29 @@ def test_the_speed_stage_times_both_stacks(tmp_path: Path) -> None:
         ppo_speed(["ROV-Alloc-v0"], runs=["fast"])
     with pytest.raises(ValueError, match="repeats"):
         ppo_speed(["ROV-Alloc-v0"], repeats=0)
+
+
+def test_the_metrics_callback_sums_the_same_on_both_stacks() -> None:
+    from allocenvs.agents.rl.callbacks import AllocationMetricsCallback
+    from allocenvs.agents.rl.vec import shared_batch
+
+    ref, vec = _pair("ROV-Alloc-v0", "wls")
+    ref.reset()
+    vec.reset()
+    callbacks = [AllocationMetricsCallback(), AllocationMetricsCallback()]
+    rng = np.random.default_rng(1)
+    fast = 0
+    for _ in range(45):
+        action = np.clip(0.3 * rng.standard_normal((N, 3)), -1, 1).astype(np.float32)
+        for cb, venv in zip(callbacks, (ref, vec), strict=True):
+            infos = venv.step(action)[3]
+            fast += venv is vec and shared_batch(infos) is not None
+            cb.locals = {"infos": infos}
+            cb._on_step()
+    a, b = callbacks
+    assert 0 < fast < 45  # the batched path, and the per-env one where episodes ended
+    assert (a._n, a._sat) == (b._n, b._sat) and a._n == 45 * N
+    assert (a._vce, a._de) == (b._vce, b._de)  # the same additions in the same order
+    assert list(a._episodes) == list(b._episodes) and len(a._episodes) == 2 * N
+    ref.close()
+    vec.close()

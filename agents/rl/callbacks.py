@@ -9,6 +9,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from .envs import EPISODE_METRICS
+from .vec import shared_batch
 
 __all__ = ["AllocationMetricsCallback"]
 
@@ -46,6 +47,16 @@ class AllocationMetricsCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         infos: list[dict[str, Any]] = self.locals.get("infos", [])
+        batch = shared_batch(infos)
+        if batch is not None and "vce" in batch and bool(np.all(batch["_vce"])):
+            # the native vector env, no episode ended: the same sums, one array a key
+            sat = np.any(batch["saturated"], axis=1).tolist()
+            for vce, de, s in zip(batch["vce"].tolist(), batch["de"].tolist(), sat, strict=True):
+                self._n += 1
+                self._vce += vce
+                self._de += de
+                self._sat += s
+            return True
         for info in infos:
             if "vce" not in info:
                 continue

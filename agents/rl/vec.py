@@ -61,7 +61,7 @@ from ..episode import SCORE_COLUMNS, check_env_id
 from ..metrics import MetricAccumulator
 from .envs import BodyFrameErrors, EpisodeMetrics, rl_task
 
-__all__ = ["NativePlan", "NativeVecEnv", "native_plan"]
+__all__ = ["NativePlan", "NativeVecEnv", "native_plan", "shared_batch"]
 
 #: the score columns an episode's last info gets (:class:`EpisodeMetrics`: all but ``return``)
 _ROW_COLUMNS = tuple(c for c in SCORE_COLUMNS if c != "return")
@@ -389,6 +389,21 @@ class _EnvInfo(dict[str, Any]):
     def __ior__(self, other: Any) -> Any:
         self.update(other)
         return self
+
+
+def shared_batch(infos: Sequence[Any]) -> Mapping[str, Any] | None:
+    """The batched ``info`` a step's per-env ``infos`` read from, if they all read from one
+    (a :class:`NativeVecEnv` step in which no episode ended); None otherwise.  A reader of
+    every env's key (a callback) can then take it as one array, in env order."""
+    batch = None
+    for info in infos:
+        if type(info) is not _EnvInfo:
+            return None
+        b = info._batch
+        if b is None or (batch is not None and b is not batch):
+            return None
+        batch = b
+    return batch
 
 
 def _row(info: Mapping[str, Any], i: int, skip: frozenset[str] = frozenset()) -> dict[str, Any]:
