@@ -42,10 +42,11 @@ def ppo_speed(
     slowdowns hit one run, not the other).
     ``"SB3 defaults"``: 2048 steps per env and rollout, minibatches of 64, 10
     epochs (so at least one rollout of 8 x 2048 steps); ``"shipped"``: the
-    hyperparameter file's settings on the ``DummyVecEnv`` stack; ``"shipped
-    native"``: the same on the native vector env (left empty for a robot without
-    one).  The ratios: ``"ratio"`` shipped / SB3 defaults, ``"native ratio"``
-    shipped native / shipped.
+    hyperparameter file's settings and the callbacks
+    :func:`~allocenvs.agents.rl.training.train` runs, on the ``DummyVecEnv``
+    stack; ``"shipped native"``: the same on the native vector env (left empty
+    for a robot without one).  The ratios: ``"ratio"`` shipped / SB3 defaults,
+    ``"native ratio"`` shipped native / shipped.
     """
     import time
 
@@ -58,7 +59,7 @@ def ppo_speed(
 
     from .config import RunConfig, load_hyperparams
     from .envs import allocator_kwarg
-    from .training import build_model, make_vec_env
+    from .training import _callbacks, build_model, make_vec_env
 
     bad = [r for r in runs if r not in SPEED_RUNS]
     if bad or not runs:
@@ -87,12 +88,14 @@ def ppo_speed(
                     warm.close()
                     warmed.add(vectorized)
                 venv = make_vec_env(env, alloc, hp, seed=0, vectorized=vectorized)
+                callbacks = None
                 if settings == "shipped":
                     model = build_model(RunConfig(env, alloc, hyperparams=hp), venv, None)
+                    callbacks = _callbacks(hp)  # as train() runs it
                 else:
                     model = PPO("MlpPolicy", venv, seed=0, device="cpu", verbose=0)
                 t0 = time.perf_counter()
-                model.learn(steps)
+                model.learn(steps, callback=callbacks)
                 rate = round(model.num_timesteps / (time.perf_counter() - t0))
                 line[key] = max(rate, line.get(key) or 0)
                 venv.close()
