@@ -76,8 +76,10 @@ _RAW, _PINV, _WLS = 0, 1, 2
 STATUS_NAMES = ("optimal", "saturated", "max_iter", "failed", "raw", "reset")
 _OPT, _SAT, _MAXIT, _FAILED, _ST_RAW, _ST_RESET = range(6)
 _ENDINGS = (None, "diverged", "non-finite state")
-#: rows of the reference table the batch holds per robot (refilled as episodes reach them)
+#: rows of the reference table the batch holds per robot (refilled as episodes reach them):
+#: a reset loads the first _TABLE_FIRST, each refill twice the last, up to _TABLE_BLOCK
 _TABLE_BLOCK = 512
+_TABLE_FIRST = 32
 
 
 def native_support(env_id: str | type[RobotEnv], allocator: str | AllocatorLike | None) -> bool:
@@ -499,6 +501,7 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
         self._none.flags.writeable = False
         self._act_shape = (N, _dim(self.single_action_space))
         self._refill_in = 0
+        self._held = np.full(N, _TABLE_BLOCK, dtype=np.int64)  # rows of the table loaded
         self._summary = np.zeros(2, dtype=np.int64)
         self._terms_full = False  # every robot's info has reward_terms (none was just reset)
         self._col_index = self._column_index()
@@ -606,8 +609,9 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
             self._base[i] = 1 << 40  # never refilled
             return
         tab = robot._table  # type: ignore[attr-defined]
-        self._table[i] = tab.rows(start + _TABLE_BLOCK)[start:]
-        self._base[i] = start
+        rows = _TABLE_FIRST if start == 0 else min(_TABLE_BLOCK, 2 * int(self._held[i]))
+        self._table[i, :rows] = tab.rows(start + rows)[start:]
+        self._base[i], self._held[i] = start, rows
         self._refill_in = 0
 
     def _load_reset(self, i: int) -> None:
@@ -742,9 +746,9 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
                 self._load_plant(i)
                 self._load_allocator(i)
         if self._refill_in <= 0:  # a table block runs out: the next rows the episodes reach
-            for j in np.flatnonzero(self._k + 1 >= self._base + _TABLE_BLOCK).tolist():
+            for j in np.flatnonzero(self._k + 1 >= self._base + self._held).tolist():
                 self._load_table(j, int(self._k[j]) + 1)
-            self._refill_in = int(np.min(self._base + (_TABLE_BLOCK - 1) - self._k))
+            self._refill_in = int(np.min(self._base + self._held - 1 - self._k))
         self._refill_in -= 1
         bad = _step_batch(
             self._robot, self._method, active, a, self._dbox, self._B, self._box, self._scal,
