@@ -10,6 +10,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from ..core.checks import positive
+from ..core.jit import njit_cached
 from ..core.spatial import wrap_angle
 from ..plants import diffdrive as plant
 from ._base import FloatArray, Preset, RobotEnv
@@ -39,6 +40,69 @@ def waypoints(trajectory: int) -> FloatArray:
     x = np.arange(x0, x1 + 1e-9, step)
     y = np.where(x < -1.25, -1.0, np.where(x < 1.5, np.sin(x), 1.0))
     return np.column_stack([x, y])
+
+
+@njit_cached
+def _switch_and_observe(
+    s: np.ndarray,
+    wp: np.ndarray,
+    idx: int,
+    goal: bool,
+    epsilon: float,
+    buf: np.ndarray,
+) -> tuple[int, int, bool]:
+    """The waypoint switch (U-02) at state ``s``, then the observation into ``buf[:9]``.
+
+    The target advances while it is within ``epsilon``; the last one counts once
+    (``goal``).  Returns ``(index, waypoints reached now, goal counted)``.
+    """
+    last = wp.shape[0] - 1
+    count = 0
+    while math.hypot(wp[idx, 0] - s[0], wp[idx, 1] - s[1]) <= epsilon:
+        if idx < last:
+            idx += 1
+            count += 1
+        else:
+            if not goal:
+                count += 1
+                goal = True
+            break
+    gx, gy = wp[idx, 0], wp[idx, 1]
+    dx, dy = gx - s[0], gy - s[1]
+    theta = math.atan2(dy, dx)
+    buf[0] = s[0]
+    buf[1] = s[1]
+    buf[2] = wrap_angle(s[2])
+    buf[3] = gx
+    buf[4] = gy
+    buf[5] = math.hypot(dx, dy)
+    buf[6] = wrap_angle(theta - s[2])
+    buf[7] = theta
+    buf[8] = idx / max(1, last)
+    return idx, count, goal
+
+
+@njit_cached
+def _advance_and_observe(
+    x: np.ndarray,
+    u: np.ndarray,
+    h: float,
+    p: np.ndarray,
+    n_sub: int,
+    wp: np.ndarray,
+    idx: int,
+    goal: bool,
+    epsilon: float,
+    buf: np.ndarray,
+) -> tuple[np.ndarray, int, int, bool]:
+    """``n_sub`` exact arcs of ``h`` under ``u`` held, then :func:`_switch_and_observe`, in one
+    compiled call (the env's step and the native vector env's): ``(state, index, reached
+    now, goal counted)``."""
+    s = x
+    for _ in range(n_sub):
+        s = plant.step_unchecked(s, u, h, p)
+    idx, count, goal = _switch_and_observe(s, wp, idx, goal, epsilon, buf)
+    return s, idx, count, goal
 
 
 class DiffDriveEnv(RobotEnv):
@@ -189,6 +253,7 @@ class DiffDriveEnv(RobotEnv):
         self.reached = 0
         self._goal_counted = False
         self._new_reached = 0
+        self._buf = np.zeros(9)  # the observation, float64
 
     # ------------------------------------------------------------------ task
     def _reset_task(self, options: dict[str, Any]) -> None:
@@ -207,48 +272,25 @@ class DiffDriveEnv(RobotEnv):
         else:
             self.waypoints = waypoints(int(traj))
             self.state = np.array([-4.0, -1.0, np.pi / 2])
-        self.index = 0
-        self.reached = 0
-        self._goal_counted = False
-        self._new_reached = self._switch()
+        self.waypoints = np.ascontiguousarray(self.waypoints, dtype=np.float64)
+        self.index, self._new_reached, self._goal_counted = _switch_and_observe(
+            self.state, self.waypoints, 0, False, self.epsilon, self._buf
+        )
+        self.reached = self._new_reached
 
     def _distance(self) -> float:
         g = self.waypoints[self.index]
         return math.hypot(g[0] - self.state[0], g[1] - self.state[1])
 
-    def _switch(self) -> int:
-        """Advance the target while it is reached (U-02); return how many were reached."""
-        count = 0
-        last = len(self.waypoints) - 1
-        while self._distance() <= self.epsilon:
-            if self.index < last:
-                self.index += 1
-                count += 1
-            else:
-                if not self._goal_counted:
-                    count += 1
-                    self._goal_counted = True
-                break
-        self.reached += count
-        return count
-
     def _advance(self, u: FloatArray) -> None:
-        h = self.physics_dt
-        for _ in range(self.n_substeps):
-            self.state = plant.step_unchecked(self.state, u, h, self._p)
-        self._new_reached = self._switch()
+        self.state, self.index, self._new_reached, self._goal_counted = _advance_and_observe(
+            self.state, u, self.physics_dt, self._p, self.n_substeps, self.waypoints,
+            self.index, self._goal_counted, self.epsilon, self._buf,
+        )  # fmt: skip
+        self.reached += self._new_reached
 
     def _observation(self) -> NDArray[np.float32]:
-        x, y, psi = self.state
-        g = self.waypoints[self.index]
-        dx, dy = g[0] - x, g[1] - y
-        theta = math.atan2(dy, dx)
-        alpha = wrap_angle(theta - psi)
-        progress = self.index / max(1, len(self.waypoints) - 1)
-        return np.array(
-            [x, y, wrap_angle(psi), g[0], g[1], math.hypot(dx, dy), alpha, theta, progress],
-            dtype=np.float32,
-        )
+        return self._buf.astype(np.float32)
 
     def _reward(self) -> tuple[float, dict[str, float]]:
         r = self._distance()

@@ -51,16 +51,15 @@ from ..allocation.kernels import affine, finish, matvec, max_abs, wls_active_set
 from ..allocation.pseudo_inverse import PseudoInverse
 from ..allocation.wls import WLS
 from ..core.jit import njit_cached
-from ..core.spatial import wrap_angle
 from ..plants import quadrotor as plant_quadrotor
 from ..plants import rov as plant_rov
-from ..plants.diffdrive import step_unchecked as _diff_step
 from ._base import DemandBounds, FloatArray, RobotEnv, StepRecord
 from ._fast import actuate, clip_demand
 from .diffdrive import DiffDriveEnv
+from .diffdrive import _advance_and_observe as _diff_advance
 from .quadrotor import QuadrotorEnv
 from .quadrotor import _advance_and_observe as _quad_advance
-from .registration import ENV_IDS, RECOMMENDED_ALLOCATORS, _load, env_class, make_alloc_env
+from .registration import ENV_IDS, _load, env_class, make_alloc_env
 from .rov import ROVEnv
 from .rov import _advance_and_observe as _rov_advance
 
@@ -260,38 +259,16 @@ def _step_batch(
             r = dt * math.exp(-(ex * ex + ey * ey + task[1] * epsi * epsi))
             e = math.hypot(ex, ey)
             div = not e <= task[0]
-        else:  # the Roomba: exact arcs, then the waypoint switch of DiffDriveEnv._switch
-            h = dt / n_sub
-            s_new = x
-            for _ in range(n_sub):
-                s_new = _diff_step(s_new, ua, h, p)
-            idx, n_wp = ints[5, i], ints[8, i]
-            wp = table[i]
-            count = 0
-            while math.hypot(wp[idx, 0] - s_new[0], wp[idx, 1] - s_new[1]) <= task[1]:
-                if idx < n_wp - 1:
-                    idx += 1
-                    count += 1
-                else:
-                    if ints[7, i] == 0:
-                        count += 1
-                        ints[7, i] = 1
-                    break
+        else:  # the Roomba: DiffDriveEnv's own compiled step, switch and observation
+            n_wp = ints[8, i]
+            s_new, idx, count, goal = _diff_advance(
+                x, ua, dt / n_sub, p, n_sub, table[i, :n_wp], ints[5, i], ints[7, i] != 0,
+                task[1], buf,
+            )  # fmt: skip
             ints[5, i] = idx
             ints[6, i] += count
-            gx, gy = wp[idx, 0], wp[idx, 1]
-            dx, dy = gx - s_new[0], gy - s_new[1]
-            theta = math.atan2(dy, dx)
-            e = math.hypot(dx, dy)
-            buf[0] = s_new[0]
-            buf[1] = s_new[1]
-            buf[2] = wrap_angle(s_new[2])
-            buf[3] = gx
-            buf[4] = gy
-            buf[5] = e
-            buf[6] = wrap_angle(theta - s_new[2])
-            buf[7] = theta
-            buf[8] = idx / max(1, n_wp - 1)
+            ints[7, i] = goal
+            e = buf[5]
             tracking = dt * math.exp(-e * e)
             rec[i, c + 2 * n + 2 * m + 5] = float(count)  # the reward's waypoint term
             r = tracking + float(count)
@@ -939,7 +916,7 @@ def make_alloc_vector_env(
     says so, else ``SyncVectorEnv`` over ``gym.make`` (same arguments, same autoreset mode)."""
     cls = _env_cls(env_cls)
     if isinstance(allocator, str) and allocator == "recommended":
-        allocator = RECOMMENDED_ALLOCATORS.get(_id_of(cls), cls.RECOMMENDED_ALLOCATOR)
+        allocator = cls.RECOMMENDED_ALLOCATOR
     if native_support(cls, allocator):
         return AllocVectorEnv(cls, num_envs, allocator, autoreset_mode=autoreset_mode, **kwargs)
     reset_options = kwargs.pop("reset_options", None)
@@ -952,10 +929,3 @@ def make_alloc_vector_env(
     return gym.vector.SyncVectorEnv(
         [make for _ in range(num_envs)], autoreset_mode=AutoresetMode(autoreset_mode)
     )
-
-
-def _id_of(cls: type[RobotEnv]) -> str:
-    for env_id, path in ENV_IDS.items():
-        if path.endswith(":" + cls.__name__):
-            return env_id
-    return ""
