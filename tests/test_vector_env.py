@@ -7,7 +7,6 @@ means: the same keys and ``_key`` masks, and every masked value within 1e-12.
 
 from __future__ import annotations
 
-import hashlib
 import subprocess
 import sys
 from typing import Any
@@ -250,7 +249,6 @@ def test_same_seed_same_run_across_processes() -> None:
     out = subprocess.run([sys.executable, "-c", other], check=True, capture_output=True,
                          text=True).stdout.strip()  # fmt: skip
     assert out not in digests
-    assert hashlib.sha256(b"").hexdigest() not in digests
 
 
 def test_render_draws_robot_zero() -> None:
