@@ -64,6 +64,16 @@ def _freeze(value: Any) -> Any:
     return value
 
 
+def _thaw(value: Any) -> Any:
+    """The inverse of :func:`_freeze`: pairs back to dicts, tuples back to lists."""
+    if isinstance(value, tuple):
+        if value and all(isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str)
+                         for p in value):  # fmt: skip
+            return {k: _thaw(v) for k, v in value}
+        return [_thaw(v) for v in value]
+    return value
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """Everything one run needs (hashable, picklable).
@@ -91,16 +101,16 @@ class RunSpec:
             object.__setattr__(self, name, _freeze(getattr(self, name)))
 
     def env_options(self) -> dict[str, Any]:
-        kw = {k: v for k, v in self.env_kwargs}
+        kw = {k: _thaw(v) for k, v in self.env_kwargs}
         if self.duration is not None:
             kw["duration"] = self.duration
         return kw
 
     def gain_overrides(self) -> dict[str, Any]:
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.gains}
+        return {k: _thaw(v) for k, v in self.gains}
 
     def fault_list(self) -> list[dict[str, Any]]:
-        return [dict(f) for f in self.faults]
+        return [_thaw(f) for f in self.faults]
 
     @property
     def task(self) -> Task:
