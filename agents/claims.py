@@ -16,17 +16,48 @@ from functools import partial
 from .result_rows import Row, check_typed, failed, find, grid_run
 from .tabular import as_float
 
-__all__ = ["CLAIMS", "Claim", "Finding", "GridRuns", "Verdict", "check_claims"]
+__all__ = ["CLAIMS", "VERDICTS", "Claim", "Finding", "GridRuns", "Verdict", "check_claims"]
 
 
 @dataclass(frozen=True)
 class Finding:
-    """What a claim's test found: one verdict per case, the numbers behind them, and the
-    cases that went against the claim (for the explanation)."""
+    """What a claim's test found: one verdict per case (``oks``), the numbers behind them,
+    and the cases that went against the claim (for the explanation).
+
+    ``cases`` names each case (``"t1"``, ``"Simplex keeps every run"``), so that a partial
+    verdict can say which part holds.  ``core`` marks the cases that are the claim's
+    substance (empty: all of them): where one of those fails, the claim is not reproduced,
+    whatever the other cases say ("DCA fails on the third trajectory" is not reproduced
+    when the third tracks, even though the first two track as claimed).
+    """
 
     oks: tuple[bool, ...]
     evidence: str
     against: tuple[str, ...] = ()
+    cases: tuple[str, ...] = ()
+    core: tuple[bool, ...] = ()
+
+    def labels(self) -> tuple[str, ...]:
+        """The cases' names (``case 1``, ... where the test gave none)."""
+        if len(self.cases) == len(self.oks):
+            return self.cases
+        return tuple(f"case {i + 1}" for i in range(len(self.oks)))
+
+    def verdict(self) -> tuple[str, str]:
+        """``(result, half)``: reproduced / partly reproduced / not reproduced, and for a
+        partial verdict which cases hold and which do not (module :data:`VERDICTS`)."""
+        oks = self.oks
+        if oks and all(oks):
+            return "reproduced", ""
+        designated = len(self.core) == len(oks) and not all(self.core)
+        core_holds = all(o for o, c in zip(oks, self.core, strict=True) if c) if designated \
+            else True  # fmt: skip
+        if not any(oks) or not core_holds:
+            return "not reproduced", ""
+        names = self.labels()
+        held = ", ".join(n for n, o in zip(names, oks, strict=True) if o)
+        missed = ", ".join(n for n, o in zip(names, oks, strict=True) if not o)
+        return "partly reproduced", f"holds: {held}; not: {missed}"
 
 
 class GridRuns:
@@ -79,9 +110,20 @@ class Verdict:
     result: str
     evidence: str
     reason: str = ""
+    half: str = ""  # for a partial verdict: which cases hold, which do not
+
+    @property
+    def shown(self) -> str:
+        """The result as the report prints it (a partial one with its halves)."""
+        return f"{self.result} ({self.half})" if self.half else self.result
 
 
 # ---------------------------------------------------------------------- the tests
+def _traj(g: GridRuns) -> tuple[str, ...]:
+    """The cases of a per-trajectory claim: ``("t1", "t2", "t3")``."""
+    return tuple(f"t{k}" for k in g.trajs)
+
+
 def _dca_largest_vce(g: GridRuns) -> Finding | None:
     if not g.present("DiffDrive", "dca", "simplex", "wls", "pdip"):
         return None
@@ -94,7 +136,7 @@ def _dca_largest_vce(g: GridRuns) -> Finding | None:
         oks.append(as_float(d["de_max"]) < 1e-9 and as_float(d["vce_max"]) > top)
         ev.append(f"t{k}: DCA DE max {as_float(d['de_max']):.0e}, VCE max "
                   f"{as_float(d['vce_max']):.2f} vs at most {top:.2f}")  # fmt: skip
-    return Finding(tuple(oks), "; ".join(ev))
+    return Finding(tuple(oks), "; ".join(ev), cases=_traj(g))
 
 
 def _simplex_largest_de(robot: str, g: GridRuns) -> Finding | None:
@@ -112,7 +154,7 @@ def _simplex_largest_de(robot: str, g: GridRuns) -> Finding | None:
         ev.append(f"t{k}: Simplex DE mean {as_float(sx['de_mean']):.2f}, {rival} {top:.2f}")
         if not ok:
             lost.append(f"t{k} ({rival})")
-    return Finding(tuple(oks), "; ".join(ev), tuple(lost))
+    return Finding(tuple(oks), "; ".join(ev), tuple(lost), cases=_traj(g))
 
 
 def _simplex_why_not(f: Finding) -> str:
@@ -129,7 +171,8 @@ def _unmanaged_diverges(g: GridRuns) -> Finding | None:
     res = [g.get("Quadrotor", "none", k) for k in g.trajs]
     oks = [failed(r) for r in res if r]
     return Finding(tuple(oks), ", ".join(f"t{k}: {'fails' if f else 'tracks'}"
-                                         for k, f in zip(g.trajs, oks, strict=True)))  # fmt: skip
+                                         for k, f in zip(g.trajs, oks, strict=True)),
+                   cases=_traj(g))  # fmt: skip
 
 
 def _qp_fails_raw(allocator: str, g: GridRuns) -> Finding | None:
@@ -143,7 +186,7 @@ def _qp_fails_raw(allocator: str, g: GridRuns) -> Finding | None:
         f"thesis preset (raw Omega^2): {sum(oks)}/{len(oks)} runs fail; "
         f"default preset (Wu = 1/u_max, I-33): {flies}/{len(default)} track"
     )
-    return Finding(tuple(oks), evidence)
+    return Finding(tuple(oks), evidence, cases=_traj(g))
 
 
 def _dca_fails_third(robot: str, g: GridRuns) -> Finding | None:
@@ -154,9 +197,12 @@ def _dca_fails_third(robot: str, g: GridRuns) -> Finding | None:
     outcome = {k: failed(r) for k, r in dca.items()}
     oks = [outcome[3]] + [not outcome[k] for k in g.trajs if k != 3]
     against = ["t3"] if not outcome[3] else [f"t{k}" for k in g.trajs if k != 3 and outcome[k]]
+    others = [k for k in g.trajs if k != 3]
     return Finding(tuple(oks), ", ".join(f"t{k}: RMS {as_float(dca[k]['tracking_rmse']):.3g} m"
                                          f"{' (fails)' if f else ''}"
-                                         for k, f in outcome.items()), tuple(against))  # fmt: skip
+                                         for k, f in outcome.items()), tuple(against),
+                   cases=("t3 fails", *(f"t{k} tracks" for k in others)),
+                   core=(True, *(False for _ in others)))  # fmt: skip
 
 
 def _dca_third_why_not(f: Finding) -> str:
@@ -180,7 +226,10 @@ def _only_simplex_stable(g: GridRuns) -> Finding | None:
     algs = ("dca", "simplex", "wls", "pdip")
     fails = {a: [r for v in vehicles for r in g.thesis(v, a) if failed(r)] for a in algs}
     oks = [not fails["simplex"]] + [bool(fails[a]) for a in algs if a != "simplex"]
-    return Finding(tuple(oks), "; ".join(f"{a} fails on {_runs(fails[a])}" for a in algs))
+    return Finding(tuple(oks), "; ".join(f"{a} fails on {_runs(fails[a])}" for a in algs),
+                   cases=("Simplex keeps every run",
+                          *(f"{a} fails on one" for a in algs if a != "simplex")),
+                   core=(True, False, False, False))  # fmt: skip
 
 
 def _larger_share_deviates(g: GridRuns) -> Finding | None:
@@ -190,7 +239,8 @@ def _larger_share_deviates(g: GridRuns) -> Finding | None:
     oks = [as_float(r["lift_1_mean"]) > as_float(r["lift_2_mean"]) for r in arms]
     return Finding(tuple(oks), "; ".join(
         f"t{r['trajectory']}: lift {as_float(r['lift_1_mean']) * 100:.1f} cm vs "
-        f"{as_float(r['lift_2_mean']) * 100:.1f} cm" for r in arms))  # fmt: skip
+        f"{as_float(r['lift_2_mean']) * 100:.1f} cm" for r in arms),
+        cases=tuple(f"t{r['trajectory']}" for r in arms))  # fmt: skip
 
 
 # ---------------------------------------------------------------------- the table
@@ -222,10 +272,15 @@ CLAIMS: tuple[Claim, ...] = (
 )  # fmt: skip
 
 
-def _verdict(oks: Sequence[bool]) -> str:
-    if oks and all(oks):
-        return "reproduced"
-    return "partly reproduced" if any(oks) else "not reproduced"
+#: how a claim's cases make its verdict (the report's header states it)
+VERDICTS = (
+    "A claim is *reproduced* when every case of its test holds; *partly reproduced* when "
+    "the cases that are its substance hold (for a claim with no such distinction: some "
+    "cases hold) and others do not, the verdict naming which hold and which do not; "
+    '*not reproduced* when none holds or one of its substantive cases fails ("DCA fails on '
+    'the third trajectory" is not reproduced when the third tracks, however the first two '
+    "do)."
+)
 
 
 def check_claims(rows: Sequence[Row], claims: Sequence[Claim] = CLAIMS) -> list[Verdict]:
@@ -238,6 +293,7 @@ def check_claims(rows: Sequence[Row], claims: Sequence[Claim] = CLAIMS) -> list[
         finding = claim.test(grid)
         if finding is None:
             continue
-        out.append(Verdict(claim.text, claim.source, _verdict(finding.oks), finding.evidence,
-                           claim.explain(finding)))  # fmt: skip
+        result, half = finding.verdict()
+        out.append(Verdict(claim.text, claim.source, result, finding.evidence,
+                           claim.explain(finding), half))  # fmt: skip
     return out

@@ -16,7 +16,8 @@ own ``evaluate_policy`` and the training logs report the same numbers).
 * :class:`EpisodeScorer`: the scores of one episode, step by step, read from
   the robot's :attr:`~allocenvs.envs.RobotEnv.last_step`;
 * :class:`Score`: the typed record, whose :meth:`Score.row` gives the columns
-  ``results.csv`` and ``eval.csv`` share (:data:`SCORE_COLUMNS`).
+  ``results.csv`` and ``eval.csv`` share (:data:`SCORE_COLUMNS`; ``lost_s`` is
+  a field of the record and a column of ``results.csv`` only).
 
 The definitions (one place, so they cannot drift apart):
 
@@ -33,6 +34,7 @@ The definitions (one place, so they cannot drift apart):
 | ``final_error`` | the tracking error after the last step |
 | ``steps`` | the demands made; ``sim_s`` = steps x control_dt |
 | ``samples`` | the steps the scores count (below) |
+| ``lost_s`` | when the robot was first lost (the end of that step, s), None if never |
 
 A step's effort is ``max_i |u_i| / reach_i``, the largest command relative to its
 nominal limit ``reach_i = max(|u_min_i|, |u_max_i|)``.  The robot is lost when the
@@ -189,6 +191,7 @@ class Score:
     steps: int
     sim_s: float
     samples: int
+    lost_s: float | None = None
 
     def row(self) -> dict[str, Any]:
         """The scores under their column names (:data:`SCORE_COLUMNS`, in that order)."""
@@ -237,6 +240,7 @@ class EpisodeScorer:
         self._effort_max = 0.0
         self._effort_sum = 0.0
         self._diverged = False
+        self._lost_s: float | None = None
 
     def add(self, reward: float) -> None:
         """Score the step just taken (``reward``: what the env the policy acts on returned)."""
@@ -247,8 +251,10 @@ class EpisodeScorer:
             effort = float(np.max(np.abs(r.u) / self._reach))
             self._effort_max = max(self._effort_max, effort)
             self._effort_sum += effort
-        self._diverged = self._diverged or self.robot.diverged()
         self._k += 1
+        if not self._diverged and (self.robot.diverged() or r.termination is not None):
+            self._diverged = True
+            self._lost_s = self._k * self.robot.control_dt
 
     def score(self) -> Score:
         """The episode's scores so far."""
@@ -265,12 +271,13 @@ class EpisodeScorer:
             saturation_rate=s["saturation_rate"],
             effort_mean=self._effort_sum / max(1, n),
             effort_max=self._effort_max,
-            diverged=bool(self._diverged or r.termination is not None),
+            diverged=self._diverged,
             termination=r.termination or "",
             final_error=float(r.tracking_error),
             steps=self._k,
             sim_s=self._k * self.robot.control_dt,
             samples=n,
+            lost_s=self._lost_s,
         )
 
 

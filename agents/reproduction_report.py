@@ -7,13 +7,14 @@ Everything here is computed from the runs' rows (``results.csv``, typed:
 
 from __future__ import annotations
 
+import ast
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from .claims import check_claims
-from .result_rows import Row, check_typed, failed, grid_run
+from .claims import VERDICTS, check_claims
+from .result_rows import FAIL_RMSE, FAILED, Row, check_typed, failed, failure, grid_run
 from .tabular import as_float, markdown_table
 from .thesis import ALGORITHMS, TABLES
 
@@ -37,32 +38,68 @@ def _table_section(rows: Sequence[Row], number: str) -> str:
             cells[label] = value
             cells[label + " ours"] = ours
             cells[label + " diff"] = ours - value
-        cells["diverged"] = ("yes" if r["diverged"] else "no") if r else "not run"
+        cells["failed"] = (failure(r) or "no") if r else "not run"
         out.append(cells)
     cols = {"alg": "algorithm"}
     for label in ("VCE max", "VCE avg", "DE max", "DE avg"):
         cols.update({label: f"{label} (thesis)", label + " ours": "ours", label + " diff": "diff"})
-    cols["diverged"] = "diverged (ours)"
+    cols["failed"] = "failed (ours)"
     lines.append(markdown_table(out, cols))
     return "\n".join(lines)
 
 
 def _all_allocators(rows: Sequence[Row], robot: str) -> str:
-    grid = [r for r in rows if r["robot"] == robot and r["scenario"] == "grid"]
+    grid = [{**r, "failed": failure(r) or "no"} for r in rows
+            if r["robot"] == robot and r["scenario"] == "grid"]  # fmt: skip
     cols = {"preset": "preset", "allocator": "allocator", "trajectory": "traj",
             "vce_max": "VCE max", "vce_mean": "VCE mean", "de_max": "DE max", "de_mean": "DE mean",
             "tracking_rmse": "RMS error (m)", "saturation_rate": "saturated",
-            "diverged": "diverged", "wall_s": "wall (s)"}  # fmt: skip
+            "failed": "failed", "wall_s": "wall (s)"}  # fmt: skip
     fmt: dict[str, Callable[[Any], str]] = {"saturation_rate": lambda v: f"{as_float(v):.0%}"}
     return markdown_table(grid, cols, fmt)
 
 
 # ------------------------------------------------------------ open questions
+def _fault_time(r: Row) -> float:
+    """The earliest fault time of ``r`` (its ``faults`` column, as :mod:`~.runs` writes it)."""
+    times = [float(ast.literal_eval(f)["time"]) for f in str(r["faults"]).split("; ") if f]
+    return min(times) if times else math.nan
+
+
+def _fault_window(r: Row) -> str:
+    """The time a fault run is scored over: from the fault to the end (``ended`` if cut)."""
+    end = f"{as_float(r['sim_s']):.2f}"
+    cut = " (ended)" if r["termination"] else ""
+    return f"{_fault_time(r):g}-{end}{cut}"
+
+
+def _fault_summary(f: Sequence[Row]) -> list[str]:
+    """What the fault runs say: who keeps tracking, who is lost although the allocator knew."""
+    out = []
+    for told, name in ((True, "told"), (False, "not told")):
+        runs = [r for r in f if (r["scenario"] == "fault_known") == told]
+        if not runs:
+            continue
+        keep = [str(r["allocator"]) for r in runs if not failed(r)]
+        off = [str(r["allocator"]) for r in runs
+               if not as_float(r["final_error"]) <= FAIL_RMSE[str(r["robot"])]]  # fmt: skip
+        out.append(f"Allocator {name}: {len(keep)} of {len(runs)} keep tracking after the fault "
+                   f"({', '.join(keep) or 'none'}); {len(off)} end farther from the reference "
+                   f"than the task's size ({', '.join(off) or 'none'}).")  # fmt: skip
+    lost = [r for r in f if r["scenario"] == "fault_known" and r["diverged"]]
+    if lost:
+        out.append("Lost even though the allocator knew the fault: " + ", ".join(
+            f"{r['allocator']} at {as_float(r['lost_s']):.2f} s" for r in lost) + ".")  # fmt: skip
+    return [" ".join(out)] if out else []
+
+
 def _open_questions(rows: Sequence[Row]) -> list[str]:
     out: list[str] = []
     cols_fault = {"robot": "robot", "allocator": "allocator", "scenario": "allocator told?",
                   "vce_mean": "VCE mean after", "tracking_rmse": "RMS error after (m)",
-                  "de_mean": "DE mean after", "diverged": "diverged"}  # fmt: skip
+                  "window": "scored window (s)", "de_mean": "DE mean after",
+                  "final_error": "final error (m)", "failed": "failed after the fault",
+                  "lost_s": "lost at (s)"}  # fmt: skip
 
     # l-infinity
     lin = [r for r in rows if r["allocator"] == "linf" and r["preset"] == "thesis"
@@ -102,10 +139,21 @@ def _open_questions(rows: Sequence[Row]) -> list[str]:
         f = [r for r in rows if r["robot"] == robot and str(r["scenario"]).startswith("fault")]
         if not f:
             continue
-        shown = [{**r, "scenario": "yes" if r["scenario"] == "fault_known" else "no"} for r in f]
+        shown = [
+            {
+                **r,
+                "scenario": "yes" if r["scenario"] == "fault_known" else "no",
+                "window": _fault_window(r),
+                "failed": failure(r) or "no",
+                "lost_s": as_float(r["lost_s"]),
+            }
+            for r in f
+        ]
         out += [f"### Actuator fault on the {robot}: {what}", "",
-                "Scores from the fault's time on (D-09).", "",
-                markdown_table(shown, cols_fault), ""]  # fmt: skip
+                "Scores from the fault's time on (D-09), to the end of the run; a window "
+                "marked *ended* is cut short where the env ended the episode (the robot lost), "
+                "so its RMS covers only the time before that.", "",
+                markdown_table(shown, cols_fault), "", *_fault_summary(f), ""]  # fmt: skip
         gains = []
         for r in f:
             if r["scenario"] != "fault_known":
@@ -123,10 +171,11 @@ def _open_questions(rows: Sequence[Row]) -> list[str]:
          and r["allocator"] in ("wls", "pdip")]  # fmt: skip
     if q:
         out += ["### Do well-posed weights let WLS and PDIP fly the quadrotor? (§4.4, I-33)", "",
-                markdown_table(q, {"preset": "preset", "allocator": "allocator",
-                                   "trajectory": "traj", "vce_max": "VCE max",
-                                   "vce_mean": "VCE mean", "tracking_rmse": "RMS error (m)",
-                                   "diverged": "diverged"}), ""]  # fmt: skip
+                markdown_table([{**r, "failed": failure(r) or "no"} for r in q],
+                               {"preset": "preset", "allocator": "allocator",
+                                "trajectory": "traj", "vce_max": "VCE max",
+                                "vce_mean": "VCE mean", "tracking_rmse": "RMS error (m)",
+                                "failed": "failed"}), ""]  # fmt: skip
         fly = [r for r in q if r["preset"] == "default" and not failed(r)]
         fall = [r for r in q if r["preset"] == "thesis" and failed(r)]
         out += [f"With the thesis' raw Omega^2 units {len(fall)} of "
@@ -188,6 +237,8 @@ def write_reproduction_report(
         "its VCE is measured against the clipped demand and is much smaller than the thesis "
         "preset's, which feeds the controller's raw demand.",
         "",
+        FAILED + "  " + VERDICTS,
+        "",
         "## The dissertation's tables beside ours (thesis preset)",
         "",
         "Fidelity expected from the text: the Roomba quantitatively (a kinematic simulation of a "
@@ -202,7 +253,7 @@ def write_reproduction_report(
         lines += [_table_section(rows, number), ""]
     lines += ["## The claims of chapters 4 and 5", ""]
     verdicts = check_claims(rows)
-    table = [{"claim": v.text, "where": v.where, "result": v.result, "evidence": v.evidence,
+    table = [{"claim": v.text, "where": v.where, "result": v.shown, "evidence": v.evidence,
               "why not": v.reason} for v in verdicts]  # fmt: skip
     lines += [markdown_table(table, list(table[0])) if table else "(no runs)", ""]
     lines += ["## Chapter 5's open questions, answered with runs", "", *_open_questions(rows)]

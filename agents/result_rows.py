@@ -15,11 +15,13 @@ from typing import Any
 from .tabular import as_float, read_rows
 
 __all__ = [
+    "FAILED",
     "FAIL_RMSE",
     "RESULT_TYPES",
     "Row",
     "check_typed",
     "failed",
+    "failure",
     "find",
     "grid_run",
     "read_results",
@@ -51,6 +53,7 @@ RESULT_TYPES: dict[str, type] = {
     "faults_known": bool,  # empty (None) for a run without faults
     "gains": str,
     "termination": str,
+    "lost_s": float,  # when the robot was first lost, s (empty, None: never)
     "lift_1_mean": float,
     "lift_2_mean": float,
     "return": float,
@@ -61,6 +64,14 @@ RESULT_TYPES: dict[str, type] = {
 #: exceeds this, in m: the size of the task itself (the ROV circle's radius is 2.1-2.8 m,
 #: the quadrotor's path is 2 m wide, the Roomba's waypoints are 0.5-1 m apart)
 FAIL_RMSE = {"DiffDrive": 1.0, "ROV": 2.0, "Quadrotor": 1.0, "CoopManipulators": 0.2}
+
+#: the one definition of a failed run, for the tables' column and the claims alike
+FAILED = (
+    "A run *fails* when the robot is lost at some step (the env's divergence criterion, "
+    "checked after every step, or the env ending the episode for it) or when its RMS "
+    "tracking error exceeds the size of the task (Roomba 1 m, ROV 2 m, quadrotor 1 m, "
+    "the arms' box 0.2 m)."
+)
 
 
 def read_results(path: str | Path) -> list[Row]:
@@ -94,3 +105,12 @@ def failed(r: Row) -> bool:
     check_typed([r], "r")
     rmse = as_float(r["tracking_rmse"])
     return bool(r["diverged"]) or not (rmse <= FAIL_RMSE[str(r["robot"])])
+
+
+def failure(r: Row) -> str:
+    """Why ``r`` failed (:data:`FAILED`): ``"lost"``, ``"RMS 6.3 m > 2 m"``, or ``""``."""
+    check_typed([r], "r")
+    if bool(r["diverged"]):
+        return "lost"
+    rmse, limit = as_float(r["tracking_rmse"]), FAIL_RMSE[str(r["robot"])]
+    return "" if rmse <= limit else f"RMS {rmse:.3g} m > {limit:g} m"

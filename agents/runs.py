@@ -216,6 +216,7 @@ def run(spec: RunSpec) -> RunResult:
         "faults_known": spec.faults_known if spec.faults else "",
         "gains": ", ".join(f"{k}={v}" for k, v in spec.gains),
         "termination": s["termination"],
+        "lost_s": score.lost_s,
         "lift_1_mean": lift_1,
         "lift_2_mean": lift_2,
         "return": s["return"],

@@ -23,7 +23,7 @@ from allocenvs.agents.claims import check_claims
 from allocenvs.agents.executor import LocalExecutor
 from allocenvs.agents.reproduce import GRID_ALLOCATORS, ROV_FAULT, grid
 from allocenvs.agents.reproduction_report import write_reproduction_report
-from allocenvs.agents.result_rows import read_results
+from allocenvs.agents.result_rows import failure, read_results
 from allocenvs.agents.runs import run
 from allocenvs.agents.thesis import ALGORITHMS, TABLES
 
@@ -305,10 +305,18 @@ def test_claims_on_rows_whose_answers_are_known() -> None:
     assert simplex.reason.startswith("larger DE for t2 (pdip): with every thruster saturated")
     assert (stable.text, stable.result) == ("Only Simplex keeps every robot stable",
                                             "partly reproduced")  # fmt: skip
+    assert stable.half == ("holds: Simplex keeps every run, dca fails on one; "
+                           "not: wls fails on one, pdip fails on one")  # fmt: skip
+    assert simplex.half == "holds: t1; not: t2" and dca.half == "holds: t1; not: t2"
     assert stable.evidence == ("dca fails on DiffDrive dca t2; simplex fails on none; "
                                "wls fails on none; pdip fails on none")  # fmt: skip
     rows[2]["de_mean"] = rows[3]["de_mean"] = 0.5  # now Simplex's DE is the largest on both
     assert check_claims(rows)[1].result == "reproduced" and check_claims(rows)[1].reason == ""
+    rows[3]["tracking_rmse"] = 1.5  # Simplex on t2 off its task: "only Simplex" cannot hold
+    assert failure(rows[3]) == "RMS 1.5 m > 1 m" and failure(rows[1]) == "lost"
+    assert failure(rows[0]) == ""
+    assert check_claims(rows)[2].result == "not reproduced"
+    rows[3]["tracking_rmse"] = 0.1
     rows[4]["diverged"] = rows[7]["diverged"] = True  # WLS on t1 and PDIP on t2 lost as well
     stable = check_claims(rows)[2]
     assert (stable.result, stable.reason) == ("reproduced", "")
@@ -320,7 +328,8 @@ def test_claims_on_rows_whose_answers_are_known() -> None:
     ("rmse", "result", "reason"),
     [
         ((0.1, 0.2, 5.0), "reproduced", ""),
-        ((0.1, 0.2, 0.3), "partly reproduced", "it keeps flying"),
+        # the third tracks: the claim's substance fails, however the first two do
+        ((0.1, 0.2, 0.3), "not reproduced", "it keeps flying"),
         ((5.0, 0.2, 5.0), "partly reproduced", "it fails earlier too (t1): keeping the direction"),
         ((5.0, 5.0, 0.3), "not reproduced", "it keeps flying"),
     ],
@@ -328,7 +337,8 @@ def test_claims_on_rows_whose_answers_are_known() -> None:
 def test_the_third_trajectory_claim_explains_which_way_it_fails(
     rmse: tuple[float, float, float], result: str, reason: str
 ) -> None:
-    """DCA on the quadrotor: fails on 3 (RMS above 1 m), tracks 1 and 2, or which not."""
+    """DCA on the quadrotor: fails on 3 (RMS above 1 m), tracks 1 and 2, or which not; a
+    partial verdict names the half that holds."""
     rows = [_run("Quadrotor", "dca", k + 1, tracking_rmse=e) for k, e in enumerate(rmse)]
     (verdict,) = check_claims(rows)
     assert (
@@ -337,6 +347,11 @@ def test_the_third_trajectory_claim_explains_which_way_it_fails(
     assert verdict.where == "§4.4, Table 4.17" and verdict.result == result
     assert verdict.reason.startswith(reason)
     assert verdict.evidence.startswith(f"t1: RMS {rmse[0]:.3g} m")
+    if result == "partly reproduced":
+        assert verdict.half == "holds: t3 fails, t2 tracks; not: t1 tracks"
+        assert verdict.shown == f"partly reproduced ({verdict.half})"
+    else:
+        assert verdict.half == "" and verdict.shown == result
 
 
 def test_rows_read_as_text_are_refused(quick: Path, tmp_path: Path) -> None:
