@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .claims import VERDICTS, check_claims
+from .fidelity import fidelity_summary
 from .result_rows import FAIL_RMSE, FAILED, Row, check_typed, failed, failure, grid_run
 from .tabular import as_float, markdown_table
 from .thesis import ALGORITHMS, TABLES
@@ -238,6 +239,12 @@ def write_reproduction_report(
         "preset's, which feeds the controller's raw demand.",
         "",
         FAILED + "  " + VERDICTS,
+        "",
+        "## Summary",
+        "",
+        "How close each group of tables comes (rules: `allocenvs.agents.fidelity`).",
+        "",
+        fidelity_summary(rows),
         "",
         "## The dissertation's tables beside ours (thesis preset)",
         "",

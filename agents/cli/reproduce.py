@@ -8,6 +8,8 @@ Usage (``python scripts/reproduce.py`` in a clone takes the same options)::
     allocenvs reproduce --robots ROV-Alloc-v0 --allocators wls dca --trajectories 1
     allocenvs reproduce --workers 2              # local processes (default: all cores)
     allocenvs reproduce --ray local              # or --ray auto / ray://host:10001
+    python scripts/reproduce.py --publish .      # a full run, then its rows kept in the clone
+                                                 # and the README's summary regenerated
 """
 
 from __future__ import annotations
@@ -42,7 +44,14 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     add_executor_arguments(parser, workers=None)
     parser.add_argument("--no-questions", action="store_true", help="the grid only")
     parser.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    parser.add_argument("--publish", type=Path, default=None, metavar="ROOT",
+                        help="after a full run, keep its results.csv in "
+                        "ROOT/docs/data/reproduction and regenerate the summary in "
+                        "ROOT/README.md and ROOT/docs/reproduction.md from it "
+                        "(ROOT: a clone)")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.publish is not None and (args.quick or args.no_questions or args.no_figures):
+        parser.error("--publish needs the full run: not with --quick, --no-questions, --no-figures")
     args.robots = [short.get(r, r) for r in args.robots]
     if args.allocators is not None:
         args.allocators = [aliases.get(a, a) for a in args.allocators]
@@ -60,4 +69,9 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     print(f"wrote {args.out / 'report.md'} and {args.out / 'results.csv'}: "
           + json.dumps({k: round(v, 1) if isinstance(v, float) else v
                         for k, v in timings.items()}), file=sys.stderr)  # fmt: skip
+    if args.publish is not None:
+        from allocenvs.agents.fidelity import publish
+
+        for path in publish(args.out / "results.csv", args.publish):
+            print(f"published {path}", file=sys.stderr)
     return 0
