@@ -54,6 +54,11 @@ RESULT_TYPES: dict[str, type] = {
     "lift_1_mean": float,
     "lift_2_mean": float,
     "return": float,
+    # the ROV's VCE/DE over its steady laps, from the end of the first (agents/steady_laps.py)
+    "vce_max_laps": float,
+    "vce_mean_laps": float,
+    "de_max_laps": float,
+    "de_mean_laps": float,
     "wall_s": float,
 }
 

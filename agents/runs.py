@@ -26,6 +26,7 @@ from allocenvs.envs import RobotEnv
 
 from .classical import controller_for
 from .episode import Task, run_episode
+from .steady_laps import SteadyLaps
 
 __all__ = ["LOG_INTERVAL", "RunLog", "RunResult", "RunSpec", "robot_name", "run"]
 
@@ -200,8 +201,14 @@ def run(spec: RunSpec) -> RunResult:
     ctrl = controller_for(env, **spec.gain_overrides())
     every = max(1, round(LOG_INTERVAL[spec.env_id] / robot.control_dt))
     log = RunLog(every, _POSITION[spec.env_id], keep=spec.log)
+    laps = SteadyLaps()  # the ROV's VCE/DE over the steady laps (NaN for the other robots)
+
+    def on_step(k: int, robot: RobotEnv) -> None:
+        log(k, robot)
+        laps(k, robot)
+
     score = run_episode(ctrl, env, seed=spec.seed, options=task.reset_options(),
-                        metric_start=spec.metric_start, on_step=log)  # fmt: skip
+                        metric_start=spec.metric_start, on_step=on_step)  # fmt: skip
     env.close()
     s = score.row()
     lift_1, lift_2 = log.lift_means()
@@ -219,6 +226,7 @@ def run(spec: RunSpec) -> RunResult:
         "lift_1_mean": lift_1,
         "lift_2_mean": lift_2,
         "return": s["return"],
+        **laps.columns(),
         "wall_s": time.perf_counter() - t_wall,
     }
     return RunResult(row, log.arrays())

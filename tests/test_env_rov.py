@@ -23,12 +23,17 @@ def _params(preset: str, **changes: Any) -> plant.ROVParams:
     return plant.ROVParams(**{**ROVEnv.PRESETS[preset].plant, **changes})
 
 
-def _run(allocator: str, preset: str, trajectory: int, seconds: float = 60.0, **kw: Any):
-    """Closed loop over ``seconds``; per step: time, position error, psi error, VCE, scale, sat."""
+def _run(allocator: str, preset: str, trajectory: int, seconds: float = 60.0,
+         gain_units: str = "acceleration", **kw: Any):  # fmt: skip
+    """Closed loop over ``seconds``; per step: time, position error, psi error, VCE, scale, sat.
+
+    The PD's gains in ``gain_units`` (the tests below are about the acceleration-units law,
+    whose error obeys e'' + K_D e' + K_P e = 0; the thesis preset's own are force units, U-31).
+    """
     env = gym.make("allocenvs:ROV-Alloc-v0", allocator=allocator, demand_bounds=None,
                    preset=preset, terminate_on_divergence=False, duration=seconds,
                    **kw)  # fmt: skip
-    ctrl = controller_for(env)
+    ctrl = controller_for(env, gain_units=gain_units)
     base = env.unwrapped
     obs, _ = base.reset(seed=0, options={"trajectory": trajectory})
     rows = []

@@ -123,7 +123,8 @@ def controller_for(env: Any, **gains: Any) -> ClassicalPolicy:
     if isinstance(base, DiffDriveEnv):
         return AicardiController(**gains)
     if isinstance(base, ROVEnv):
-        return ROVPDController(params=base.params, **gains)
+        # the gain units of the env's preset (U-31), unless the caller names them
+        return ROVPDController(params=base.params, **{"gain_units": base.gain_units, **gains})
     if isinstance(base, QuadrotorEnv):
         # the attitude-filter bandwidth comes from the observation, per episode
         return QuadrotorController(params=base.params, dt=base.control_dt, **gains)

@@ -16,7 +16,7 @@ from ..plants import rov as plant
 from ._base import FloatArray, Preset, RobotEnv
 from .reference import ReferenceTable
 
-__all__ = ["OBS_INDEX", "TRAJECTORIES", "ROVEnv"]
+__all__ = ["LAP_PERIOD", "OBS_INDEX", "TRAJECTORIES", "ROVEnv"]
 
 #: circle radius A_n of eq. (4.8) per thesis trajectory (chi_d1, chi_d2, chi_d3)
 TRAJECTORIES = {1: 2.1, 2: 2.5, 3: 2.8}
@@ -24,6 +24,8 @@ TRAJECTORIES = {1: 2.1, 2: 2.5, 3: 2.8}
 OMEGA = 0.4
 #: constant heading reference of the thesis, rad (eq. 4.8)
 PSI_R = 1.0
+#: one lap of the thesis circles, s (eq. 4.8: 2 pi / 0.4 = 15.71 s)
+LAP_PERIOD = 2.0 * math.pi / OMEGA
 #: reference-model poles (k1, k2) per DoF [x, y, psi] (§4.3)
 REFERENCE_POLES = ((6.0, 6.0, 1.0), (3.0, 3.0, 0.5))
 
@@ -99,7 +101,8 @@ class ROVEnv(RobotEnv):
     :mod:`allocenvs.plants.rov`, RK4 under a zero-order hold on the thrusts.
     The controller runs at the physics rate, 1 ms, by default: the thesis'
     0.05 s is its logging interval (D-01); ``control_dt=0.05`` gives the held
-    loop.
+    loop.  The thesis preset reads Table 4.9's PD gains in force units
+    (``gain_units``, U-31), the default preset in acceleration units.
 
     ## Allocation
 
@@ -177,6 +180,7 @@ class ROVEnv(RobotEnv):
     | control_dt | 0.001 | control period, s (D-01) |
     | physics_dt | 0.001 | RK4 step, s |
     | duration | 60.0 | s |
+    | gain_units | preset | the classical PD's gain units, "acceleration" or "force" (U-31) |
     | psi_weight | 1.0 | weight of the heading error in the reward, m^2/rad^2 |
     | terminate_on_divergence | preset | default True, thesis False |
     | divergence_distance | 10.0 | m |
@@ -193,6 +197,10 @@ class ROVEnv(RobotEnv):
     METRIC_START: ClassVar[float] = 0.45
     #: the thesis logged (and scored) every 0.05 s (D-01)
     METRIC_INTERVAL: ClassVar[float | None] = 0.05
+    #: the units of Table 4.9's PD gains per preset, which the classical controller
+    #: (``controller_for``) takes: force units reach the tables' magnitudes over the
+    #: steady laps on the thesis plant (U-31)
+    PRESET_GAIN_UNITS: ClassVar[dict[str, str]] = {"default": "acceleration", "thesis": "force"}
     PRESETS: ClassVar[dict[str, Preset]] = {
         # Forces (N) and the moment (N m) are of one order and u is in N, so the thesis
         # scaling is already well posed; the default keeps eq. (4.9)'s yaw priority for
@@ -239,6 +247,7 @@ class ROVEnv(RobotEnv):
         control_dt: float = 1e-3,
         physics_dt: float = 1e-3,
         duration: float = 60.0,
+        gain_units: str | None = None,
         psi_weight: float = 1.0,
         terminate_on_divergence: bool | None = None,
         divergence_distance: float = 10.0,
@@ -249,6 +258,14 @@ class ROVEnv(RobotEnv):
         )
         params = self._plant_params(plant.ROVParams, params, B_variant=B_variant)
         self.params = params
+        units = self.PRESET_GAIN_UNITS[preset] if gain_units is None else gain_units
+        if units not in ("acceleration", "force"):
+            raise ValueError(
+                f"gain_units must be 'acceleration', 'force' or None (the preset's), "
+                f"got {gain_units!r}"
+            )
+        #: the units of the classical controller's PD gains (U-31)
+        self.gain_units = units
         self.psi_weight = positive("psi_weight", psi_weight)
         self.divergence_distance = positive("divergence_distance", divergence_distance)
         self._check_trajectory(trajectory)
@@ -271,6 +288,22 @@ class ROVEnv(RobotEnv):
         """Plant state (a copy): ``[x, y, psi, u_s, v_s, r]`` (body frame) or
         ``[x, y, psi, x_dot, y_dot, psi_dot]`` (inertial_literal); psi is not wrapped."""
         return self._x.copy()
+
+    @property
+    def lap_period(self) -> float:
+        """One lap of the current circle, ``2 pi / |omega|`` s (:data:`LAP_PERIOD` for
+        trajectories 1-3; a random task's own after its reset)."""
+        return 2.0 * math.pi / abs(self._circle[1])
+
+    def reference_rows(self, n: int) -> FloatArray:
+        """The first ``n`` rows of the filtered reference of this episode (after a reset):
+        row ``k`` is ``[chi_d, chi_d_dot, chi_d_ddot]`` at ``t = k control_dt``, what the
+        observation shows at step ``k`` (read-only)."""
+        if self._table is None:
+            raise RuntimeError("reference_rows needs a reset first")
+        if type(n) is not int or n < 1:
+            raise ValueError(f"n must be a positive integer, got {n!r}")
+        return self._table.rows(n)
 
     def reference_input(self, t: FloatArray) -> FloatArray:
         """``chi_r(t) = [x_r, y_r, psi_r]`` of the current task (eq. 4.8), before the filter."""
