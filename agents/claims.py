@@ -222,6 +222,20 @@ CLAIMS: tuple[Claim, ...] = (
 )  # fmt: skip
 
 
+# the ROV's experiments of §4.3 beyond the tables (agents/rov_readings.py, U-31)
+from . import rov_readings as _rov  # noqa: E402
+
+CLAIMS += (
+    Claim("Without allocation the ROV tracks chi_d1 and goes unstable on chi_d2 and chi_d3",
+          "§4.3, Fig. 4.11", _rov.no_allocation_claim, _rov.no_allocation_why_not),
+    Claim("ROV PDIP with gamma = 10 gives smaller thrusts and a worse yaw than gamma = 10^3",
+          "§4.3, Figs. 4.14-4.16", _rov.pdip_gamma_claim,
+          lambda f: f"against: {', '.join(f.against)}"),
+    Claim("ROV WLSAS with identity Wv behaves as PDIP (VCE and DE means within 10 %)", "§4.3",
+          _rov.wls_identity_claim, lambda f: f"apart: {', '.join(f.against)}"),
+)  # fmt: skip
+
+
 def _verdict(oks: Sequence[bool]) -> str:
     if oks and all(oks):
         return "reproduced"

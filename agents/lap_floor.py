@@ -130,22 +130,30 @@ def floor_vce(
     """
     if criterion not in CRITERIA:
         raise ValueError(f"criterion must be one of {', '.join(CRITERIA)}, got {criterion!r}")
+    return _floors(B, u_min, u_max, nu_d, (criterion,))[criterion]
+
+
+def _floors(
+    B: ArrayLike, u_min: ArrayLike, u_max: ArrayLike, nu_d: ArrayLike, criteria: Sequence[str]
+) -> dict[str, FloatArray]:
+    """:func:`floor_vce` for several criteria at once (one l1 solve per demand)."""
     B_, lo, hi = _box(B, u_min, u_max)
     nus = np.atleast_2d(np.asarray(nu_d, dtype=np.float64))
-    if nus.shape[1] != B_.shape[0]:
+    if nus.ndim != 2 or nus.shape[1] != B_.shape[0]:
         raise ValueError(f"nu_d must have B's {B_.shape[0]} rows per demand, got {nus.shape}")
-    out = np.empty(nus.shape[0])
+    out = {c: np.zeros(nus.shape[0]) for c in criteria}
     for i, nu in enumerate(nus):
         r1 = _l1(B_, lo, hi, nu)
         if np.abs(r1).sum() <= _ATTAINABLE_TOL * (1.0 + np.abs(nu).sum()):
-            out[i] = 0.0  # attainable: every criterion meets it
-        elif criterion == "l1":
-            out[i] = float(np.linalg.norm(r1))
-        elif criterion == "l2":
-            res = lsq_linear(B_, nu, bounds=(lo, hi), method="bvls", tol=1e-12)
-            out[i] = float(np.linalg.norm(nu - B_ @ res.x))
-        else:
-            out[i] = (1.0 - _dca_scale(B_, lo, hi, nu)) * float(np.linalg.norm(nu))
+            continue  # attainable: every criterion meets it
+        for crit in criteria:
+            if crit == "l1":
+                out[crit][i] = float(np.linalg.norm(r1))
+            elif crit == "l2":
+                res = lsq_linear(B_, nu, bounds=(lo, hi), method="bvls", tol=1e-12)
+                out[crit][i] = float(np.linalg.norm(nu - B_ @ res.x))
+            else:
+                out[crit][i] = (1.0 - _dca_scale(B_, lo, hi, nu)) * float(np.linalg.norm(nu))
     return out
 
 
@@ -175,8 +183,9 @@ def lap_demand(
     n = round(env.duration / env.control_dt) + 1
     rows = env.reference_rows(n)
     acc = rows[:, 6:9]
-    nu_d = acc @ mass_matrix(env.params).T
-    return np.arange(n) * env.control_dt, np.ascontiguousarray(nu_d), env
+    nu_d: FloatArray = np.ascontiguousarray(acc @ mass_matrix(env.params).T, dtype=np.float64)
+    t: FloatArray = np.arange(n, dtype=np.float64) * env.control_dt
+    return t, nu_d, env
 
 
 @dataclass(frozen=True)
@@ -223,9 +232,13 @@ def lap_floor(
         lo, hi = env.actuator_limits
         laps = MetricAccumulator(dt, env.lap_period, every)
         lap_ks = [k for k in ks if laps.is_sample(k)]
+        bad = [c for c in criteria if c not in CRITERIA]
+        if bad:
+            raise ValueError(f"criteria must be among {', '.join(CRITERIA)}, got {bad}")
+        floors = _floors(B, lo, hi, nu_d[ks], criteria)
         for crit in criteria:
             vce = np.full(len(t), np.nan)
-            vce[ks] = floor_vce(B, lo, hi, nu_d[ks], crit)  # type: ignore[arg-type]
+            vce[ks] = floors[crit]
             mx, mean = _window(MetricAccumulator(dt, env.METRIC_START, every), vce, ks)
             mx_l, mean_l = _window(MetricAccumulator(dt, env.lap_period, every), vce, ks)
             out_of_reach = float(np.mean(vce[lap_ks] > 0)) if lap_ks else math.nan

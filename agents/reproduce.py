@@ -162,6 +162,10 @@ def reproduce(
     ex = executor if executor is not None else LocalExecutor()
     specs = grid(robots, allocators, trajectories, presets, quick)
     extra = open_questions(robots, quick) if questions else []
+    if "ROV-Alloc-v0" in robots and "thesis" in presets:  # the ROV's readings (U-31)
+        from .rov_readings import rov_experiments, rov_readings
+
+        extra += rov_readings(quick) + rov_experiments(quick)
     # the longest runs first, so that the workers finish together
     work = sorted(specs + extra, key=lambda s: -_cost(s))
     _stage(f"{len(work)} runs ({len(specs)} in the grid), workers: {getattr(ex, 'workers', 'ray')}")

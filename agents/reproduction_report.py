@@ -200,6 +200,9 @@ def write_reproduction_report(
         if grid_run(rows, robot=t.robot, preset="thesis", trajectory=t.trajectory) is None:
             continue
         lines += [_table_section(rows, number), ""]
+    from .rov_readings import readings_section  # the ROV's readings and lap floor (U-31)
+
+    lines += readings_section(rows)
     lines += ["## The claims of chapters 4 and 5", ""]
     verdicts = check_claims(rows)
     table = [{"claim": v.text, "where": v.where, "result": v.result, "evidence": v.evidence,

@@ -59,6 +59,7 @@ RESULT_TYPES: dict[str, type] = {
     "vce_mean_laps": float,
     "de_max_laps": float,
     "de_mean_laps": float,
+    "psi_rmse": float,  # the ROV's heading error, RMS over the scores' samples (rad)
     "wall_s": float,
 }
 

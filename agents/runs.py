@@ -201,7 +201,8 @@ def run(spec: RunSpec) -> RunResult:
     ctrl = controller_for(env, **spec.gain_overrides())
     every = max(1, round(LOG_INTERVAL[spec.env_id] / robot.control_dt))
     log = RunLog(every, _POSITION[spec.env_id], keep=spec.log)
-    laps = SteadyLaps()  # the ROV's VCE/DE over the steady laps (NaN for the other robots)
+    # the ROV's VCE/DE over the steady laps and its heading error (NaN for the other robots)
+    laps = SteadyLaps(metric_start=spec.metric_start)
 
     def on_step(k: int, robot: RobotEnv) -> None:
         log(k, robot)

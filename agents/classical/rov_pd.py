@@ -45,7 +45,7 @@ and ``"acceleration"`` otherwise.
 from __future__ import annotations
 
 import math
-from typing import Literal, get_args
+from typing import Any, Literal, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -119,7 +119,7 @@ class ROVPDController(ClassicalPolicy):
                 f"gain_units must be one of {', '.join(map(repr, GAIN_UNITS))} or None, "
                 f"got {gain_units!r}"
             )
-        self.gain_units: GainUnits = units  # type: ignore[assignment]
+        self.gain_units: GainUnits = units
         self._force = units == "force"
 
     def act(self, obs: NDArray[np.float64], state: None) -> NDArray[np.float64]:
@@ -154,9 +154,7 @@ class ROVPDController(ClassicalPolicy):
             ]
         )
 
-    def _act_force(
-        self, o: list[list[float]], acc: list[float], p0: float, p1: float, p2: float
-    ) -> NDArray[np.float64]:
+    def _act_force(self, o: Any, acc: Any, p0: float, p1: float, p2: float) -> NDArray[np.float64]:
         """``gain_units="force"``: the PD terms ``p`` are forces, added after ``M``."""
         m11, m22, m33 = self._masses
         if self.inertial:
