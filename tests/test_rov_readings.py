@@ -159,5 +159,5 @@ def test_readings_and_experiments_cover_every_combination_in_quick_mode() -> Non
     assert all(s.duration is None for s in rov_readings())
     extra = rov_experiments(quick=True)
     assert {s.scenario for s in extra} == set(EXPERIMENTS)
-    gamma = [s for s in extra if s.scenario == "rov_pdip_gamma10"][0]
+    gamma = next(s for s in extra if s.scenario == "rov_pdip_gamma10")
     assert gamma.env_options()["allocator_kwargs"] == {"gamma": 10.0}
