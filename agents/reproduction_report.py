@@ -183,16 +183,18 @@ def write_reproduction_report(
         "every robot; `thesis` is the dissertation's literal setup (raw demand, diverged runs "
         "finish), `default` the well-posed one (docs/departures.md, D-07).  Ids such as I-19 "
         "are entries of docs/departures.md.  Metrics: maximum and mean over the samples "
-        "(U-07); the ROV is scored every 0.05 s from 0.45 s on (D-01, D-10).  With the "
-        "`default` preset the demand is first clipped to twice the attainable box (D-03), so "
+        "(U-07); the ROV is scored every 0.05 s from 0.45 s on (D-01, D-10), and over its "
+        "steady laps in its own section (U-31).  With the `default` preset the demand is first "
+        "clipped to twice the attainable box (D-03), so "
         "its VCE is measured against the clipped demand and is much smaller than the thesis "
         "preset's, which feeds the controller's raw demand.",
         "",
         "## The dissertation's tables beside ours (thesis preset)",
         "",
         "Fidelity expected from the text: the Roomba quantitatively (a kinematic simulation of a "
-        "hardware run, U-04); the ROV and the quadrotor qualitatively, because the tables' "
-        "magnitudes cannot follow from the stated model (I-19; I-33, I-35, U-15-U-19).",
+        "hardware run, U-04); the ROV within a few times over its steady laps, not from 0.45 s, "
+        "where no allocator can reach the tables (I-19, U-31: the section on the ROV's "
+        "readings); the quadrotor qualitatively (I-33, I-35, U-15-U-19).",
         "",
     ]
     for number in TABLES:
