@@ -346,3 +346,26 @@ def test_rows_read_as_text_are_refused(quick: Path, tmp_path: Path) -> None:
         check_claims(rows)
     with pytest.raises(TypeError, match="rows must be typed"):
         write_reproduction_report(tmp_path, rows, {}, quick=True)
+
+
+def test_quick_run_has_the_rov_readings_and_their_section(quick: Path) -> None:
+    """The ROV's readings (U-31) run in --quick: every reading x algorithm x circle, the
+    steady-lap columns (NaN for the other robots, and for 1 s runs that end before the
+    first lap), the report's section with the lap floor and the closest-reading rule."""
+    from allocenvs.agents.rov_readings import EXPERIMENTS, READINGS
+
+    rows = read_results(quick / "results.csv")
+    have = {(r["scenario"], r["allocator"], r["trajectory"]) for r in rows
+            if str(r["scenario"]).startswith("rov_")}  # fmt: skip
+    want = {(n, a, str(k)) for n in READINGS for a in ("dca", "simplex", "wls", "pdip")
+            for k in (1, 2, 3)}  # fmt: skip
+    want |= {(n, a, str(k)) for n, (a, _) in EXPERIMENTS.items() for k in (1, 2, 3)}
+    assert have == want
+    for r in rows:
+        assert math.isnan(r["vce_max_laps"])  # 1 s runs: the first lap takes 15.7 s
+        assert math.isnan(r["psi_rmse"]) == (r["robot"] != "ROV")
+    report = (quick / "report.md").read_text()
+    for phrase in ("## The ROV's readings", "Lap floor (max / mean, N)",
+                   "Which reading comes closest", "Without allocation the ROV", "gamma = 10",
+                   "identity Wv"):  # fmt: skip
+        assert phrase in report, phrase
