@@ -9,11 +9,16 @@ on the arms, a run that the env ends, runs that diverge).  The same runs now
 must give the same row, to the last digit of every column but ``wall_s``
 (columns added since then are not compared).  A change that moves a number on
 purpose regenerates this file and says why in its commit.
+
+The ROV's thesis preset has read Table 4.9's gains in force units since (U-31):
+its rows are run with ``gain_units="acceleration"``, the law they were made with,
+which must still give them to the last digit.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -44,7 +49,11 @@ IDS = [_key(*(r[c] for c in _ID_COLUMNS)) for r in BEFORE]
 def test_the_row_is_what_it_was(before: dict[str, str]) -> None:
     key = _key(before["robot"], before["preset"], before["allocator"], before["trajectory"],
                before["scenario"])  # fmt: skip
-    row = run(SPECS[key]).row
+    spec = SPECS[key]
+    if before["robot"] == "ROV" and before["preset"] == "thesis":  # the law of then (U-31)
+        kw = {k: v for k, v in spec.env_kwargs}
+        spec = dataclasses.replace(spec, env_kwargs={**kw, "gain_units": "acceleration"})
+    row = run(spec).row
     now = {k: str(v) for k, v in row.items()}  # as csv.DictWriter writes them
     changed = {k: (v, now.get(k)) for k, v in before.items() if now.get(k) != v}
     assert not changed, changed
