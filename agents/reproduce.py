@@ -162,6 +162,10 @@ def reproduce(
     ex = executor if executor is not None else LocalExecutor()
     specs = grid(robots, allocators, trajectories, presets, quick)
     extra = open_questions(robots, quick) if questions else []
+    if questions and "Quadrotor-Alloc-v0" in robots:  # §4.4's readings and settings (quad_*)
+        from .quad_readings import quadrotor_scenarios
+
+        extra += quadrotor_scenarios(quick)
     # the longest runs first, so that the workers finish together
     work = sorted(specs + extra, key=lambda s: -_cost(s))
     _stage(f"{len(work)} runs ({len(specs)} in the grid), workers: {getattr(ex, 'workers', 'ray')}")

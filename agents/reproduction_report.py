@@ -206,6 +206,9 @@ def write_reproduction_report(
               "why not": v.reason} for v in verdicts]  # fmt: skip
     lines += [markdown_table(table, list(table[0])) if table else "(no runs)", ""]
     lines += ["## Chapter 5's open questions, answered with runs", "", *_open_questions(rows)]
+    from .quad_readings import report_sections  # the quadrotor's readings of §4.4 (quad_*)
+
+    lines += report_sections(rows)
     lines += ["## Every run of the grid", ""]
     for robot in dict.fromkeys(r["robot"] for r in rows):
         lines += [f"### {robot}", "", _all_allocators(rows, robot), ""]

@@ -53,6 +53,8 @@ RESULT_TYPES: dict[str, type] = {
     "termination": str,
     "lift_1_mean": float,
     "lift_2_mean": float,
+    "vce_rotor_max": float,  # VCE on the realised rotor thrust B Omega^2 (Quadrotor, else NaN)
+    "vce_rotor_mean": float,
     "return": float,
     "wall_s": float,
 }

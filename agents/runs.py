@@ -26,6 +26,7 @@ from allocenvs.envs import RobotEnv
 
 from .classical import controller_for
 from .episode import Task, run_episode
+from .rotor_vce import RotorVCE
 
 __all__ = ["LOG_INTERVAL", "RunLog", "RunResult", "RunSpec", "robot_name", "run"]
 
@@ -190,6 +191,17 @@ class RunLog:
         return out
 
 
+class _Both:
+    """Two ``on_step`` hooks in turn."""
+
+    def __init__(self, first: Any, second: Any) -> None:
+        self.first, self.second = first, second
+
+    def __call__(self, k: int, robot: RobotEnv) -> None:
+        self.first(k, robot)
+        self.second(k, robot)
+
+
 def run(spec: RunSpec) -> RunResult:
     """Run ``spec`` to the end of its episode (diverged runs finish, unless the env ends them)."""
     t_wall = time.perf_counter()
@@ -200,8 +212,10 @@ def run(spec: RunSpec) -> RunResult:
     ctrl = controller_for(env, **spec.gain_overrides())
     every = max(1, round(LOG_INTERVAL[spec.env_id] / robot.control_dt))
     log = RunLog(every, _POSITION[spec.env_id], keep=spec.log)
+    rotor = RotorVCE.for_robot(robot, spec.metric_start)  # the quadrotor's realised thrust
+    hook = log if rotor is None else _Both(log, rotor)
     score = run_episode(ctrl, env, seed=spec.seed, options=task.reset_options(),
-                        metric_start=spec.metric_start, on_step=log)  # fmt: skip
+                        metric_start=spec.metric_start, on_step=hook)  # fmt: skip
     env.close()
     s = score.row()
     lift_1, lift_2 = log.lift_means()
@@ -218,6 +232,13 @@ def run(spec: RunSpec) -> RunResult:
         "termination": s["termination"],
         "lift_1_mean": lift_1,
         "lift_2_mean": lift_2,
+        **dict(
+            zip(
+                ("vce_rotor_max", "vce_rotor_mean"),
+                rotor.result() if rotor else (math.nan, math.nan),
+                strict=True,
+            )
+        ),
         "return": s["return"],
         "wall_s": time.perf_counter() - t_wall,
     }

@@ -113,6 +113,10 @@ def controller_for(env: Any, **gains: Any) -> ClassicalPolicy:
     ``gains`` override the controller's gains (its constructor's names, e.g.
     ``K_P``/``K_D`` for the ROV, ``k_p``/``k_d`` for the quadrotor's outer loop,
     ``k_r``/``k_alpha``/``k_theta`` for the Roomba, ``kp``/``kd`` for the arms).
+
+    The quadrotor's ``"thesis"`` preset gets the altitude law (3.60) as printed,
+    ``altitude_law="thesis_literal"`` (D-07); ``altitude_law="tilt_compensated"``
+    gives I-35's corrected law (the default of every other preset).
     """
     base = check_demand_space(env)
     from allocenvs.envs.coop_manipulators import CoopManipulatorsEnv
@@ -125,7 +129,11 @@ def controller_for(env: Any, **gains: Any) -> ClassicalPolicy:
     if isinstance(base, ROVEnv):
         return ROVPDController(params=base.params, **gains)
     if isinstance(base, QuadrotorEnv):
-        # the attitude-filter bandwidth comes from the observation, per episode
+        # the attitude-filter bandwidth comes from the observation, per episode; the thesis
+        # preset is literal (D-07): the altitude law (3.60) as printed (I-35), unless a
+        # gain says otherwise (gains={"altitude_law": "tilt_compensated"})
+        if base.preset == "thesis":
+            gains = {"altitude_law": "thesis_literal", **gains}
         return QuadrotorController(params=base.params, dt=base.control_dt, **gains)
     if isinstance(base, CoopManipulatorsEnv):
         op = base.object_params

@@ -183,6 +183,11 @@ class QuadrotorEnv(RobotEnv):
     | divergence_distance, divergence_angle | 5.0, pi/2 | m, rad |
     | render_mode | None | "human", "rgb_array" or "rgb_array_list" (top view) |
 
+    The thrust the rotors realise, ``B Omega^2`` from the rotor speeds (which lag
+    the command ``u``), is the property :attr:`rotor_thrust`, read at any step:
+    ``info["vce"]`` stays eq. (2.56) on the command ``B u`` as in every env, and
+    the same keys in ``info`` are what the native vector env gives too.
+
     ## Version History
 
     * v0: first version.
@@ -318,6 +323,21 @@ class QuadrotorEnv(RobotEnv):
 
     def _observation(self) -> NDArray[np.float32]:
         return self._buf.astype(np.float32)
+
+    @property
+    def rotor_thrust(self) -> FloatArray:
+        """The virtual control the rotors produce now, ``B Omega^2`` (N, N m x3), shape (4,).
+
+        ``Omega`` are the rotor speeds of the state (entries 12-15): after a step,
+        those at the end of its hold, which with the rotor lag (U-16) trail the
+        command; ``info["nu"] = B u`` is the command's.  ``||nu_d - rotor_thrust||``
+        is the VCE on the realised thrust (the reproduction's ``vce_rotor_*``
+        columns).  With ``rotor_dynamics=False`` it equals ``info["nu"]`` (up to
+        rounding).  An effectiveness fault reaches the rotors as a lower command,
+        so the nominal ``B`` applies here.
+        """
+        w = self.state[plant.N_STATE - 4 :]
+        return np.asarray(self._B @ (w * w), dtype=np.float64)
 
     def _reward(self) -> tuple[float, dict[str, float]]:
         e_psi = self._buf[31]
