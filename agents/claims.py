@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
 
+from . import quad_claims
 from .result_rows import Row, check_typed, failed, find, grid_run
 from .tabular import as_float
 
@@ -169,6 +170,19 @@ def _dca_third_why_not(f: Finding) -> str:
     )
 
 
+def _dca_third_why_not_quadrotor(f: Finding) -> str:
+    if "t3" in f.against:
+        return ("it keeps flying on trajectory 3; the thesis' DCA is lost there "
+                "(VCE max 8.2e3), ours is not")  # fmt: skip
+    return (
+        f"it fails earlier too ({', '.join(f.against)}): with the altitude law as printed "
+        "(3.60, the thesis preset, D-07) the height sags on every trajectory under every "
+        "allocator (Simplex too) while x and y track, and DCA sags most on trajectory 3; "
+        "under I-35's tilt-compensated law (scenario quad_tilt_compensated) DCA tracks all "
+        "three"
+    )
+
+
 def _runs(rs: Sequence[Row]) -> str:
     return ", ".join(f"{r['robot']} {r['allocator']} t{r['trajectory']}" for r in rs) or "none"
 
@@ -204,14 +218,18 @@ CLAIMS: tuple[Claim, ...] = (
           partial(_simplex_largest_de, "ROV"), _simplex_why_not),
     Claim("Unmanaged saturation (no allocation) diverges on the quadrotor", "§4.4",
           _unmanaged_diverges,
-          "trajectory 1 saturates only briefly at the start, and the tilt-compensated "
-          "altitude law (I-35) holds the height through it (U-15, D-05)"),
+          "with the altitude law as printed (3.60, the thesis preset, D-07) no run diverges: "
+          "the height sags under every allocator (Simplex and DCA too) while x and y track, "
+          "so failing here is the law's, not the saturation's; under I-35's tilt-compensated "
+          "law (scenario quad_tilt_compensated) no allocation tracks trajectory 1 and "
+          "diverges on 2 and 3"),
     Claim("WLSAS fails on the quadrotor", "§4.4", partial(_qp_fails_raw, "wls"), "I-33"),
     Claim("PDIP fails on the quadrotor", "§4.4", partial(_qp_fails_raw, "pdip"), "I-33"),
     Claim("DCA fails on the ROV's third trajectory (and tracks the first two)",
           "§4.3, Table 4.12", partial(_dca_fails_third, "ROV"), _dca_third_why_not),
     Claim("DCA fails on the Quadrotor's third trajectory (and tracks the first two)",
-          "§4.4, Table 4.17", partial(_dca_fails_third, "Quadrotor"), _dca_third_why_not),
+          "§4.4, Table 4.17", partial(_dca_fails_third, "Quadrotor"),
+          _dca_third_why_not_quadrotor),
     Claim("Only Simplex keeps every robot stable", "§4.6", _only_simplex_stable,
           "on the ROV at 1 ms (D-01) the l1 LP saturates every thruster whenever the demand "
           "is out of reach and loses the faster circles, where PDIP (interior answers) keeps "
@@ -219,6 +237,14 @@ CLAIMS: tuple[Claim, ...] = (
           "(FAIL_RMSE in agents/result_rows.py)"),
     Claim("The arm with the larger share (UR5_1, 60 %) deviates more", "§4.5, Fig. 4.31",
           _larger_share_deviates),
+    # the quadrotor's runs beyond the grid (agents/quad_readings.py, scenarios quad_*)
+    Claim("Simplex tracks all three quadrotor trajectories", "§4.4, Figs. 4.25-4.26",
+          quad_claims.simplex_tracks, quad_claims.SIMPLEX_WHY_NOT),
+    Claim("WLSAS fails on the quadrotor with each W_v of Fig. 4.27, and PDIP with "
+          "gamma = 1e4", "§4.4, Figs. 4.27-4.28", quad_claims.thesis_qp_settings_fail,
+          "I-33"),
+    Claim("WLSAS with W_v = diag(50, 10, 10, 50) saturates the rotors more than with "
+          "diag(5, 2, 2, 2) (trajectory 1)", "§4.4, Fig. 4.28", quad_claims.wv50_saturates_more),
 )  # fmt: skip
 
 

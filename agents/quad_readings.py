@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -28,12 +28,15 @@ from .tabular import as_float, markdown_table
 from .thesis import ALGORITHMS, TABLES
 
 __all__ = [
+    "LAWS",
     "QUAD",
     "WV_FIG_4_27",
+    "WeightRun",
     "closeness",
     "quadrotor_scenarios",
     "readings_section",
     "report_sections",
+    "weight_runs",
     "weights_section",
 ]
 
@@ -48,8 +51,41 @@ WV_FIG_4_27: dict[str, list[float]] = {
 PDIP_GAMMA = 1e4
 #: the actuator weights of the default preset, 1/u_max (I-33)
 WU_UNIT = [1.0 / 230.0**2] * 4
-#: the scenario of the thesis preset under I-35's altitude law
+#: the scenario of the thesis preset under I-35's altitude law (no allocation, DCA, Simplex)
 TILT = "quad_tilt_compensated"
+#: the two altitude laws: the scenarios' prefix, the controller's gains, the report's name
+LAWS: dict[str, tuple[str, dict[str, Any], str]] = {
+    "thesis_literal": ("quad_", {}, "printed (3.60)"),
+    "tilt_compensated": ("quad_tilt_", {"altitude_law": "tilt_compensated"}, "tilt-compensated"),
+}
+
+
+class WeightRun(NamedTuple):
+    """What a WLSAS/PDIP scenario changes: the allocator, its options, the altitude law."""
+
+    allocator: str
+    options: dict[str, Any]
+    law: str  # a key of LAWS
+    what: str  # the method and its W_v or gamma, for the report
+    unit_weights: bool  # W_u = 1/u_max instead of the thesis' I
+
+
+def weight_runs() -> dict[str, WeightRun]:
+    """The WLSAS/PDIP scenarios by name: the thesis' settings of Figs. 4.27-4.28 and the
+    same with ``W_u = 1/u_max``, under each altitude law (a 2 x 2 design per setting)."""
+    out: dict[str, WeightRun] = {}
+    for law, (prefix, _, _) in LAWS.items():
+        for unit in (False, True):
+            wu = {"Wu": WU_UNIT} if unit else {}
+            tag = "wu_" if unit else ""
+            for label, wv in WV_FIG_4_27.items():
+                what = "WLSAS, W_v = diag(" + ", ".join(f"{v:g}" for v in wv) + ")"
+                out[f"{prefix}{tag}wv_{label}"] = WeightRun("wls", {"Wv": wv, **wu}, law, what,
+                                                            unit)  # fmt: skip
+            out[f"{prefix}{tag}pdip_gamma1e4"] = WeightRun(
+                "pdip", {"gamma": PDIP_GAMMA, **wu}, law, f"PDIP, gamma = {PDIP_GAMMA:g}", unit
+            )
+    return out
 
 
 # ---------------------------------------------------------------------- the runs
@@ -69,14 +105,10 @@ def quadrotor_scenarios(
                                  duration=duration, **kw))  # fmt: skip
 
     for name in ("none", "dca", "simplex"):
-        add(name, TILT, gains={"altitude_law": "tilt_compensated"})
-    for label, wv in WV_FIG_4_27.items():
-        add("wls", f"quad_wv_{label}", env_kwargs={"allocator_kwargs": {"Wv": wv}})
-        add("wls", f"quad_wu_wv_{label}",
-            env_kwargs={"allocator_kwargs": {"Wv": wv, "Wu": WU_UNIT}})  # fmt: skip
-    add("pdip", "quad_pdip_gamma1e4", env_kwargs={"allocator_kwargs": {"gamma": PDIP_GAMMA}})
-    add("pdip", "quad_wu_pdip",
-        env_kwargs={"allocator_kwargs": {"gamma": PDIP_GAMMA, "Wu": WU_UNIT}})  # fmt: skip
+        add(name, TILT, gains=LAWS["tilt_compensated"][1])
+    for scenario, w in weight_runs().items():
+        add(w.allocator, scenario, env_kwargs={"allocator_kwargs": w.options},
+            gains=LAWS[w.law][1])  # fmt: skip
     return specs
 
 
@@ -154,45 +186,56 @@ def readings_section(rows: Sequence[Row]) -> list[str]:
 
 
 def _weights_rows(rows: Sequence[Row]) -> list[Row]:
+    runs = weight_runs()
     table = []
     for r in rows:
-        s = str(r["scenario"])
-        if r["robot"] != "Quadrotor" or not (s.startswith("quad_wv") or s.startswith("quad_wu")
-                                             or s == "quad_pdip_gamma1e4"):  # fmt: skip
+        w = runs.get(str(r["scenario"]))
+        if r["robot"] != "Quadrotor" or w is None:
             continue
-        weights = "W_u = 1/u_max" if s.startswith("quad_wu") else "W_u = I (thesis)"
-        what = (
-            f"PDIP, gamma = {PDIP_GAMMA:g}"
-            if "pdip" in s
-            else "WLSAS, W_v = diag(" + s.rsplit("wv_", 1)[1].replace("_", ", ") + ")"
-        )
-        table.append({"allocator": what, "weights": weights, "traj": r["trajectory"],
-                      "VCE max": as_float(r["vce_max"]), "VCE mean": as_float(r["vce_mean"]),
+        lp = _reading_row(rows, "grid" if w.law == "thesis_literal" else TILT, "simplex",
+                          int(r["trajectory"]))  # fmt: skip
+        table.append({"allocator": w.what, "altitude law": LAWS[w.law][2],
+                      "W_u": "1/u_max" if w.unit_weights else "I (thesis)",
+                      "traj": r["trajectory"], "VCE max": as_float(r["vce_max"]),
+                      "VCE mean": as_float(r["vce_mean"]),
                       "RMS (m)": as_float(r["tracking_rmse"]),
                       "saturated": as_float(r["saturation_rate"]),
-                      "result": "fails" if failed(r) else "tracks"})  # fmt: skip
+                      "result": "fails" if failed(r) else "tracks",
+                      "Simplex RMS, same law": as_float(lp["tracking_rmse"]) if lp else math.nan,
+                      "_law": w.law, "_unit": w.unit_weights})  # fmt: skip
     return table
 
 
 def weights_section(rows: Sequence[Row]) -> list[str]:
     """The thesis' WLSAS/PDIP settings (Figs. 4.27-4.28), and the thesis plant with only
-    the actuator weights changed."""
+    the actuator weights changed, under each altitude law."""
     table = _weights_rows(rows)
     if not table:
         return []
-    raw = [t for t in table if t["weights"].endswith("(thesis)")]
-    unit = [t for t in table if not t["weights"].endswith("(thesis)")]
+    cols = [k for k in table[0] if not k.startswith("_")]
     out = ["### WLSAS with the three W_v of Fig. 4.27, PDIP with gamma = 1e4, and the weights "
            "alone changed (§4.4, I-33, I-40)", "",
-           "Thesis preset (printed inertia and gyroscopic signs, raw demand, no termination); "
-           "the second half changes only W_u, from I to 1/u_max (the default preset's "
-           "weights, nothing else of it).", "",
-           markdown_table(table, list(table[0]),
-                          {"saturated": lambda v: f"{as_float(v):.0%}"}), ""]  # fmt: skip
-    n_raw = sum(t["result"] == "tracks" for t in raw)
-    n_unit = sum(t["result"] == "tracks" for t in unit)
-    out += [f"With the thesis' weights {n_raw} of {len(raw)} runs track; with W_u = 1/u_max and "
-            f"every other setting the thesis' {n_unit} of {len(unit)} track.", ""]  # fmt: skip
+           "Thesis preset (printed inertia and gyroscopic signs, raw demand, no termination) "
+           "with the thesis' W_u = I, then with W_u = 1/u_max (the default preset's weights, "
+           "nothing else of it), each under the printed altitude law (the thesis preset's) "
+           "and under I-35's tilt-compensated one; beside each, the LP (Simplex) on the same "
+           "plant and law.", "",
+           markdown_table(table, cols, {"saturated": lambda v: f"{as_float(v):.0%}"}),
+           ""]  # fmt: skip
+    parts = []
+    for law, (_, _, name) in LAWS.items():
+        for unit in (False, True):
+            sel = [t for t in table if t["_law"] == law and t["_unit"] == unit]
+            if sel:
+                n = sum(t["result"] == "tracks" for t in sel)
+                parts.append(f"{name} law, W_u = {'1/u_max' if unit else 'I'}: {n} of "
+                             f"{len(sel)} track")  # fmt: skip
+    lp = [t for t in table if t["_unit"] and math.isfinite(t["Simplex RMS, same law"])]
+    near = [t for t in lp if abs(t["RMS (m)"] - t["Simplex RMS, same law"])
+            <= 0.1 * t["Simplex RMS, same law"]]  # fmt: skip
+    out += ["; ".join(parts) + f".  With W_u = 1/u_max, {len(near)} of {len(lp)} runs are "
+            "within 10 % of the LP's RMS error on the same plant and law: what is left of "
+            "the failure then is the altitude law's, not the weights'.", ""]  # fmt: skip
     return out
 
 

@@ -21,7 +21,8 @@ Altitude (I-35; (3.60) adds a force to an acceleration and gives no gains)::
     T = M (g + z_d_ddot + k_pz (z_d - z) + k_dz (z_d_dot - z_dot)) / (c_phi c_theta)
 
 with ``k_pz = 0.25 g``, ``k_dz = 0.4 g`` (U-15), or ``altitude_law="thesis_literal"``:
-``T = z_d_ddot + 0.25 e_z + 0.4 e_z_dot + M g``.
+``T = z_d_ddot + 0.25 e_z + 0.4 e_z_dot + M g``, (3.60) as printed, which
+:func:`~allocenvs.agents.classical.controller_for` gives the thesis preset (D-07).
 
 Attitude, integral backstepping (3.63)-(3.68) per channel ``(a, w_a, k_A, k_B, k_C)``:
 roll ``(phi, w_x, k1, k2, k3)``, pitch ``(theta, w_y, k4, k5, k6)``,
@@ -119,7 +120,7 @@ class QuadrotorController(ClassicalPolicy):
     gains : sequence of 9 floats
         ``k1..k9`` of the backstepping, Table 4.14.
     altitude_law : {"tilt_compensated", "thesis_literal"}
-        I-35 (default) or (3.60) as printed.
+        I-35 (the class default) or (3.60) as printed (the thesis preset's, D-07).
     k_pz, k_dz : float, optional
         Altitude gains; default ``0.25 g``, ``0.4 g`` (tilt_compensated) or
         ``0.25``, ``0.4`` (thesis_literal).
