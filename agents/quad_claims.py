@@ -65,10 +65,10 @@ def thesis_qp_settings_fail(g: GridRuns) -> Finding | None:
         return None
     oks = [failed(r) for rows in thesis.values() for r in rows]
     parts = [f"{what}: {sum(map(failed, rows))}/{len(rows)} fail" for what, rows in thesis.items()]
-    for law, name in (("thesis_literal", "printed law"), ("tilt_compensated", "I-35's law")):
+    for law, name in (("thesis_literal", "the printed law"), ("tilt_compensated", "I-35's law")):
         unit = [r for rows in _settings(g, law, True).values() for r in rows]
         if unit:
-            parts.append(f"with W_u = 1/u_max and the {name}: "
+            parts.append(f"with W_u = 1/u_max under {name}: "
                          f"{sum(not failed(r) for r in unit)}/{len(unit)} track")  # fmt: skip
     return _finding(oks, "; ".join(parts))
 

@@ -203,7 +203,9 @@ def _weights_rows(rows: Sequence[Row]) -> list[Row]:
                       "result": "fails" if failed(r) else "tracks",
                       "Simplex RMS, same law": as_float(lp["tracking_rmse"]) if lp else math.nan,
                       "_law": w.law, "_unit": w.unit_weights})  # fmt: skip
-    return table
+    laws = list(LAWS)
+    return sorted(table, key=lambda t: (laws.index(t["_law"]), t["_unit"], t["allocator"],
+                                        str(t["traj"])))  # fmt: skip
 
 
 def weights_section(rows: Sequence[Row]) -> list[str]:

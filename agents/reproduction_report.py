@@ -38,11 +38,17 @@ def _table_section(rows: Sequence[Row], number: str) -> str:
             cells[label + " ours"] = ours
             cells[label + " diff"] = ours - value
         cells["diverged"] = ("yes" if r["diverged"] else "no") if r else "not run"
+        if t.robot == "Quadrotor":  # the VCE on the realised rotor thrust B Omega^2 (U-16)
+            cells["rotor max"] = as_float(r.get("vce_rotor_max")) if r else math.nan
+            cells["rotor avg"] = as_float(r.get("vce_rotor_mean")) if r else math.nan
         out.append(cells)
     cols = {"alg": "algorithm"}
     for label in ("VCE max", "VCE avg", "DE max", "DE avg"):
         cols.update({label: f"{label} (thesis)", label + " ours": "ours", label + " diff": "diff"})
     cols["diverged"] = "diverged (ours)"
+    if t.robot == "Quadrotor":
+        cols.update({"rotor max": "VCE max on B Omega^2 (ours)",
+                     "rotor avg": "VCE avg on B Omega^2 (ours)"})  # fmt: skip
     lines.append(markdown_table(out, cols))
     return "\n".join(lines)
 
@@ -181,7 +187,8 @@ def write_reproduction_report(
         f"{timings['grid_s']:.1f} s and all runs {timings['all_runs_s']:.1f} s of wall time on "
         f"{timings['workers']} worker(s)).  The classical controllers of the dissertation drive "
         "every robot; `thesis` is the dissertation's literal setup (raw demand, diverged runs "
-        "finish), `default` the well-posed one (docs/departures.md, D-07).  Ids such as I-19 "
+        "finish, the quadrotor's altitude law as printed, I-35), `default` the well-posed one "
+        "(docs/departures.md, D-07).  Ids such as I-19 "
         "are entries of docs/departures.md.  Metrics: maximum and mean over the samples "
         "(U-07); the ROV is scored every 0.05 s from 0.45 s on (D-01, D-10).  With the "
         "`default` preset the demand is first clipped to twice the attainable box (D-03), so "

@@ -70,7 +70,12 @@ def test_rotor_thrust_follows_the_first_order_lag_from_rest() -> None:
     kt, kd, lkt = p.kappa_t, p.kappa_d, p.arm_length * p.kappa_t
     expected = [kt * q.sum(), lkt * (q[3] - q[1]), lkt * (q[0] - q[2]),
                 kd * (q[1] + q[3] - q[0] - q[2])]  # fmt: skip
-    np.testing.assert_allclose(env.rotor_thrust, expected, rtol=1e-8, atol=0)
+    # RK4 (one 1 ms step) truncates exp(-x), x = dt/tau_m = 0.05, by about x^5/120: relative
+    # to 1 - exp(-x) that is 5e-8 in Omega, twice that in Omega^2
+    x = env.control_dt / p.tau_m
+    rtol = 1.5 * 2 * (x**5 / 120) / (1.0 - math.exp(-x))
+    np.testing.assert_allclose(env.rotor_thrust, expected, rtol=rtol, atol=0)
+    assert rtol < 2e-7
     # the command's thrust is ~400x larger: the lag is what the realised VCE sees
     assert env.last_step.nu[0] > 100 * env.rotor_thrust[0]
 
