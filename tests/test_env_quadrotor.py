@@ -158,7 +158,7 @@ def _check_dca_step(B: np.ndarray, lo: np.ndarray, hi: np.ndarray,
 @functools.cache
 def table_run(allocator: str, trajectory: int) -> dict[str, Any]:
     """:func:`closed_loop` on the thesis preset, each answer checked against an independent
-    solver of the named method's problem (tests/oracles.py): every 10th saturated step, the
+    solver of the named method's problem (tests/oracles.py): every 5th saturated step, the
     step of the largest VCE and, for the DCA, every null-vector step.  A swapped allocator
     fails here (the DCA's answer is not l1-optimal, the LP's is not collinear with nu_d)."""
     env = gym.make("allocenvs:Quadrotor-Alloc-v0", allocator=allocator, preset="thesis",
@@ -188,7 +188,7 @@ def table_run(allocator: str, trajectory: int) -> dict[str, Any]:
     logs = {"nu_d": nu_d, "u": u, "vce": vce, "de": de, "err": err, "sat": sat, "xy": xy}
     run: dict[str, Any] = {k: np.array(v) for k, v in logs.items()}
     run["terminated"] = terminated
-    steps = set(np.flatnonzero(run["sat"])[::10]) | {int(np.argmax(run["vce"]))}
+    steps = set(np.flatnonzero(run["sat"])[::5]) | {int(np.argmax(run["vce"]))}
     if allocator == "dca":
         steps |= set(np.flatnonzero(run["de"] > 0.5))
     for k in sorted(steps):

@@ -321,7 +321,11 @@ def test_claims_on_rows_whose_answers_are_known() -> None:
     [
         ((0.1, 0.2, 5.0), "reproduced", ""),
         ((0.1, 0.2, 0.3), "partly reproduced", "it keeps flying"),
-        ((5.0, 0.2, 5.0), "partly reproduced", "it fails earlier too (t1): keeping the direction"),
+        (
+            (5.0, 0.2, 5.0),
+            "partly reproduced",
+            "it fails earlier too (t1): with the altitude law as printed",
+        ),
         ((5.0, 5.0, 0.3), "not reproduced", "it keeps flying"),
     ],
 )
