@@ -90,12 +90,15 @@ def weight_runs() -> dict[str, WeightRun]:
 
 # ---------------------------------------------------------------------- the runs
 def quadrotor_scenarios(
-    quick: bool = False, trajectories: Sequence[int] = (1, 2, 3)
+    quick: bool = False, trajectories: Sequence[int] | None = None
 ) -> list[RunSpec]:
     """The quadrotor runs beyond the grid (module docstring), on ``trajectories``.
 
-    ``quick`` shortens them to 1 s, as the grid's quick runs.
+    ``quick`` shortens them to 1 s, as the grid's quick runs, and to trajectory 1
+    unless ``trajectories`` are given (default: 1, 2, 3).
     """
+    if trajectories is None:
+        trajectories = (1,) if quick else (1, 2, 3)
     duration = 1.0 if quick else None
     specs: list[RunSpec] = []
 

@@ -165,7 +165,7 @@ def reproduce(
     if questions and "Quadrotor-Alloc-v0" in robots:  # §4.4's readings and settings (quad_*)
         from .quad_readings import quadrotor_scenarios
 
-        extra += quadrotor_scenarios(quick)
+        extra += quadrotor_scenarios(quick, None if quick else trajectories)
     # the longest runs first, so that the workers finish together
     work = sorted(specs + extra, key=lambda s: -_cost(s))
     _stage(f"{len(work)} runs ({len(specs)} in the grid), workers: {getattr(ex, 'workers', 'ray')}")

@@ -131,7 +131,10 @@ def test_the_quad_scenarios_run_in_quick_mode(tmp_path: Path) -> None:
                   figures=False)  # fmt: skip
     quad = [s for s in ex.specs if s.scenario.startswith("quad_")]
     assert {s.scenario for s in quad} == {s.scenario for s in quadrotor_scenarios(quick=True)}
-    assert len(quad) == len(quadrotor_scenarios()) and all(s.duration == 1.0 for s in quad)
+    assert len(quad) == len(quadrotor_scenarios(quick=True)) and all(
+        s.duration == 1.0 for s in quad
+    )
+    assert {s.trajectory for s in quad} == {1} and len(quadrotor_scenarios()) == 3 * len(quad)
     wv = {s.scenario: s.env_options()["allocator_kwargs"] for s in quad if s.allocator == "wls"}
     assert wv["quad_wv_50_10_10_50"] == {"Wv": [50.0, 10.0, 10.0, 50.0]}
     assert wv["quad_wu_wv_5_2_2_2"]["Wu"] == [1.0 / 230.0**2] * 4
