@@ -56,6 +56,8 @@ RESULT_TYPES: dict[str, type] = {
     "lost_s": float,  # when the robot was first lost, s (empty, None: never)
     "lift_1_mean": float,
     "lift_2_mean": float,
+    "vce_rotor_max": float,  # VCE on the realised rotor thrust B Omega^2 (Quadrotor, else NaN)
+    "vce_rotor_mean": float,
     "return": float,
     # the ROV's VCE/DE over its steady laps, from the end of the first (agents/steady_laps.py)
     "vce_max_laps": float,

@@ -26,6 +26,7 @@ from allocenvs.envs import RobotEnv
 
 from .classical import controller_for
 from .episode import Task, run_episode
+from .rotor_vce import RotorVCE
 from .steady_laps import SteadyLaps
 
 __all__ = ["LOG_INTERVAL", "RunLog", "RunResult", "RunSpec", "robot_name", "run"]
@@ -201,12 +202,15 @@ def run(spec: RunSpec) -> RunResult:
     ctrl = controller_for(env, **spec.gain_overrides())
     every = max(1, round(LOG_INTERVAL[spec.env_id] / robot.control_dt))
     log = RunLog(every, _POSITION[spec.env_id], keep=spec.log)
-    # the ROV's VCE/DE over the steady laps and its heading error (NaN for the other robots)
+    # the measures beyond the scores (NaN where a robot has none): the ROV's steady laps
+    # and heading error, the quadrotor's VCE on the realised thrust
     laps = SteadyLaps(metric_start=spec.metric_start)
+    rotor = RotorVCE.for_robot(robot, spec.metric_start)
+    hooks: list[Any] = [log, laps] + ([rotor] if rotor is not None else [])
 
     def on_step(k: int, robot: RobotEnv) -> None:
-        log(k, robot)
-        laps(k, robot)
+        for hook in hooks:
+            hook(k, robot)
 
     score = run_episode(ctrl, env, seed=spec.seed, options=task.reset_options(),
                         metric_start=spec.metric_start, on_step=on_step)  # fmt: skip
@@ -227,6 +231,13 @@ def run(spec: RunSpec) -> RunResult:
         "lost_s": score.lost_s,
         "lift_1_mean": lift_1,
         "lift_2_mean": lift_2,
+        **dict(
+            zip(
+                ("vce_rotor_max", "vce_rotor_mean"),
+                rotor.result() if rotor else (math.nan, math.nan),
+                strict=True,
+            )
+        ),
         "return": s["return"],
         **laps.columns(),
         "wall_s": time.perf_counter() - t_wall,
