@@ -169,11 +169,14 @@ def _simplex_why_not(f: Finding) -> str:
 def _unmanaged_diverges(g: GridRuns) -> Finding | None:
     if not g.present("Quadrotor", "none"):
         return None
-    res = [g.get("Quadrotor", "none", k) for k in g.trajs]
-    oks = [failed(r) for r in res if r]
-    return Finding(tuple(oks), ", ".join(f"t{k}: {'fails' if f else 'tracks'}"
-                                         for k, f in zip(g.trajs, oks, strict=True)),
-                   cases=_traj(g))  # fmt: skip
+    # "leading it to instability" (§4.4, Fig. 4.22): the claim is that the vehicle is lost,
+    # not only off its path, so the test asks for the divergence criterion
+    res = [r for k in g.trajs if (r := g.get("Quadrotor", "none", k))]
+    oks = [bool(r["diverged"]) for r in res]
+    return Finding(tuple(oks), ", ".join(
+        f"t{r['trajectory']}: " + (f"lost at {as_float(r['lost_s']):.2f} s" if r["diverged"]
+                                   else f"not lost (RMS {as_float(r['tracking_rmse']):.3g} m)")
+        for r in res), cases=_traj(g))  # fmt: skip
 
 
 def _qp_fails_raw(allocator: str, g: GridRuns) -> Finding | None:

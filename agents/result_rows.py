@@ -75,10 +75,12 @@ FAIL_RMSE = {"DiffDrive": 1.0, "ROV": 2.0, "Quadrotor": 1.0, "CoopManipulators":
 
 #: the one definition of a failed run, for the tables' column and the claims alike
 FAILED = (
-    "A run *fails* when the robot is lost at some step (the env's divergence criterion, "
-    "checked after every step, or the env ending the episode for it) or when its RMS "
-    "tracking error exceeds the size of the task (Roomba 1 m, ROV 2 m, quadrotor 1 m, "
-    "the arms' box 0.2 m)."
+    "A run is *lost* when the robot meets the env's divergence criterion at some step "
+    "(checked after every step) or the env ends the episode for it; it *fails* when it is "
+    "lost or when its RMS tracking error exceeds the size of the task (Roomba 1 m, ROV 2 m, "
+    "quadrotor 1 m, the arms' box 0.2 m).  Every table's failure column and every claim "
+    'about failing use this; a claim about instability ("diverges", "unstable") asks '
+    "for *lost*."
 )
 
 

@@ -288,14 +288,15 @@ def no_allocation_claim(g: Any) -> Any:
         return None
     oks, ev, against = [], [], []
     for k, r in runs.items():
-        lost = failed(r)
-        ok = not lost if k == 1 else lost
+        # chi_d1 "tracks" (not failed); chi_d2, chi_d3 "go unstable": lost (result_rows.FAILED)
+        fails, lost = failed(r), bool(r["diverged"])
+        ok = not fails if k == 1 else lost
         oks.append(ok)
-        ev.append(f"chi_d{k}: RMS {as_float(r['tracking_rmse']):.3g} m"
-                  f"{' (fails)' if lost else ' (tracks)'}")  # fmt: skip
+        state = "lost" if lost else ("fails" if fails else "tracks")
+        ev.append(f"chi_d{k}: RMS {as_float(r['tracking_rmse']):.3g} m ({state})")
         if not ok:
-            against.append(f"chi_d{k} {'fails' if lost else 'tracks'}")
-    cases = ("chi_d1 tracks", "chi_d2 fails", "chi_d3 fails")
+            against.append(f"chi_d{k} {state}")
+    cases = ("chi_d1 tracks", "chi_d2 unstable", "chi_d3 unstable")
     return Finding(tuple(oks), "; ".join(ev), tuple(against), cases=cases)
 
 
