@@ -53,6 +53,18 @@ RESULT_TYPES: dict[str, type] = {
     "termination": str,
     "lift_1_mean": float,
     "lift_2_mean": float,
+    # the per-step measures of agents/run_measures.py (NaN where they do not apply)
+    "u_tv_rate": float,
+    "waypoints_reached": float,
+    "waypoints_total": float,
+    "share_1_mean": float,
+    "share_1_cmd_mean": float,
+    "fz_1_max": float,
+    "fz_2_max": float,
+    "internal_force_max": float,
+    "internal_force_mean": float,
+    "torque_max_1": float,
+    "torque_max_2": float,
     "return": float,
     "wall_s": float,
 }

@@ -26,6 +26,7 @@ from allocenvs.envs import RobotEnv
 
 from .classical import controller_for
 from .episode import Task, run_episode
+from .run_measures import StepMeasures
 
 __all__ = ["LOG_INTERVAL", "RunLog", "RunResult", "RunSpec", "robot_name", "run"]
 
@@ -200,8 +201,14 @@ def run(spec: RunSpec) -> RunResult:
     ctrl = controller_for(env, **spec.gain_overrides())
     every = max(1, round(LOG_INTERVAL[spec.env_id] / robot.control_dt))
     log = RunLog(every, _POSITION[spec.env_id], keep=spec.log)
+    measures = StepMeasures(robot, spec.metric_start)
+
+    def on_step(k: int, r: RobotEnv) -> None:
+        log(k, r)
+        measures(k, r)
+
     score = run_episode(ctrl, env, seed=spec.seed, options=task.reset_options(),
-                        metric_start=spec.metric_start, on_step=log)  # fmt: skip
+                        metric_start=spec.metric_start, on_step=on_step)  # fmt: skip
     env.close()
     s = score.row()
     lift_1, lift_2 = log.lift_means()
@@ -218,7 +225,9 @@ def run(spec: RunSpec) -> RunResult:
         "termination": s["termination"],
         "lift_1_mean": lift_1,
         "lift_2_mean": lift_2,
+        **measures.row(),
         "return": s["return"],
         "wall_s": time.perf_counter() - t_wall,
     }
-    return RunResult(row, log.arrays())
+    arrays = {**log.arrays(), **measures.arrays()} if spec.log else {}
+    return RunResult(row, arrays)
