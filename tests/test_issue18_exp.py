@@ -1,0 +1,80 @@
+"""Issue 18's measures and options: the Simplex LP's solver choice, the per-step measures of a
+run (u total variation, the Roomba's waypoints, the arms' force shares).
+
+Oracles: HiGHS on the unscaled l1 LP (tests/oracles.py), sums done by hand, the
+unique solution of a square invertible ``B``, and Newton's law on the box.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from oracles import highs_l1
+from problems import roomba, rov
+
+from allocenvs.allocation import make_allocator
+from allocenvs.allocation.simplex import LP_METHODS
+
+from agents.run_measures import StepMeasures, tv_rate
+
+
+@pytest.mark.parametrize("method", LP_METHODS)
+def test_simplex_lp_method_reaches_the_l1_optimum(method: str) -> None:
+    """Every solver of the l1 LP gives HiGHS' optimum on the unscaled LP, inside the box."""
+    p = rov()
+    alloc = make_allocator("simplex", p.B, p.u_min, p.u_max, lp_method=method)
+    rng = np.random.default_rng(3)
+    for nu in rng.uniform(-40.0, 40.0, size=(6, 3)):
+        res = alloc(nu)
+        assert np.all(res.u >= p.u_min - 1e-9) and np.all(res.u <= p.u_max + 1e-9)
+        assert np.abs(p.B @ res.u - nu).sum() == pytest.approx(
+            highs_l1(p.B, p.u_min, p.u_max, nu), abs=1e-7
+        )
+
+
+def test_simplex_lp_methods_agree_where_the_optimum_is_unique() -> None:
+    """On the Roomba (square, invertible B) the l1 optimum is one point: every solver gives it;
+    inside the box it is ``B^-1 nu``."""
+    p = roomba()
+    inside = np.array([0.1, 0.3])
+    assert make_allocator("simplex", p.B, p.u_min, p.u_max, lp_method="highs-ipm")(
+        inside
+    ).u == pytest.approx(np.linalg.solve(p.B, inside), abs=1e-9)
+    for nu in (np.array([0.3, 2.0]), np.array([-0.1, -4.0]), np.array([0.25, 0.5])):
+        us = [make_allocator("simplex", p.B, p.u_min, p.u_max, lp_method=m)(nu).u
+              for m in LP_METHODS]  # fmt: skip
+        for u in us[1:]:
+            assert u == pytest.approx(us[0], abs=1e-7)
+
+
+def test_simplex_lp_method_rejects_an_unknown_solver() -> None:
+    p = roomba()
+    with pytest.raises(ValueError, match="lp_method must be one of"):
+        make_allocator("simplex", p.B, p.u_min, p.u_max, lp_method="revised")
+
+
+def _fake_robot(us: list[list[float]], reach: float, dt: float) -> tuple[SimpleNamespace, list]:
+    robot = SimpleNamespace(METRIC_START=0.0, control_dt=dt,
+                            actuator_limits=(np.full(2, -reach), np.full(2, reach)),
+                            last_step=None)  # fmt: skip
+    return robot, [SimpleNamespace(u=np.array(u)) for u in us]
+
+
+def test_u_tv_rate_by_hand() -> None:
+    """u = (0, 0), (1, -1), (1, 1), (0.5, 1) with reach 2, dt 0.5 s: variation
+    (1 + 1) + (0 + 2) + (0.5 + 0) = 4.5, over reach 2 = 2.25, over 3 steps x 0.5 s = 1.5 /s."""
+    us = [[0.0, 0.0], [1.0, -1.0], [1.0, 1.0], [0.5, 1.0]]
+    assert tv_rate(np.array(us), np.full(2, 2.0), 0.5) == pytest.approx(1.5)
+    robot, steps = _fake_robot(us, 2.0, 0.5)
+    m = StepMeasures(robot)  # type: ignore[arg-type]
+    for k, step in enumerate(steps):
+        robot.last_step = step
+        m(k, robot)  # type: ignore[arg-type]
+    assert m.row()["u_tv_rate"] == pytest.approx(1.5)
+    assert np.isnan(m.row()["waypoints_reached"]) and np.isnan(m.row()["share_1_mean"])
+    with pytest.raises(ValueError, match="u must have shape"):
+        tv_rate(np.zeros((1, 2)), np.ones(2), 0.1)
+    with pytest.raises(ValueError, match="reach must be"):
+        tv_rate(np.zeros((3, 2)), np.zeros(2), 0.1)
