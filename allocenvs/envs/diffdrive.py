@@ -113,7 +113,12 @@ class DiffDriveEnv(RobotEnv):
     of waypoints (a lane change).  A waypoint counts as reached within
     ``epsilon`` = 0.1 m, after which the next one is the target; the last is kept
     (U-02).  The plant integrates the arcs exactly under a zero-order hold on
-    the wheel speeds (U-04).
+    the wheel speeds (U-04).  With ``pose="odometry"`` the controller sees,
+    and the waypoint switch uses, the encoder dead reckoning of (3.11)-(3.12)
+    (I-03) instead of the true pose: whole encoder counts of the wheels'
+    travel (``c_b`` counts per turn of a wheel of radius ``r_w``), one pose
+    update per control step; the tracking error and the divergence stay the
+    true pose's.
 
     ## Allocation
 
@@ -188,6 +193,7 @@ class DiffDriveEnv(RobotEnv):
     | terminate_on_divergence | preset | default preset True, thesis False |
     | divergence_distance | 10.0 | m |
     | terminate_at_goal | False | end at the last waypoint |
+    | pose | "true" | "true" or "odometry": what the controller and the switch see (U-04) |
     | render_mode | None | "human", "rgb_array" or "rgb_array_list" |
 
     ## Version History
@@ -231,7 +237,11 @@ class DiffDriveEnv(RobotEnv):
         divergence_distance: float = 10.0,
         terminate_at_goal: bool = False,
         render_mode: str | None = None,
+        pose: str = "true",
     ) -> None:
+        if pose not in ("true", "odometry"):
+            raise ValueError(f"pose must be 'true' or 'odometry', got {pose!r}")
+        self.pose = pose
         pdt = control_dt if physics_dt is None else physics_dt
         super().__init__(preset, control_dt, pdt, duration, terminate_on_divergence, render_mode)
         self.params = self._plant_params(plant.DiffDriveParams, params)
@@ -254,6 +264,9 @@ class DiffDriveEnv(RobotEnv):
         self._goal_counted = False
         self._new_reached = 0
         self._buf = np.zeros(9)  # the observation, float64
+        self._estimate = self.state.copy()  # the dead-reckoned pose (pose="odometry")
+        self._encoder = np.zeros(2)  # the wheels' travel in encoder counts (not whole)
+        self._counted = np.zeros(2)  # the whole counts read so far
 
     # ------------------------------------------------------------------ task
     def _reset_task(self, options: dict[str, Any]) -> None:
@@ -273,6 +286,9 @@ class DiffDriveEnv(RobotEnv):
             self.waypoints = waypoints(int(traj))
             self.state = np.array([-4.0, -1.0, np.pi / 2])
         self.waypoints = np.ascontiguousarray(self.waypoints, dtype=np.float64)
+        self._estimate = self.state.copy()
+        self._encoder = np.zeros(2)
+        self._counted = np.zeros(2)
         self.index, self._new_reached, self._goal_counted = _switch_and_observe(
             self.state, self.waypoints, 0, False, self.epsilon, self._buf
         )
@@ -283,9 +299,31 @@ class DiffDriveEnv(RobotEnv):
         return math.hypot(g[0] - self.state[0], g[1] - self.state[1])
 
     def _advance(self, u: FloatArray) -> None:
+        if self.pose == "odometry":
+            self._advance_odometry(u)
+            return
         self.state, self.index, self._new_reached, self._goal_counted = _advance_and_observe(
             self.state, u, self.physics_dt, self._p, self.n_substeps, self.waypoints,
             self.index, self._goal_counted, self.epsilon, self._buf,
+        )  # fmt: skip
+        self.reached += self._new_reached
+
+    def _advance_odometry(self, u: FloatArray) -> None:
+        """The true arcs, then the encoders' whole counts and the dead reckoning (I-03), whose
+        pose the waypoint switch and the observation use."""
+        s = self.state
+        for _ in range(self.n_substeps):
+            s = plant.step_unchecked(s, u, self.physics_dt, self._p)
+        self.state = s
+        prm = self.params
+        speeds = np.clip(u, prm.u_min, prm.u_max)
+        self._encoder += speeds * self.control_dt * prm.c_b / (2.0 * math.pi * prm.r_w)
+        counts = np.trunc(self._encoder) - self._counted
+        self._counted += counts
+        self._estimate = plant.odometry(self._estimate, counts[0], counts[1], prm)
+        self.index, self._new_reached, self._goal_counted = _switch_and_observe(
+            self._estimate, self.waypoints, self.index, self._goal_counted, self.epsilon,
+            self._buf,
         )  # fmt: skip
         self.reached += self._new_reached
 
