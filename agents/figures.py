@@ -9,7 +9,10 @@ Per robot, with the thesis preset (the dissertation's experiments):
 * ``<robot>_<allocator>_actuators.png``: each actuator's command against its
   limits (Figs 4.8-4.9, 4.16, 4.26);
 * ``<robot>_summary.png``: VCE mean per allocator and trajectory, both presets
-  (the README shows these).
+  (the README shows these);
+* ``CoopManipulators_forces.png``, ``CoopManipulators_growth.png``: the arms'
+  forces over time and their peaks against speed (Figs 4.32-4.33,
+  :func:`allocenvs.agents.chapter4_experiments.arm_figures`).
 
 Each figure is one task for the executor, so they are drawn in parallel.
 """
@@ -154,4 +157,7 @@ def make_figures(
         tasks += [(kind, str(out), robot, allocators, a) for a in shown
                   for kind in ("virtual", "actuators")]  # fmt: skip
         tasks.append(("summary", str(out), robot, allocators, [dict(r) for r in rows]))
-    return [name for _, name in executor.map(_task, tasks, desc="figures")]
+    names = [name for _, name in executor.map(_task, tasks, desc="figures")]
+    from .chapter4_experiments import arm_figures
+
+    return names + arm_figures(out, rows)

@@ -100,7 +100,9 @@ def open_questions(robots: Sequence[str] = ROBOTS, quick: bool = False) -> list[
       trajectory 1, default preset, so that the QP methods fly), per allocator, with
       the allocator told or not (D-09);
     * the high-level controller's gains x0.5 and x2 with the dissertation's four
-      allocators on trajectory 1 (thesis preset).
+      allocators on trajectory 1 (thesis preset);
+    * the Roomba with the dead-reckoned pose and its l1 LP by HiGHS (scenarios
+      ``roomba_*``, :func:`allocenvs.agents.chapter4_experiments.specs`).
     """
     specs: list[RunSpec] = []
     q = 1 if quick else 0
@@ -135,6 +137,10 @@ def open_questions(robots: Sequence[str] = ROBOTS, quick: bool = False) -> list[
                 specs.append(RunSpec(env_id, "thesis", name, 1, scenario=f"gains_x{s:g}",
                                      duration=_duration(env_id, quick),
                                      gains=_scaled(gains, s)))  # fmt: skip
+    # issue 18: the Roomba's gaps run (agents/chapter4_experiments.py)
+    from .chapter4_experiments import specs as chapter4_specs
+
+    specs += chapter4_specs(robots, _duration("DiffDrive-Alloc-v0", quick))
     return specs
 
 

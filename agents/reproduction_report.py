@@ -12,6 +12,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from .chapter4_experiments import (
+    arms_section,
+    linf_section,
+    roomba_gaps_section,
+    waypoints_section,
+)
 from .claims import check_claims
 from .result_rows import Row, check_typed, failed, grid_run
 from .tabular import as_float, markdown_table
@@ -64,36 +70,8 @@ def _open_questions(rows: Sequence[Row]) -> list[str]:
                   "vce_mean": "VCE mean after", "tracking_rmse": "RMS error after (m)",
                   "de_mean": "DE mean after", "diverged": "diverged"}  # fmt: skip
 
-    # l-infinity
-    lin = [r for r in rows if r["allocator"] == "linf" and r["preset"] == "thesis"
-           and r["scenario"] in ("grid", "linf")]  # fmt: skip
-    if lin:
-        out += ["### l-infinity allocation on the four robots (§5.1)", "",
-                "Actuator effort per sample = the largest |u_j| over its range max(|u_min|, "
-                "|u_max|); its mean over the run (`effort_mean`) and the VCE mean, thesis "
-                "preset, against the l1 LP and the QP/SLA on the same tasks.", ""]  # fmt: skip
-        table = []
-        for r in lin:
-            robot, k = r["robot"], r["trajectory"]
-            row: Row = {"robot": robot, "trajectory": k, "linf effort": as_float(r["effort_mean"]),
-                        "linf VCE mean": as_float(r["vce_mean"])}  # fmt: skip
-            for a in ("simplex", "wls", "sla"):
-                p = grid_run(rows, robot=robot, preset="thesis", allocator=a, trajectory=k)
-                if p is not None:
-                    row[f"{a} effort"] = as_float(p["effort_mean"])
-                    row[f"{a} VCE mean"] = as_float(p["vce_mean"])
-            table.append(row)
-        keys = list(dict.fromkeys(k for t in table for k in t))
-        out += [markdown_table(table, keys), ""]
-        peers = [t for t in table if "simplex effort" in t]
-        lower = [t for t in peers if t["linf effort"] < t["simplex effort"] - 1e-9]
-        same_vce = [t for t in peers if abs(t["linf VCE mean"] - t["simplex VCE mean"])
-                    <= 1e-6 * (1 + abs(t["simplex VCE mean"]))]  # fmt: skip
-        out += [f"l-infinity's mean effort is below the l1 LP's on {len(lower)} of {len(peers)} "
-                f"runs, with the same VCE mean on {len(same_vce)} of them: among the l1-optimal "
-                "commands it takes the one with the smallest peak, so where the demand is "
-                "attainable it spreads the load at no cost in error; in closed loop the two "
-                "can part ways (another command, another trajectory).", ""]  # fmt: skip
+    # l-infinity (agents/chapter4_experiments.py)
+    out += linf_section(rows)
 
     # faults
     for robot, what in (("ROV", "thruster 1 dead from t = 20 s, chi_d1 (thesis preset)"),
@@ -206,6 +184,9 @@ def write_reproduction_report(
               "why not": v.reason} for v in verdicts]  # fmt: skip
     lines += [markdown_table(table, list(table[0])) if table else "(no runs)", ""]
     lines += ["## Chapter 5's open questions, answered with runs", "", *_open_questions(rows)]
+    extra = [*arms_section(rows), *waypoints_section(rows), *roomba_gaps_section(rows)]
+    if extra:
+        lines += ["## Chapter 4's experiments beyond its tables", "", *extra]
     lines += ["## Every run of the grid", ""]
     for robot in dict.fromkeys(r["robot"] for r in rows):
         lines += [f"### {robot}", "", _all_allocators(rows, robot), ""]
