@@ -9,6 +9,7 @@ when the rows do not bear it out in full (an id of ``docs/departures.md``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -193,6 +194,38 @@ def _larger_share_deviates(g: GridRuns) -> Finding | None:
         f"{as_float(r['lift_2_mean']) * 100:.1f} cm" for r in arms))  # fmt: skip
 
 
+def _simplex_misses_only_last(g: GridRuns) -> Finding | None:
+    """Issue 18: Simplex reaches every Roomba waypoint but the last, per trajectory."""
+    runs = {k: r for k in g.trajs if (r := g.get("DiffDrive", "simplex", k))}
+    if not runs or any(math.isnan(as_float(r.get("waypoints_reached"))) for r in runs.values()):
+        return None
+    got = {k: (int(as_float(r["waypoints_reached"])), int(as_float(r["waypoints_total"])))
+           for k, r in runs.items()}  # fmt: skip
+    oks = [n == total - 1 for n, total in got.values()]
+    against = [f"t{k} (misses {total - n})" for k, (n, total) in got.items() if n != total - 1]
+    return Finding(tuple(oks), ", ".join(f"t{k}: {n} of {total}" for k, (n, total) in got.items()),
+                   tuple(against))  # fmt: skip
+
+
+def _waypoints_why_not(f: Finding) -> str:
+    return (
+        f"{', '.join(f.against)}: the 50 s run (U-02) ends before more than the last; the "
+        "report's waypoint table gives every allocator's count"
+    )
+
+
+def _sla_share_at_grasps(g: GridRuns) -> Finding | None:
+    """Issue 18: the measured vertical force share of UR5_1 is SLA's 60 % (Fig. 4.32)."""
+    arms = [r for r in g.thesis("CoopManipulators", "sla")
+            if not math.isnan(as_float(r.get("share_1_mean")))]  # fmt: skip
+    if not arms:
+        return None
+    oks = [abs(as_float(r["share_1_mean"]) - 0.6) <= 0.05 for r in arms]
+    return Finding(tuple(oks), "; ".join(
+        f"t{r['trajectory']}: measured {as_float(r['share_1_mean']):.2f}, commanded "
+        f"{as_float(r['share_1_cmd_mean']):.2f}" for r in arms))  # fmt: skip
+
+
 # ---------------------------------------------------------------------- the table
 #: the claims, in the report's order
 CLAIMS: tuple[Claim, ...] = (
@@ -219,6 +252,13 @@ CLAIMS: tuple[Claim, ...] = (
           "(FAIL_RMSE in agents/result_rows.py)"),
     Claim("The arm with the larger share (UR5_1, 60 %) deviates more", "§4.5, Fig. 4.31",
           _larger_share_deviates),
+    Claim("Simplex visits every Roomba waypoint except the last one", "§4.2",
+          _simplex_misses_only_last, _waypoints_why_not),
+    Claim("The end effectors' vertical forces on the box follow SLA's 60/40 sharing policy",
+          "§4.5, Fig. 4.32", _sla_share_at_grasps,
+          "the commands do (60 %), the forces at the grasps do not: the impedance lifts the two "
+          "references by different heights, which the rigid box cannot follow, so the grasp "
+          "springs carry the difference (U-40)"),
 )  # fmt: skip
 
 
