@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +51,10 @@ ODOMETRY_SCENARIO = "roomba_odometry"
 #: the Roomba's l1 LP by another solver: scenario -> ``lp_method`` (U-14)
 LP_SCENARIOS = {"roomba_lp_highs-ds": "highs-ds", "roomba_lp_highs-ipm": "highs-ipm"}
 _DISSERTATION = ("dca", "simplex", "wls", "pdip")
+#: the arms' columns compared between the presets
+_ARM_COLUMNS = ("vce_mean", "share_1_mean", "share_1_cmd_mean", "fz_1_max", "fz_2_max",
+                "internal_force_max", "internal_force_mean", "torque_max_1", "torque_max_2",
+                "lift_1_mean", "lift_2_mean", "u_tv_rate")  # fmt: skip
 #: the Roomba's tables (trajectory -> table number)
 _ROOMBA_TABLES = {1: "4.4", 2: "4.5", 3: "4.6"}
 
@@ -76,6 +81,11 @@ def _f(v: Any, digits: int = 3) -> str:
 
 
 # ----------------------------------------------------------------------- arms
+def _same(a: Any, b: Any) -> bool:
+    x, y = as_float(a), as_float(b)
+    return x == y or (math.isnan(x) and math.isnan(y))
+
+
 def arms_section(rows: Sequence[Row]) -> list[str]:
     """Figs 4.32-4.33 as a table: per trajectory, allocator and preset, the shares, the
     vertical forces, the internal force and the joint torques (from 1 s on, run_measures)."""
@@ -83,7 +93,8 @@ def arms_section(rows: Sequence[Row]) -> list[str]:
             and r["scenario"] in ("grid", "linf")]  # fmt: skip
     if not arms:
         return []
-    arms = sorted(arms, key=lambda r: (str(r["trajectory"]), r["preset"], r["allocator"]))
+    shown = sorted((r for r in arms if r["preset"] == "thesis"),
+                   key=lambda r: (str(r["trajectory"]), r["allocator"]))  # fmt: skip
     table = [{"traj": r["trajectory"], "preset": r["preset"], "allocator": r["allocator"],
               "share cmd": _f(r["share_1_cmd_mean"]), "share measured": _f(r["share_1_mean"]),
               "f1z max": _f(r["fz_1_max"]), "f2z max": _f(r["fz_2_max"]),
@@ -92,9 +103,12 @@ def arms_section(rows: Sequence[Row]) -> list[str]:
               "lift 1/2 (cm)": f"{as_float(r['lift_1_mean']) * 100:.2f} / "
                                f"{as_float(r['lift_2_mean']) * 100:.2f}",
               "u TV (1/s)": _f(r["u_tv_rate"]), "ends": r["termination"] or "end"}
-             for r in arms]  # fmt: skip
+             for r in shown]  # fmt: skip
+    if not table:
+        return []
     out = ["### The arms' forces, internal force and joint torques (Figs 4.32-4.33)", "",
-           "From 1 s on (the start transient of I-47 set aside, as Fig. 4.33 does): UR5_1's "
+           "Thesis preset (the default preset's runs follow).  From 1 s on (the start "
+           "transient of I-47 set aside, as Fig. 4.33 does): UR5_1's "
            "share of the vertical force `f_1,z / (f_1,z + f_2,z)`, commanded (`u`) and "
            "measured at the grasps; each end effector's largest vertical force on the box "
            "(N); the internal force `h_I,x` (eq. 3.94, N; positive squeezes); each arm's "
@@ -109,21 +123,32 @@ def arms_section(rows: Sequence[Row]) -> list[str]:
         peaks = ", ".join(f"t{k} {_f(sla[k]['fz_1_max'])} / {_f(sla[k]['torque_max_1'])} / "
                           f"{_f(sla[k]['internal_force_max'])}" for k in trajs)  # fmt: skip
         lifts = ", ".join(f"t{k} {as_float(sla[k]['lift_1_mean']) * 100:.2f} cm" for k in trajs)
-        same = [k for k in trajs if (d := grid_run(rows, robot="CoopManipulators",
-                                                  preset="default", allocator="sla",
-                                                  trajectory=k)) is not None
-                and as_float(d["vce_mean"]) == as_float(sla[k]["vce_mean"])]  # fmt: skip
-        out += [f"With SLA (thesis preset) the peaks grow with the trajectory's speed (f_1,z max "
-                f"/ UR5_1's largest torque / largest |h_I,x|: {peaks}), as §4.5 says.  The mean "
-                f"lift cannot ({lifts}): it is `K_d^-1` times the mean commanded force, and over "
+        pairs = [(r, d) for r in arms if r["preset"] == "thesis" and r["scenario"] == "grid"
+                 and (d := grid_run(rows, robot="CoopManipulators", preset="default",
+                                    allocator=r["allocator"],
+                                    trajectory=r["trajectory"]))]  # fmt: skip
+        same = [r for r, d in pairs if all(_same(r[c], d[c]) for c in _ARM_COLUMNS)]
+        grows = {label: all(as_float(sla[x][key]) < as_float(sla[y][key])
+                            for x, y in pairwise(trajs))
+                 for key, label in (("fz_1_max", "f_1,z max"), ("torque_max_1", "UR5_1's torque"),
+                                    ("internal_force_max", "|h_I,x| max"))}  # fmt: skip
+        up = [k for k, v in grows.items() if v]
+        flat = [k for k, v in grows.items() if not v]
+        cmd = [as_float(sla[k]["share_1_cmd_mean"]) for k in trajs]
+        got = [as_float(sla[k]["share_1_mean"]) for k in trajs]
+        out += [f"With SLA (thesis preset), from trajectory 1 to 3 (f_1,z max / UR5_1's largest "
+                f"torque / largest |h_I,x|: {peaks}): "
+                f"{', '.join(up) or 'none'} grow with the speed at every step (§4.5: they "
+                f"grow); {', '.join(flat) or 'none'} do not.  The mean lift ({lifts}) cannot "
+                "follow the speed: it is `K_d^-1` times the mean commanded force, and over "
                 "whole periods of the harmonic reference the box's mean vertical acceleration is "
                 "nearly zero, so the mean force is the weight's share whatever the speed.  The "
-                f"presets give the same runs on {len(same)} of {len(trajs)} trajectories: the "
-                "thesis preset drops the joint torque limits, which these torques never reach, "
-                "and the demand bounds, which never bind.  The commanded share is 60 % "
-                "exactly; the measured one is not (U-40): the impedance offsets the two "
-                "references by 8.2 and 5.5 cm, a difference the rigid box cannot follow, "
-                "which the grasp springs carry as a vertical internal force.", ""]  # fmt: skip
+                "default preset's runs equal the thesis preset's in every column of the table (and "
+                f"the VCE) on {len(same)} of {len(pairs)} allocator x trajectory pairs: the "
+                "thesis preset drops the joint torque limits and the demand bounds, so where "
+                f"they are equal neither binds.  UR5_1's commanded share is "
+                f"{min(cmd):.3f}-{max(cmd):.3f}, its measured share at the grasps "
+                f"{min(got):.2f}-{max(got):.2f} (U-40).", ""]  # fmt: skip
     return out
 
 
@@ -202,25 +227,39 @@ def roomba_gaps_section(rows: Sequence[Row]) -> list[str]:
 
 
 def _gap_summary(rows: Sequence[Row], odo: Sequence[Row], lp: Sequence[Row]) -> str:
+    """The two gaps in words, from the numbers: how much of each the runs close."""
     parts = []
-    d_vce = [abs(as_float(o["vce_max"]) - as_float(g["vce_max"])) for o in odo
-             if o["allocator"] == "dca"
-             and (g := grid_run(rows, robot="DiffDrive", preset="thesis", allocator="dca",
-                                trajectory=o["trajectory"]))]  # fmt: skip
+    gap_vce, d_vce = [], []
+    for o in odo:
+        g = grid_run(rows, robot="DiffDrive", preset="thesis", allocator="dca",
+                     trajectory=o["trajectory"])  # fmt: skip
+        k = int(o["trajectory"])
+        if o["allocator"] == "dca" and g is not None and k in _ROOMBA_TABLES:
+            thesis = TABLES[_ROOMBA_TABLES[k]].rows["DCA"][0]
+            gap_vce.append(thesis - as_float(g["vce_max"]))
+            d_vce.append(as_float(o["vce_max"]) - as_float(g["vce_max"]))
     if d_vce:
-        parts.append(f"Dead reckoning moves DCA's VCE max by at most {max(d_vce):.3g}: encoder "
-                     "counts of 0.44 mm and the chord of each arc are all it adds to an ideal "
-                     "plant, so the thesis' 3.4-3.8 is not an odometry effect of this model "
-                     "(slip, encoder noise and wheel-speed lag are not in it).")  # fmt: skip
-    d_de = [abs(as_float(r["de_mean"]) - as_float(g["de_mean"])) for r in lp
-            if (g := grid_run(rows, robot="DiffDrive", preset="thesis", allocator="simplex",
-                              trajectory=r["trajectory"]))]  # fmt: skip
+        share = max(abs(d) / abs(gap) for d, gap in zip(d_vce, gap_vce, strict=True))
+        parts.append(f"Dead reckoning moves DCA's VCE max by at most {max(map(abs, d_vce)):.3g}, "
+                     f"{share:.1%} of the gap to the thesis at most: this model adds whole "
+                     "encoder counts (0.44 mm) and the chord of each arc to an ideal plant, and "
+                     "no slip, encoder noise or wheel-speed lag.")  # fmt: skip
+    gap_de, d_de = [], []
+    for r in lp:
+        g = grid_run(rows, robot="DiffDrive", preset="thesis", allocator="simplex",
+                     trajectory=r["trajectory"])  # fmt: skip
+        k = int(r["trajectory"])
+        if g is not None and k in _ROOMBA_TABLES:
+            gap_de.append(TABLES[_ROOMBA_TABLES[k]].rows["Simplex"][3] - as_float(g["de_mean"]))
+            d_de.append(as_float(r["de_mean"]) - as_float(g["de_mean"]))
     if d_de:
-        parts.append(f"Another LP solver moves Simplex's DE mean by at most {max(d_de):.2g}: with "
-                     "a square, invertible B and Wv = 1 the l1 optimum is a single point (a "
-                     "vertex of the diamond on an edge of the attainable parallelogram, whose "
-                     "slopes differ), so no tie-break can pick another; the thesis' 0.17-0.27 "
-                     "does not come from its solver's vertex.")  # fmt: skip
+        parts.append(f"HiGHS' dual simplex and interior point move Simplex's DE mean by at most "
+                     f"{max(map(abs, d_de)):.2g} (the gap to the thesis: "
+                     f"{min(gap_de):.2g} to {max(gap_de):.2g}).  With a square, invertible B and "
+                     "Wv = 1 the l1 optimum is one point for every demand but a set of measure "
+                     "zero (a vertex of the l1 diamond on an edge of the attainable "
+                     "parallelogram, whose slopes differ from the diamond's), so a solver's "
+                     "tie-break has nothing to choose.")  # fmt: skip
     return "  ".join(parts)
 
 

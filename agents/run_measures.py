@@ -36,7 +36,8 @@ score's window: the env's ``METRIC_START`` or the run's ``metric_start``):
 The arms' force columns count from :data:`ARM_SETTLE` on (or the window's start
 if later): the run starts 10.4 cm off the reference (I-47) and its transient,
 about 0.75 s, is the "initial instants" Fig. 4.33 sets aside; it would be every
-peak otherwise.
+peak otherwise.  A run shorter than twice that (a quick run) counts from the
+window's start.
 
 On the arms the sum ``f_1,z + f_2,z`` is the vertical force the grasps exert on
 the box, ``m (a_z + g)`` by Newton's law (the box's only other force is its
@@ -125,6 +126,8 @@ class StepMeasures:
         self._tv = 0.0
         self._n_diff = 0
         self._arms = isinstance(robot, CoopManipulatorsEnv)
+        long_run = float(getattr(robot, "duration", 0.0)) >= 2 * ARM_SETTLE
+        self._settle = max(self.start, ARM_SETTLE) if long_run else self.start
         self._t: list[float] = []
         self._fz: list[np.ndarray] = []
         self._fz_cmd: list[np.ndarray] = []
@@ -156,7 +159,7 @@ class StepMeasures:
         if isinstance(self.robot, DiffDriveEnv):
             out["waypoints_reached"] = int(self.robot.reached)
             out["waypoints_total"] = len(self.robot.waypoints)
-        keep = np.array(self._t) >= ARM_SETTLE - 1e-9
+        keep = np.array(self._t) >= self._settle - 1e-9
         if keep.any():
             fz = np.array(self._fz)[keep]
             out["share_1_mean"] = _share_mean(fz)
