@@ -14,10 +14,9 @@ import pytest
 from oracles import highs_l1
 from problems import roomba, rov
 
+from agents.run_measures import StepMeasures, tv_rate
 from allocenvs.allocation import make_allocator
 from allocenvs.allocation.simplex import LP_METHODS
-
-from agents.run_measures import StepMeasures, tv_rate
 
 
 @pytest.mark.parametrize("method", LP_METHODS)
@@ -78,3 +77,45 @@ def test_u_tv_rate_by_hand() -> None:
         tv_rate(np.zeros((1, 2)), np.ones(2), 0.1)
     with pytest.raises(ValueError, match="reach must be"):
         tv_rate(np.zeros((3, 2)), np.zeros(2), 0.1)
+
+
+def test_waypoints_reached_on_a_path_counted_by_hand() -> None:
+    """Trajectory 1's waypoints at y = -1 are x = -3, -2.5, -2, -1.5 (eq. 4.3: y = -1 for
+    x < -1.25); the next, x = -1, lies at y = sin(-1) = -0.84, 0.16 m off the line y = -1.
+    Driving straight along y = -1 from x = -4 to x = 1 passes the four within 0.1 m and
+    never the fifth: 4 of 17."""
+    import gymnasium as gym
+
+    env = gym.make("allocenvs:DiffDrive-Alloc-v0", allocator=None, trajectory=1)
+    env.reset(seed=0)
+    robot = env.unwrapped
+    robot.state = np.array([-4.0, -1.0, 0.0])  # type: ignore[attr-defined]
+    m = StepMeasures(robot)  # type: ignore[arg-type]
+    for k in range(250):  # 25 s at 0.2 m/s: 5 m
+        env.step(np.array([0.2, 0.2], dtype=np.float32))
+        m(k, robot)  # type: ignore[arg-type]
+    assert robot.state[0] == pytest.approx(1.0)  # type: ignore[attr-defined]
+    row = m.row()
+    assert (row["waypoints_reached"], row["waypoints_total"]) == (4, 17)
+    assert row["u_tv_rate"] == 0.0  # a constant command
+
+
+def test_the_arms_vertical_forces_obey_newton_on_the_box() -> None:
+    """Newton on the box (7 kg, Table 4.19): the grasps' vertical forces sum to
+    ``m (a_z + g)``, ``a_z`` the second difference of the logged box height (the forces vary
+    by 18 N over the run, the law holds to 1 N, the difference's error); SLA commands UR5_1
+    about 60 % of the vertical demand (eq. 3.119; the moment demand moves it a little)."""
+    from agents.runs import RunSpec, run
+
+    res = run(RunSpec("CoopManipulators-Alloc-v0", "thesis", "sla", 3, duration=2.0))
+    log = res.log
+    z, dt = log["position"][:, 2], 0.01
+    a_z = (z[2:] - 2 * z[1:-1] + z[:-2]) / dt**2
+    total = log["arm_fz"].sum(axis=1)[1:-1]
+    later = slice(50, None)  # from 0.5 s: the grasp springs' first ringing settled
+    assert np.ptp(7.0 * a_z[later]) > 10.0  # the law is tested on a moving box
+    np.testing.assert_allclose(total[later], 7.0 * (a_z[later] + 9.81), atol=1.0)
+    t = log["arm_t"]
+    assert res.row["share_1_cmd_mean"] == pytest.approx(0.6, abs=0.01)
+    fz = log["arm_fz"][t >= 1.0]
+    assert res.row["share_1_mean"] == pytest.approx(float(np.mean(fz[:, 0] / fz.sum(axis=1))))

@@ -346,3 +346,22 @@ def test_rows_read_as_text_are_refused(quick: Path, tmp_path: Path) -> None:
         check_claims(rows)
     with pytest.raises(TypeError, match="rows must be typed"):
         write_reproduction_report(tmp_path, rows, {}, quick=True)
+
+
+def test_issue18_measures_scenarios_sections_and_figures_in_the_quick_run(quick: Path) -> None:
+    """The roomba_ scenarios run, the per-step columns are filled where they apply, and the
+    report's sections and the arms' figures are written (agents/chapter4_experiments.py)."""
+    rows = _rows(quick)
+    scenarios = {r["scenario"] for r in rows}
+    assert {"roomba_odometry", "roomba_lp_highs-ds", "roomba_lp_highs-ipm"} <= scenarios
+    for r in rows:
+        assert (r["waypoints_total"] != "nan") == (r["robot"] == "DiffDrive"), r
+        assert (r["share_1_mean"] != "nan") == (r["robot"] == "CoopManipulators"), r
+        assert float(r["u_tv_rate"]) >= 0.0
+    report = (quick / "report.md").read_text()
+    for phrase in ("The arms' forces, internal force and joint torques", "waypoints reached",
+                   "The Roomba's two gaps", "does it stop the l1 LP's vertex oscillation",
+                   "Simplex visits every Roomba waypoint", "SLA's 60/40"):  # fmt: skip
+        assert phrase in report, phrase
+    for name in ("CoopManipulators_forces.png", "CoopManipulators_growth.png"):
+        assert (quick / "figures" / name).stat().st_size > 1000
