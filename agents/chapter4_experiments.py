@@ -81,6 +81,11 @@ def _f(v: Any, digits: int = 3) -> str:
 
 
 # ----------------------------------------------------------------------- arms
+def _span(values: Sequence[float], digits: int) -> str:
+    lo, hi = f"{min(values):.{digits}f}", f"{max(values):.{digits}f}"
+    return lo if lo == hi else f"{lo}-{hi}"
+
+
 def _same(a: Any, b: Any) -> bool:
     x, y = as_float(a), as_float(b)
     return x == y or (math.isnan(x) and math.isnan(y))
@@ -98,7 +103,7 @@ def arms_section(rows: Sequence[Row]) -> list[str]:
     table = [{"traj": r["trajectory"], "preset": r["preset"], "allocator": r["allocator"],
               "share cmd": _f(r["share_1_cmd_mean"]), "share measured": _f(r["share_1_mean"]),
               "f1z max": _f(r["fz_1_max"]), "f2z max": _f(r["fz_2_max"]),
-              "hIx max": _f(r["internal_force_max"]), "hIx mean": _f(r["internal_force_mean"]),
+              "abs hIx max": _f(r["internal_force_max"]), "hIx mean": _f(r["internal_force_mean"]),
               "tau1 max": _f(r["torque_max_1"]), "tau2 max": _f(r["torque_max_2"]),
               "lift 1/2 (cm)": f"{as_float(r['lift_1_mean']) * 100:.2f} / "
                                f"{as_float(r['lift_2_mean']) * 100:.2f}",
@@ -138,8 +143,9 @@ def arms_section(rows: Sequence[Row]) -> list[str]:
         got = [as_float(sla[k]["share_1_mean"]) for k in trajs]
         out += [f"With SLA (thesis preset), from trajectory 1 to 3 (f_1,z max / UR5_1's largest "
                 f"torque / largest |h_I,x|: {peaks}): "
-                f"{', '.join(up) or 'none'} grow with the speed at every step (§4.5: they "
-                f"grow); {', '.join(flat) or 'none'} do not.  The mean lift ({lifts}) cannot "
+                f"{', '.join(up) or 'none of them'} grow with the speed at every step (§4.5: "
+                f"they grow){'; not ' + ', '.join(flat) if flat else ''}.  The mean lift "
+                f"({lifts}) cannot "
                 "follow the speed: it is `K_d^-1` times the mean commanded force, and over "
                 "whole periods of the harmonic reference the box's mean vertical acceleration is "
                 "nearly zero, so the mean force is the weight's share whatever the speed.  The "
@@ -147,8 +153,8 @@ def arms_section(rows: Sequence[Row]) -> list[str]:
                 f"the VCE) on {len(same)} of {len(pairs)} allocator x trajectory pairs: the "
                 "thesis preset drops the joint torque limits and the demand bounds, so where "
                 f"they are equal neither binds.  UR5_1's commanded share is "
-                f"{min(cmd):.3f}-{max(cmd):.3f}, its measured share at the grasps "
-                f"{min(got):.2f}-{max(got):.2f} (U-40).", ""]  # fmt: skip
+                f"{_span(cmd, 3)}, its measured share at the grasps {_span(got, 2)} "
+                "(U-40).", ""]  # fmt: skip
     return out
 
 
@@ -241,7 +247,7 @@ def _gap_summary(rows: Sequence[Row], odo: Sequence[Row], lp: Sequence[Row]) -> 
     if d_vce:
         share = max(abs(d) / abs(gap) for d, gap in zip(d_vce, gap_vce, strict=True))
         parts.append(f"Dead reckoning moves DCA's VCE max by at most {max(map(abs, d_vce)):.3g}, "
-                     f"{share:.1%} of the gap to the thesis at most: this model adds whole "
+                     f"{share:.2%} of the gap to the thesis at most: this model adds whole "
                      "encoder counts (0.44 mm) and the chord of each arc to an ideal plant, and "
                      "no slip, encoder noise or wheel-speed lag.")  # fmt: skip
     gap_de, d_de = [], []
