@@ -226,6 +226,19 @@ def _sla_share_at_grasps(g: GridRuns) -> Finding | None:
         f"{as_float(r['share_1_cmd_mean']):.2f}" for r in arms))  # fmt: skip
 
 
+def _box_squeezed(g: GridRuns) -> Finding | None:
+    """Issue 18: the box is squeezed after the initial instants (Fig. 4.33a): the mean internal
+    force ``h_I,x`` from 1 s on is positive (a necessary condition; agents/run_measures.py)."""
+    arms = [r for r in g.thesis("CoopManipulators", "sla")
+            if not math.isnan(as_float(r.get("internal_force_mean")))]  # fmt: skip
+    if not arms:
+        return None
+    oks = [as_float(r["internal_force_mean"]) > 0 for r in arms]
+    return Finding(tuple(oks), "; ".join(
+        f"t{r['trajectory']}: mean h_I,x {as_float(r['internal_force_mean']):.2f} N, largest "
+        f"|h_I,x| {as_float(r['internal_force_max']):.2f} N" for r in arms))  # fmt: skip
+
+
 # ---------------------------------------------------------------------- the table
 #: the claims, in the report's order
 CLAIMS: tuple[Claim, ...] = (
@@ -259,6 +272,10 @@ CLAIMS: tuple[Claim, ...] = (
           "the commands do (60 %), the forces at the grasps do not: the impedance lifts the two "
           "references by different heights, which the rigid box cannot follow, so the grasp "
           "springs carry the difference (U-40)"),
+    Claim("The box is squeezed along the run, except the initial instants", "§4.5, Fig. 4.33a",
+          _box_squeezed,
+          "the mean internal force is negative (positive squeezes): the grasps pull the box "
+          "apart by a few newtons, in the plant of U-23 and U-40"),
 )  # fmt: skip
 
 

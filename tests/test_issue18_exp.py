@@ -119,3 +119,31 @@ def test_the_arms_vertical_forces_obey_newton_on_the_box() -> None:
     assert res.row["share_1_cmd_mean"] == pytest.approx(0.6, abs=0.01)
     fz = log["arm_fz"][t >= 1.0]
     assert res.row["share_1_mean"] == pytest.approx(float(np.mean(fz[:, 0] / fz.sum(axis=1))))
+
+
+def test_the_waypoint_and_arm_claims_on_planted_rows() -> None:
+    """Verdicts worked out by hand: Simplex misses only the last waypoint on t1 alone; the
+    measured share is 60 % on t1 alone; the box is squeezed on neither."""
+    from agents.claims import check_claims
+
+    def row(robot: str, allocator: str, k: int, **cols: object) -> dict[str, object]:
+        return {"robot": robot, "preset": "thesis", "allocator": allocator, "trajectory": k,
+                "scenario": "grid", "diverged": False, "tracking_rmse": 0.1, **cols}  # fmt: skip
+
+    rows = [row("DiffDrive", "simplex", 1, waypoints_reached=16.0, waypoints_total=17.0),
+            row("DiffDrive", "simplex", 2, waypoints_reached=9.0, waypoints_total=12.0),
+            row("CoopManipulators", "sla", 1, share_1_mean=0.62, share_1_cmd_mean=0.6,
+                internal_force_mean=-1.0, internal_force_max=2.0, lift_1_mean=0.08,
+                lift_2_mean=0.05),
+            row("CoopManipulators", "sla", 2, share_1_mean=1.5, share_1_cmd_mean=0.6,
+                internal_force_mean=-2.0, internal_force_max=3.0, lift_1_mean=0.08,
+                lift_2_mean=0.05)]  # fmt: skip
+    by_text = {v.text: v for v in check_claims(rows)}
+    wp = by_text["Simplex visits every Roomba waypoint except the last one"]
+    assert (wp.result, wp.evidence) == ("partly reproduced", "t1: 16 of 17, t2: 9 of 12")
+    assert wp.reason.startswith("t2 (misses 3)")
+    share = by_text["The end effectors' vertical forces on the box follow SLA's 60/40 sharing "
+                    "policy"]  # fmt: skip
+    assert share.result == "partly reproduced"
+    squeeze = by_text["The box is squeezed along the run, except the initial instants"]
+    assert squeeze.result == "not reproduced"
