@@ -273,22 +273,24 @@ def _gap_summary(rows: Sequence[Row], odo: Sequence[Row], lp: Sequence[Row]) -> 
 def linf_section(rows: Sequence[Row]) -> list[str]:
     """Chapter 5's l-infinity question on the over-actuated robots, with the oscillation
     measure, and the square-B robots where l-infinity is the l1 LP."""
-    lin = [r for r in rows if r["allocator"] == "linf" and r["preset"] == "thesis"
-           and r["scenario"] in ("grid", "linf")]  # fmt: skip
+    lin = sorted((r for r in rows if r["allocator"] == "linf"
+                  and r["scenario"] in ("grid", "linf")),
+                 key=lambda r: (r["robot"], r["preset"] != "thesis",
+                                str(r["trajectory"])))  # fmt: skip
     if not lin:
         return []
     peers = {"ROV": ("simplex",), "CoopManipulators": ("sla", "wls")}
     table = []
     for r in lin:
-        robot, k = r["robot"], r["trajectory"]
+        robot, k, preset = r["robot"], r["trajectory"], r["preset"]
         if robot not in peers:
             continue
         for a in ("linf", *peers[robot]):
-            p = r if a == "linf" else grid_run(rows, robot=robot, preset="thesis", allocator=a,
+            p = r if a == "linf" else grid_run(rows, robot=robot, preset=preset, allocator=a,
                                                trajectory=k)  # fmt: skip
             if p is None:
                 continue
-            table.append({"robot": robot, "traj": k, "allocator": a,
+            table.append({"robot": robot, "preset": preset, "traj": k, "allocator": a,
                           "VCE max": _f(p["vce_max"]), "VCE mean": _f(p["vce_mean"]),
                           "effort mean": _f(p["effort_mean"]), "effort max": _f(p["effort_max"]),
                           "u TV (1/s)": _f(p["u_tv_rate"]),
@@ -306,7 +308,7 @@ def linf_section(rows: Sequence[Row]) -> list[str]:
     if table:
         out += [markdown_table(table, list(table[0])), ""]
     square = [(r, s) for r in lin if r["robot"] in ("DiffDrive", "Quadrotor")
-              and (s := grid_run(rows, robot=r["robot"], preset="thesis", allocator="simplex",
+              and (s := grid_run(rows, robot=r["robot"], preset=r["preset"], allocator="simplex",
                                  trajectory=r["trajectory"])) is not None]  # fmt: skip
     same = [r for r, s in square if abs(as_float(r["vce_mean"]) - as_float(s["vce_mean"]))
             <= 1e-9 * (1 + abs(as_float(s["vce_mean"])))]  # fmt: skip
@@ -314,20 +316,19 @@ def linf_section(rows: Sequence[Row]) -> list[str]:
         out += [f"On the square-B robots `linf` and `simplex` give the same VCE mean on "
                 f"{len(same)} of {len(square)} runs (structural, above).", ""]  # fmt: skip
     verdict = []
-    for robot, others in peers.items():
-        mine = {
-            str(t["traj"]): t for t in table if t["robot"] == robot and t["allocator"] == "linf"
-        }
-        for a in others:
+    for robot, preset in dict.fromkeys((t["robot"], t["preset"]) for t in table):
+        mine = {str(t["traj"]): t for t in table if t["robot"] == robot
+                and t["preset"] == preset and t["allocator"] == "linf"}  # fmt: skip
+        for a in peers[robot]:
             theirs = {str(t["traj"]): t for t in table if t["robot"] == robot
-                      and t["allocator"] == a}  # fmt: skip
+                      and t["preset"] == preset and t["allocator"] == a}  # fmt: skip
             ks = sorted(set(mine) & set(theirs))
             if not ks:
                 continue
             calmer = [k for k in ks if as_float(mine[k]["u TV (1/s)"])
                       < as_float(theirs[k]["u TV (1/s)"])]  # fmt: skip
-            verdict.append(f"{robot}: `linf` oscillates less than `{a}` on {len(calmer)} of "
-                           f"{len(ks)} trajectories (u TV " + ", ".join(
+            verdict.append(f"{robot} ({preset} preset): `linf` oscillates less than `{a}` on "
+                           f"{len(calmer)} of {len(ks)} trajectories (u TV " + ", ".join(
                                f"t{k} {mine[k]['u TV (1/s)']} vs {theirs[k]['u TV (1/s)']}"
                                for k in ks) + ")")  # fmt: skip
     if verdict:
