@@ -141,6 +141,7 @@ def arms_section(rows: Sequence[Row]) -> list[str]:
         flat = [k for k, v in grows.items() if not v]
         cmd = [as_float(sla[k]["share_1_cmd_mean"]) for k in trajs]
         got = [as_float(sla[k]["share_1_mean"]) for k in trajs]
+        ratios = [as_float(sla[k]["lift_1_mean"]) / as_float(sla[k]["lift_2_mean"]) for k in trajs]
         out += [f"With SLA (thesis preset), from trajectory 1 to 3 (f_1,z max / UR5_1's largest "
                 f"torque / largest |h_I,x|: {peaks}): "
                 f"{', '.join(up) or 'none of them'} grow with the speed at every step (§4.5: "
@@ -154,7 +155,11 @@ def arms_section(rows: Sequence[Row]) -> list[str]:
                 "thesis preset drops the joint torque limits and the demand bounds, so where "
                 f"they are equal neither binds.  UR5_1's commanded share is "
                 f"{_span(cmd, 3)}, its measured share at the grasps {_span(got, 2)} "
-                "(U-40).", ""]  # fmt: skip
+                "(U-40).  The lift ratio UR5_1 / UR5_2 is "
+                f"{_span(ratios, 3)}, the commanded ratio "
+                f"{_span([c / (1 - c) for c in cmd], 3)}: the claim that the larger share "
+                "deviates more (Fig. 4.31) holds by construction of the impedance, whatever the "
+                "grasps carry.", ""]  # fmt: skip
     return out
 
 
