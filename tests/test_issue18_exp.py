@@ -147,3 +147,23 @@ def test_the_waypoint_and_arm_claims_on_planted_rows() -> None:
     assert share.result == "partly reproduced"
     squeeze = by_text["The box is squeezed along the run, except the initial instants"]
     assert squeeze.result == "not reproduced"
+
+
+def test_odometry_pose_is_refused_by_the_native_vector_env_and_moves_the_estimate() -> None:
+    """The native kernel observes the true pose, so pose="odometry" is an error there; in the
+    env the observed pose is the dead reckoning, off the true one by the encoder
+    quantisation (one count: 2 pi 0.036 / 508.8 = 0.44 mm) and the chords."""
+    import gymnasium as gym
+
+    with pytest.raises(ValueError, match="pose must be 'true' for the native vector env"):
+        gym.make_vec("allocenvs:DiffDrive-Alloc-v0", num_envs=2,
+                     vectorization_mode="vector_entry_point", pose="odometry")  # fmt: skip
+    with pytest.raises(ValueError, match="pose must be 'true' or 'odometry'"):
+        gym.make("allocenvs:DiffDrive-Alloc-v0", pose="gps")
+    env = gym.make("allocenvs:DiffDrive-Alloc-v0", allocator=None, pose="odometry")
+    env.reset(seed=0)
+    for _ in range(30):
+        obs, *_ = env.step(np.array([0.2, 0.15], dtype=np.float32))
+    true_xy = env.unwrapped.state[:2]  # type: ignore[attr-defined]
+    gap = float(np.hypot(*(obs[:2] - true_xy)))
+    assert 0.0 < gap < 5e-3

@@ -381,6 +381,11 @@ class AllocVectorEnv(VectorEnv[Any, Any, Any]):
                 "allocator must be a registry name or None for num_envs > 1 (each robot needs "
                 "its own allocator); got a ready allocator"
             )
+        if env_kwargs.get("pose", "true") != "true":
+            raise ValueError(
+                f"pose must be 'true' for the native vector env (its kernel observes the true "
+                f"pose), got {env_kwargs['pose']!r}; use vectorization_mode='sync'"
+            )
         render_mode = env_kwargs.pop("render_mode", None)
         if render_mode not in (None, "rgb_array", "human"):
             raise ValueError(
