@@ -299,6 +299,7 @@ def linf_section(rows: Sequence[Row]) -> list[str]:
                           "VCE max": _f(p["vce_max"]), "VCE mean": _f(p["vce_mean"]),
                           "effort mean": _f(p["effort_mean"]), "effort max": _f(p["effort_max"]),
                           "u TV (1/s)": _f(p["u_tv_rate"]),
+                          "u TV late (1/s)": _f(p["u_tv_rate_late"]),
                           "RMS error (m)": _f(p["tracking_rmse"]),
                           "fails": "yes" if failed(p) else "no"})  # fmt: skip
     out = ["### l-infinity allocation (§5.1): does it stop the l1 LP's vertex oscillation?", "",
@@ -308,8 +309,9 @@ def linf_section(rows: Sequence[Row]) -> list[str]:
            "exactly (docs/allocation.md) and their equal VCE there is structural.  On the ROV "
            "(4 thrusters, 3 axes) and the arms (12 wrench components, 6 axes) it can differ.  "
            "`u TV` is the command's total variation per second, each actuator in units of "
-           "its reach (every control step, agents/run_measures.py); effort per step is the "
-           "largest |u_j| over its reach.", ""]  # fmt: skip
+           "its reach (every control step, agents/run_measures.py), over the scored window; "
+           "`u TV late` the same over its second half (the start-up transient left out); "
+           "effort per step is the largest |u_j| over its reach.", ""]  # fmt: skip
     if table:
         out += [markdown_table(table, list(table[0])), ""]
     square = [(r, s) for r in lin if r["robot"] in ("DiffDrive", "Quadrotor")
@@ -330,12 +332,15 @@ def linf_section(rows: Sequence[Row]) -> list[str]:
             ks = sorted(set(mine) & set(theirs))
             if not ks:
                 continue
-            calmer = [k for k in ks if as_float(mine[k]["u TV (1/s)"])
-                      < as_float(theirs[k]["u TV (1/s)"])]  # fmt: skip
-            verdict.append(f"{robot} ({preset} preset): `linf` oscillates less than `{a}` on "
-                           f"{len(calmer)} of {len(ks)} trajectories (u TV " + ", ".join(
-                               f"t{k} {mine[k]['u TV (1/s)']} vs {theirs[k]['u TV (1/s)']}"
-                               for k in ks) + ")")  # fmt: skip
+            for col, when in (
+                ("u TV (1/s)", "over the window"),
+                ("u TV late (1/s)", "over its second half"),
+            ):
+                calmer = [k for k in ks if as_float(mine[k][col]) < as_float(theirs[k][col])]
+                pairs = ", ".join(f"t{k} {mine[k][col]} vs {theirs[k][col]}" for k in ks)
+                verdict.append(f"{robot} ({preset} preset), {when}: `linf` oscillates less "
+                               f"than `{a}` on {len(calmer)} of {len(ks)} trajectories "
+                               f"(u TV {pairs})")  # fmt: skip
     if verdict:
         out += ["; ".join(verdict) + ".", ""]
     return out

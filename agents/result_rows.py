@@ -55,6 +55,7 @@ RESULT_TYPES: dict[str, type] = {
     "lift_2_mean": float,
     # the per-step measures of agents/run_measures.py (NaN where they do not apply)
     "u_tv_rate": float,
+    "u_tv_rate_late": float,
     "waypoints_reached": float,
     "waypoints_total": float,
     "share_1_mean": float,

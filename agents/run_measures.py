@@ -15,6 +15,9 @@ score's window: the env's ``METRIC_START`` or the run's ``metric_start``):
     ``sum_k sum_i abs(u_k,i - u_k-1,i) / reach_i`` over the samples divided by
     their span in s, ``reach_i = max(abs(u_min_i), abs(u_max_i))`` (1/s; every
     robot; :func:`tv_rate`).
+``u_tv_rate_late``
+    the same over the second half of the samples' span only (the start-up
+    transient left out: the steady part of the run).
 ``waypoints_reached``, ``waypoints_total``
     the waypoints the Roomba passed within ``epsilon`` in the run (the env's
     count, U-02), and how many its list has.
@@ -60,6 +63,7 @@ __all__ = ["ARM_SERIES", "MEASURE_COLUMNS", "StepMeasures", "tv_rate"]
 #: the columns :meth:`StepMeasures.row` gives, in ``results.csv``'s order
 MEASURE_COLUMNS: tuple[str, ...] = (
     "u_tv_rate",
+    "u_tv_rate_late",
     "waypoints_reached",
     "waypoints_total",
     "share_1_mean",
@@ -123,8 +127,7 @@ class StepMeasures:
         self._reach = np.where(reach > 0, reach, 1.0)
         self._dt = robot.control_dt
         self._prev: np.ndarray | None = None
-        self._tv = 0.0
-        self._n_diff = 0
+        self._tv: list[float] = []  # per step from the second sample on
         self._arms = isinstance(robot, CoopManipulatorsEnv)
         long_run = float(getattr(robot, "duration", 0.0)) >= 2 * ARM_SETTLE
         self._settle = max(self.start, ARM_SETTLE) if long_run else self.start
@@ -140,8 +143,7 @@ class StepMeasures:
             return
         u = robot.last_step.u
         if self._prev is not None:
-            self._tv += float(np.sum(np.abs(u - self._prev) / self._reach))
-            self._n_diff += 1
+            self._tv.append(float(np.sum(np.abs(u - self._prev) / self._reach)))
         self._prev = np.array(u, dtype=np.float64)
         if self._arms:
             info = robot.current_info()
@@ -154,8 +156,11 @@ class StepMeasures:
     def row(self) -> dict[str, Any]:
         """The columns of :data:`MEASURE_COLUMNS` (NaN where they do not apply)."""
         out: dict[str, Any] = dict.fromkeys(MEASURE_COLUMNS, math.nan)
-        if self._n_diff:
-            out["u_tv_rate"] = self._tv / (self._n_diff * self._dt)
+        n = len(self._tv)
+        if n:
+            out["u_tv_rate"] = sum(self._tv) / (n * self._dt)
+            late = self._tv[n // 2 :]
+            out["u_tv_rate_late"] = sum(late) / (len(late) * self._dt)
         if isinstance(self.robot, DiffDriveEnv):
             out["waypoints_reached"] = int(self.robot.reached)
             out["waypoints_total"] = len(self.robot.waypoints)

@@ -72,6 +72,8 @@ def test_u_tv_rate_by_hand() -> None:
         robot.last_step = step
         m(k, robot)  # type: ignore[arg-type]
     assert m.row()["u_tv_rate"] == pytest.approx(1.5)
+    # the second half of the 3 differences: the last 2, (0 + 2) + (0.5 + 0) over 2, 2 steps
+    assert m.row()["u_tv_rate_late"] == pytest.approx(2.5 / 2 / (2 * 0.5))
     assert np.isnan(m.row()["waypoints_reached"]) and np.isnan(m.row()["share_1_mean"])
     with pytest.raises(ValueError, match="u must have shape"):
         tv_rate(np.zeros((1, 2)), np.ones(2), 0.1)
