@@ -58,6 +58,19 @@ RESULT_TYPES: dict[str, type] = {
     "lift_2_mean": float,
     "vce_rotor_max": float,  # VCE on the realised rotor thrust B Omega^2 (Quadrotor, else NaN)
     "vce_rotor_mean": float,
+    # the per-step measures of agents/run_measures.py (NaN where they do not apply)
+    "u_tv_rate": float,
+    "u_tv_rate_late": float,
+    "waypoints_reached": float,
+    "waypoints_total": float,
+    "share_1_mean": float,
+    "share_1_cmd_mean": float,
+    "fz_1_max": float,
+    "fz_2_max": float,
+    "internal_force_max": float,
+    "internal_force_mean": float,
+    "torque_max_1": float,
+    "torque_max_2": float,
     "return": float,
     # the ROV's VCE/DE over its steady laps, from the end of the first (agents/steady_laps.py)
     "vce_max_laps": float,

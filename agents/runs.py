@@ -27,6 +27,7 @@ from allocenvs.envs import RobotEnv
 from .classical import controller_for
 from .episode import Task, run_episode
 from .rotor_vce import RotorVCE
+from .run_measures import StepMeasures
 from .steady_laps import SteadyLaps
 
 __all__ = ["LOG_INTERVAL", "RunLog", "RunResult", "RunSpec", "robot_name", "run"]
@@ -206,7 +207,8 @@ def run(spec: RunSpec) -> RunResult:
     # and heading error, the quadrotor's VCE on the realised thrust
     laps = SteadyLaps(metric_start=spec.metric_start)
     rotor = RotorVCE.for_robot(robot, spec.metric_start)
-    hooks: list[Any] = [log, laps] + ([rotor] if rotor is not None else [])
+    measures = StepMeasures(robot, spec.metric_start)  # agents/run_measures.py
+    hooks: list[Any] = [log, laps, measures] + ([rotor] if rotor is not None else [])
 
     def on_step(k: int, robot: RobotEnv) -> None:
         for hook in hooks:
@@ -238,8 +240,10 @@ def run(spec: RunSpec) -> RunResult:
                 strict=True,
             )
         ),
+        **measures.row(),
         "return": s["return"],
         **laps.columns(),
         "wall_s": time.perf_counter() - t_wall,
     }
-    return RunResult(row, log.arrays())
+    arrays = {**log.arrays(), **measures.arrays()} if spec.log else {}
+    return RunResult(row, arrays)
