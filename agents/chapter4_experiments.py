@@ -155,7 +155,7 @@ def arms_section(rows: Sequence[Row]) -> list[str]:
                 "thesis preset drops the joint torque limits and the demand bounds, so where "
                 f"they are equal neither binds.  UR5_1's commanded share is "
                 f"{_span(cmd, 3)}, its measured share at the grasps {_span(got, 2)} "
-                "(U-40).  The lift ratio UR5_1 / UR5_2 is "
+                "(U-32).  The lift ratio UR5_1 / UR5_2 is "
                 f"{_span(ratios, 3)}, the commanded ratio "
                 f"{_span([c / (1 - c) for c in cmd], 3)}: the claim that the larger share "
                 "deviates more (Fig. 4.31) holds by construction of the impedance, whatever the "

@@ -238,15 +238,22 @@ def _runs(rs: Sequence[Row]) -> str:
 
 
 def _only_simplex_stable(g: GridRuns) -> Finding | None:
+    """§4.6 "capable of ... keeping it stable": a claim about instability, so it asks for the
+    robot lost (result_rows.FAILED); the runs that fail without being lost are evidence."""
     vehicles = [v for v in ("DiffDrive", "ROV", "Quadrotor") if g.present(v, "simplex")]
     if not vehicles:
         return None
     algs = ("dca", "simplex", "wls", "pdip")
-    fails = {a: [r for v in vehicles for r in g.thesis(v, a) if failed(r)] for a in algs}
-    oks = [not fails["simplex"]] + [bool(fails[a]) for a in algs if a != "simplex"]
-    return Finding(tuple(oks), "; ".join(f"{a} fails on {_runs(fails[a])}" for a in algs),
-                   cases=("Simplex keeps every run",
-                          *(f"{a} fails on one" for a in algs if a != "simplex")),
+    runs = {a: [r for v in vehicles for r in g.thesis(v, a)] for a in algs}
+    lost = {a: [r for r in rs if r["diverged"]] for a, rs in runs.items()}
+    off = {a: [r for r in rs if failed(r) and not r["diverged"]] for a, rs in runs.items()}
+    oks = [not lost["simplex"]] + [bool(lost[a]) for a in algs if a != "simplex"]
+    evidence = "; ".join(f"{a} lost on {_runs(lost[a])}"
+                         + (f" (fails without being lost on {_runs(off[a])})" if off[a] else "")
+                         for a in algs)  # fmt: skip
+    return Finding(tuple(oks), evidence,
+                   cases=("Simplex never lost", *(f"{a} lost on one" for a in algs
+                                                  if a != "simplex")),
                    core=(True, False, False, False))  # fmt: skip
 
 
@@ -332,10 +339,11 @@ CLAIMS: tuple[Claim, ...] = (
           "§4.4, Table 4.17", partial(_dca_fails_third, "Quadrotor"),
           _dca_third_why_not_quadrotor),
     Claim("Only Simplex keeps every robot stable", "§4.6", _only_simplex_stable,
-          "on the ROV at 1 ms (D-01) the l1 LP saturates every thruster whenever the demand "
-          "is out of reach and loses the faster circles, where PDIP (interior answers) keeps "
-          "tracking; a run fails when lost or when its RMS error exceeds the task's size "
-          "(FAIL_RMSE in agents/result_rows.py)"),
+          "the DCA is never lost either: it fails the ROV's chi_d3 and, with the altitude law "
+          "as printed (D-07), the quadrotor's three trajectories by its RMS error, as every "
+          "allocator does there (the height sags, Simplex's too), but it stays stable; only "
+          "the quadratic programs with the thesis' raw Omega^2 weights lose the quadrotor "
+          "(I-33)"),
     Claim("The arm with the larger share (UR5_1, 60 %) deviates more", "§4.5, Fig. 4.31",
           _larger_share_deviates),
     # the quadrotor's runs beyond the grid (agents/quad_readings.py, scenarios quad_*)
@@ -352,11 +360,11 @@ CLAIMS: tuple[Claim, ...] = (
           "§4.5, Fig. 4.32", _sla_share_at_grasps,
           "the commands do (60 %), the forces at the grasps do not: the impedance lifts the two "
           "references by different heights, which the rigid box cannot follow, so the grasp "
-          "springs carry the difference (U-40)"),
+          "springs carry the difference (U-32)"),
     Claim("The box is squeezed along the run, except the initial instants", "§4.5, Fig. 4.33a",
           _box_squeezed,
           "the mean internal force is negative (positive squeezes): the grasps pull the box "
-          "apart by a few newtons, in the plant of U-23 and U-40"),
+          "apart by a few newtons, in the plant of U-23 and U-32"),
 )  # fmt: skip
 
 

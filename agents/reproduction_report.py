@@ -156,6 +156,11 @@ def _open_questions(rows: Sequence[Row]) -> list[str]:
          and r["allocator"] in ("wls", "pdip")]  # fmt: skip
     if q:
         out += ["### Do well-posed weights let WLS and PDIP fly the quadrotor? (§4.4, I-33)", "",
+                "The two presets differ in more than the weights (the default preset also has "
+                "the physical inertia and gyroscopic signs, demand clipping, termination and "
+                "I-35's altitude law), so this table does not isolate them: the section "
+                "\"WLSAS with the three W_v of Fig. 4.27, ... and the weights alone changed\" "
+                "below changes W_u alone, on the thesis plant, under each altitude law.", "",
                 markdown_table([{**r, "failed": failure(r) or "no"} for r in q],
                                {"preset": "preset", "allocator": "allocator",
                                 "trajectory": "traj", "vce_max": "VCE max",

@@ -305,23 +305,27 @@ def test_claims_on_rows_whose_answers_are_known() -> None:
     assert simplex.reason.startswith("larger DE for t2 (pdip): with every thruster saturated")
     assert (stable.text, stable.result) == ("Only Simplex keeps every robot stable",
                                             "partly reproduced")  # fmt: skip
-    assert stable.half == ("holds: Simplex keeps every run, dca fails on one; "
-                           "not: wls fails on one, pdip fails on one")  # fmt: skip
+    assert stable.half == ("holds: Simplex never lost, dca lost on one; "
+                           "not: wls lost on one, pdip lost on one")  # fmt: skip
     assert simplex.half == "holds: t1; not: t2" and dca.half == "holds: t1; not: t2"
-    assert stable.evidence == ("dca fails on DiffDrive dca t2; simplex fails on none; "
-                               "wls fails on none; pdip fails on none")  # fmt: skip
+    assert stable.evidence == ("dca lost on DiffDrive dca t2; simplex lost on none; "
+                               "wls lost on none; pdip lost on none")  # fmt: skip
     rows[2]["de_mean"] = rows[3]["de_mean"] = 0.5  # now Simplex's DE is the largest on both
     assert check_claims(rows)[1].result == "reproduced" and check_claims(rows)[1].reason == ""
-    rows[3]["tracking_rmse"] = 1.5  # Simplex on t2 off its task: "only Simplex" cannot hold
+    rows[3]["tracking_rmse"] = 1.5  # Simplex on t2 off its task, but not lost: still stable
     assert failure(rows[3]) == "RMS 1.5 m > 1 m" and failure(rows[1]) == "lost"
     assert failure(rows[0]) == ""
+    assert check_claims(rows)[2].result == "partly reproduced"
+    assert "simplex lost on none (fails without being lost on DiffDrive simplex t2)" in (
+        check_claims(rows)[2].evidence)  # fmt: skip
+    rows[3]["diverged"] = True  # Simplex lost: "only Simplex" cannot hold
     assert check_claims(rows)[2].result == "not reproduced"
-    rows[3]["tracking_rmse"] = 0.1
+    rows[3]["tracking_rmse"], rows[3]["diverged"] = 0.1, False
     rows[4]["diverged"] = rows[7]["diverged"] = True  # WLS on t1 and PDIP on t2 lost as well
     stable = check_claims(rows)[2]
     assert (stable.result, stable.reason) == ("reproduced", "")
-    assert stable.evidence == ("dca fails on DiffDrive dca t2; simplex fails on none; wls fails "
-                               "on DiffDrive wls t1; pdip fails on DiffDrive pdip t2")  # fmt: skip
+    assert stable.evidence == ("dca lost on DiffDrive dca t2; simplex lost on none; wls lost "
+                               "on DiffDrive wls t1; pdip lost on DiffDrive pdip t2")  # fmt: skip
 
 
 @pytest.mark.parametrize(
