@@ -55,6 +55,8 @@ QUICK_DURATION = {
 ROV_FAULT = (20.0, 0.6)
 ROTOR_LOSS = (2.0, 0.3)
 GAIN_SCALES = (0.5, 2.0)
+#: the scenario of a fault run's twin without the fault, scored over the same window
+NO_FAULT = "no_fault_baseline"
 #: the gains the sweep scales, per robot (the controllers' defaults, Tables 4.3, 4.9, 4.14)
 BASE_GAINS: dict[str, dict[str, Any]] = {
     "DiffDrive-Alloc-v0": {"k_r": 1.0, "k_alpha": 1.0, "k_theta": 0.5},
@@ -115,6 +117,10 @@ def open_questions(robots: Sequence[str] = ROBOTS, quick: bool = False) -> list[
         t_f = ROV_FAULT[q]
         dead = [{"actuator": 0, "time": t_f, "u_min": 0.0, "u_max": 0.0}]
         for name in ("none", "dca", "simplex", "wls", "pdip", "linf"):
+            # the same run without the fault, scored over the same window (the tracking loss)
+            specs.append(RunSpec("ROV-Alloc-v0", "thesis", name, 1, scenario=NO_FAULT,
+                                 duration=_duration("ROV-Alloc-v0", quick),
+                                 metric_start=t_f))  # fmt: skip
             for known in (True, False):
                 specs.append(RunSpec("ROV-Alloc-v0", "thesis", name, 1,
                                      scenario="fault_known" if known else "fault_unknown",
@@ -124,6 +130,9 @@ def open_questions(robots: Sequence[str] = ROBOTS, quick: bool = False) -> list[
         t_f = ROTOR_LOSS[q]
         loss = [{"actuator": 0, "time": t_f, "effectiveness": 0.5}]
         for name in VEHICLE_ALLOCATORS:
+            specs.append(RunSpec("Quadrotor-Alloc-v0", "default", name, 1, scenario=NO_FAULT,
+                                 duration=_duration("Quadrotor-Alloc-v0", quick),
+                                 metric_start=t_f))  # fmt: skip
             for known in (True, False):
                 specs.append(RunSpec("Quadrotor-Alloc-v0", "default", name, 1,
                                      scenario="fault_known" if known else "fault_unknown",

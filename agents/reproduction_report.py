@@ -21,6 +21,7 @@ from .chapter4_experiments import (
 )
 from .claims import VERDICTS, check_claims
 from .fidelity import fidelity_summary
+from .reproduce import NO_FAULT
 from .result_rows import FAIL_RMSE, FAILED, Row, check_typed, failed, failure, grid_run
 from .tabular import as_float, markdown_table
 from .thesis import ALGORITHMS, TABLES
@@ -86,6 +87,13 @@ def _fault_window(r: Row) -> str:
     return f"{_fault_time(r):g}-{end}{cut}"
 
 
+def _without_fault(rows: Sequence[Row], r: Row, key: str) -> float:
+    """``key`` of the fault run ``r``'s twin without the fault (same window; NaN if not run)."""
+    twin = grid_run(rows, robot=r["robot"], preset=r["preset"], allocator=r["allocator"],
+                    trajectory=r["trajectory"], scenario=NO_FAULT)  # fmt: skip
+    return as_float(twin[key]) if twin else math.nan
+
+
 def _fault_summary(f: Sequence[Row]) -> list[str]:
     """What the fault runs say: who keeps tracking, who is lost although the allocator knew."""
     out = []
@@ -110,6 +118,7 @@ def _open_questions(rows: Sequence[Row]) -> list[str]:
     out: list[str] = []
     cols_fault = {"robot": "robot", "allocator": "allocator", "scenario": "allocator told?",
                   "vce_mean": "VCE mean after", "tracking_rmse": "RMS error after (m)",
+                  "rmse_without": "RMS without the fault (m)",
                   "window": "scored window (s)", "de_mean": "DE mean after",
                   "final_error": "final error (m)", "failed": "failed after the fault",
                   "lost_s": "lost at (s)"}  # fmt: skip
@@ -118,12 +127,13 @@ def _open_questions(rows: Sequence[Row]) -> list[str]:
     out += linf_section(rows)
 
     # faults
-    for robot, what in (("ROV", "thruster 1 dead from t = 20 s, chi_d1 (thesis preset)"),
-                        ("Quadrotor", "rotor 1 at 50 % effectiveness from t = 2 s, trajectory 1 "
-                                      "(default preset)")):  # fmt: skip
+    for robot, what in (("ROV", "thruster 1 dead from t = {t:g} s, chi_d1 (thesis preset)"),
+                        ("Quadrotor", "rotor 1 at 50 % effectiveness from t = {t:g} s, "
+                                      "trajectory 1 (default preset)")):  # fmt: skip
         f = [r for r in rows if r["robot"] == robot and str(r["scenario"]).startswith("fault")]
         if not f:
             continue
+        what = what.format(t=_fault_time(f[0]))
         shown = [
             {
                 **r,
@@ -131,11 +141,14 @@ def _open_questions(rows: Sequence[Row]) -> list[str]:
                 "window": _fault_window(r),
                 "failed": failure(r) or "no",
                 "lost_s": as_float(r["lost_s"]),
+                "rmse_without": _without_fault(rows, r, "tracking_rmse"),
             }
             for r in f
         ]
         out += [f"### Actuator fault on the {robot}: {what}", "",
-                "Scores from the fault's time on (D-09), to the end of the run; a window "
+                "Scores from the fault's time on (D-09), to the end of the run, beside the "
+                "same run without the fault over the same window (the tracking the fault "
+                "costs); a window "
                 "marked *ended* is cut short where the env ended the episode (the robot lost), "
                 "so its RMS covers only the time before that.", "",
                 markdown_table(shown, cols_fault), "", *_fault_summary(f), ""]  # fmt: skip
