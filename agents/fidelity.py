@@ -200,7 +200,9 @@ def publish(results: str | Path, root: str | Path = ".") -> list[Path]:
     """
     results, root = Path(results), Path(root)
     rows = read_results(results)
-    quick = [r for r in rows if r["robot"] == "ROV" and as_float(r["sim_s"]) < 59.0]
+    # the thesis preset never ends an episode early (D-07): its ROV grid runs last 60 s
+    quick = [r for r in rows if r["robot"] == "ROV" and r["preset"] == "thesis"
+             and r["scenario"] == "grid" and as_float(r["sim_s"]) < 59.0]  # fmt: skip
     if quick:
         raise ValueError(f"results must be a full run's results.csv, got a quick one: {results}")
     written = []

@@ -82,7 +82,7 @@ def test_publish_rewrites_the_block_and_refuses_a_quick_run(tmp_path: Path) -> N
     short = [rows[0]]
     for line in rows[1:]:
         cells = line.split(",")
-        if cells[0] == "ROV" and '"' not in line:
+        if cells[0] == "ROV" and cells[1] == "thesis" and '"' not in line:
             cells[sim] = "1.0"
         short.append(",".join(cells))
     (run / "results.csv").write_text("\n".join(short) + "\n")
