@@ -222,7 +222,8 @@ def test_internal_forces_grow_with_the_trajectory(thesis_runs: dict[int, Any]) -
 @pytest.mark.xfail(
     strict=True,
     reason="the box is stretched, not squeezed: h_I,x < 0 (-0.85 "
-    "to -7.7 N) after the start on all three runs; no departure covers it yet",
+    "to -7.7 N) after the start on all three runs (docs/departures.md U-32; the "
+    "reproduction's claim 'The box is squeezed' is not reproduced)",
 )
 def test_the_object_is_squeezed(thesis_runs: dict[int, Any]) -> None:
     """§4.5, Fig. 4.33 (a): "the object is squeezed along all the simulation, except for the
