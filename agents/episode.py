@@ -24,7 +24,8 @@ The definitions (one place, so they cannot drift apart):
 | column | meaning |
 |---|---|
 | ``return`` | sum of the rewards of the env the policy acts on (the robot's own) |
-| ``tracking_rmse`` | RMS of the tracking error over the samples (:mod:`allocenvs.agents.metrics`) |
+| ``tracking_rmse`` | RMS of the tracking error over the samples of the whole horizon (below) |
+| ``success`` | the episode ran to its horizon without the robot being lost (``not diverged``) |
 | ``vce_mean/max`` | mean and maximum VCE (eq. 2.56) over the samples |
 | ``de_mean/max`` | mean and maximum DE (eq. 2.57) over the samples |
 | ``saturation_rate`` | fraction of samples with an actuator at a limit |
@@ -36,6 +37,12 @@ The definitions (one place, so they cannot drift apart):
 | ``samples`` | the steps the scores count (below) |
 | ``lost_s`` | when the robot was first lost (the end of that step, s), None if never |
 
+An episode the env ends before its horizon (the robot lost, ``terminate_on_divergence``)
+is scored over the whole horizon all the same: its last finite tracking error is held for
+the samples it did not reach, so a lost episode never scores the RMS of its short life
+(:meth:`allocenvs.agents.metrics.MetricAccumulator.held_rmse`).  An episode the caller cuts
+(``max_steps``) is scored over the steps it ran.  The other scores cover the steps run.
+
 A step's effort is ``max_i |u_i| / reach_i``, the largest command relative to its
 nominal limit ``reach_i = max(|u_min_i|, |u_max_i|)``.  The robot is lost when the
 env's divergence criterion holds, checked after every step.  The samples are the
@@ -46,6 +53,7 @@ steps from the env's ``METRIC_START`` on, every ``METRIC_INTERVAL`` (a run's
 from __future__ import annotations
 
 import difflib
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -186,6 +194,7 @@ class Score:
     effort_mean: float
     effort_max: float
     diverged: bool
+    success: bool
     termination: str
     final_error: float
     steps: int
@@ -212,6 +221,7 @@ SCORE_COLUMNS: tuple[str, ...] = (
     "effort_mean",
     "effort_max",
     "diverged",
+    "success",
     "termination",
     "final_error",
     "steps",
@@ -241,11 +251,14 @@ class EpisodeScorer:
         self._effort_sum = 0.0
         self._diverged = False
         self._lost_s: float | None = None
+        self._last_error = 0.0
 
     def add(self, reward: float) -> None:
         """Score the step just taken (``reward``: what the env the policy acts on returned)."""
         r = self.robot.last_step
         self._return += float(reward)
+        if math.isfinite(r.tracking_error):
+            self._last_error = float(r.tracking_error)
         if self._acc.is_sample(self._k):
             self._acc.add(r.vce, r.de, r.tracking_error, bool(r.saturated.any()))
             effort = float(np.max(np.abs(r.u) / self._reach))
@@ -261,9 +274,13 @@ class EpisodeScorer:
         r = self.robot.last_step
         s = self._acc.result()
         n = int(s["samples"])
+        rmse = s["tracking_rmse"]
+        if r.termination is not None:  # ended before its horizon: the last error held
+            held = self._acc.samples_between(self._k, self.robot.horizon_steps)
+            rmse = self._acc.held_rmse(held, self._last_error)
         return Score(
             episode_return=self._return,
-            tracking_rmse=s["tracking_rmse"],
+            tracking_rmse=rmse,
             vce_mean=s["vce_mean"],
             vce_max=s["vce_max"],
             de_mean=s["de_mean"],
@@ -272,6 +289,7 @@ class EpisodeScorer:
             effort_mean=self._effort_sum / max(1, n),
             effort_max=self._effort_max,
             diverged=self._diverged,
+            success=not self._diverged,
             termination=r.termination or "",
             final_error=float(r.tracking_error),
             steps=self._k,

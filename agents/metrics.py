@@ -60,6 +60,22 @@ class MetricAccumulator:
         self.err2_sum += tracking_error * tracking_error
         self.saturated += bool(saturated)
 
+    def samples_between(self, start: int, stop: int) -> int:
+        """How many of the demands ``start .. stop - 1`` are samples (:meth:`is_sample`)."""
+        lo = max(start, self.first)
+        if stop <= lo:
+            return 0
+        first = -(-lo // self.every) * self.every  # the first multiple of every from lo on
+        return 0 if first >= stop else (stop - 1 - first) // self.every + 1
+
+    def held_rmse(self, held_samples: int, error: float) -> float:
+        """The RMS tracking error with ``held_samples`` more samples at ``error``: an episode
+        lost before its horizon scored over the whole horizon, its last error held."""
+        n = self.n + held_samples
+        if n == 0:
+            return math.nan
+        return math.sqrt((self.err2_sum + held_samples * error * error) / n)
+
     def result(self) -> dict[str, float]:
         """``vce_max, vce_mean, de_max, de_mean, tracking_rmse, saturation_rate`` (NaN if empty)."""
         if self.n == 0:

@@ -149,8 +149,9 @@ def _open_questions(rows: Sequence[Row]) -> list[str]:
                 "Scores from the fault's time on (D-09), to the end of the run, beside the "
                 "same run without the fault over the same window (the tracking the fault "
                 "costs); a window "
-                "marked *ended* is cut short where the env ended the episode (the robot lost), "
-                "so its RMS covers only the time before that.", "",
+                "marked *ended* is where the env ended the episode (the robot lost): its RMS "
+                "holds the last tracking error to the window's end, its other scores cover "
+                "the time before.", "",
                 markdown_table(shown, cols_fault), "", *_fault_summary(f), ""]  # fmt: skip
         gains = []
         for r in f:
@@ -236,7 +237,9 @@ def write_reproduction_report(
         "finish, the quadrotor's altitude law as printed, I-35), `default` the well-posed one "
         "(docs/departures.md, D-07).  Ids such as I-19 "
         "are entries of docs/departures.md.  Metrics: maximum and mean over the samples "
-        "(U-07); the ROV is scored every 0.05 s from 0.45 s on (D-01, D-10), and over its "
+        "(U-07); a run the env ends early (the default preset's termination) is scored "
+        "over its whole horizon, its last tracking error held for the RMS, never the RMS of "
+        "its short life; the ROV is scored every 0.05 s from 0.45 s on (D-01, D-10), and over its "
         "steady laps in its own section (U-31).  With the `default` preset the demand is first "
         "clipped to twice the attainable box (D-03), so "
         "its VCE is measured against the clipped demand and is much smaller than the thesis "

@@ -42,6 +42,7 @@ RESULT_TYPES: dict[str, type] = {
     "de_mean": float,
     "tracking_rmse": float,
     "diverged": bool,
+    "success": bool,
     "saturation_rate": float,
     "effort_max": float,
     "effort_mean": float,

@@ -49,7 +49,7 @@ _POSITION = {
 
 
 #: the score columns of a row, in ``results.csv``'s order (``termination``, ``return`` follow)
-_SCORES = ("vce_max", "vce_mean", "de_max", "de_mean", "tracking_rmse", "diverged",
+_SCORES = ("vce_max", "vce_mean", "de_max", "de_mean", "tracking_rmse", "diverged", "success",
            "saturation_rate", "effort_max", "effort_mean", "final_error", "steps", "sim_s",
            "samples")  # fmt: skip
 

@@ -18,6 +18,7 @@ import pytest
 from allocenvs.agents.classical import AicardiController, controller_for
 from allocenvs.agents.episode import SCORE_COLUMNS, Task, _steps_are_the_robots, run_episode
 from allocenvs.agents.evaluation import TASK_COLUMNS, classical_grid
+from allocenvs.agents.metrics import MetricAccumulator
 
 
 def _hand_scores(env: gym.Env[Any, Any], policy: Any, options: dict[str, Any], start: int = 0,
@@ -62,6 +63,7 @@ def _hand_scores(env: gym.Env[Any, Any], policy: Any, options: dict[str, Any], s
         "effort_max": max(effort),
         "effort_mean": np.mean(effort),
         "diverged": any(lost) or "termination" in info,
+        "success": not (any(lost) or "termination" in info),
         "termination": info.get("termination", ""),
         "final_error": info["tracking_error"],
         "steps": k,
@@ -211,3 +213,41 @@ def test_gym_makes_own_wrappers_are_stepped_through_with_the_same_numbers(env_id
     wrapped = run_episode(ctrl, gym.Wrapper(env), seed=0, on_step=log_to("wrapped"))
     assert lean == wrapped
     np.testing.assert_array_equal(np.array(logs["lean"]), np.array(logs["wrapped"]))
+
+
+def test_samples_between_and_the_held_rmse_by_hand() -> None:
+    """Samples every 3rd demand from demand 2 on (start 2 dt): demands 3, 6, 9 of 0..9."""
+    acc = MetricAccumulator(control_dt=0.1, start=0.2, interval=0.3)
+    assert [k for k in range(10) if acc.is_sample(k)] == [3, 6, 9]
+    assert acc.samples_between(0, 10) == 3 and acc.samples_between(4, 10) == 2
+    assert acc.samples_between(7, 9) == 0 and acc.samples_between(9, 9) == 0
+    assert acc.samples_between(0, 3) == 0 and acc.samples_between(3, 4) == 1
+    for e in (1.0, 2.0):
+        acc.add(0.0, 0.0, e, False)
+    # two samples run (1, 2), three more held at 4: sqrt((1 + 4 + 3 * 16) / 5)
+    assert acc.held_rmse(3, 4.0) == pytest.approx(math.sqrt(53 / 5), rel=1e-15)
+    assert acc.held_rmse(0, 4.0) == pytest.approx(math.sqrt(5 / 2), rel=1e-15)
+
+
+def test_an_episode_lost_early_is_scored_over_its_whole_horizon() -> None:
+    """A quadrotor that lets go of its rotors (zero command) falls, the default preset ends
+    the episode at step k of N; its RMS is that of the errors it had, with the last one held
+    for the N - k steps it never ran (every step is a sample on the quadrotor)."""
+    env = gym.make("allocenvs:Quadrotor-Alloc-v0", allocator=None, duration=3.0)
+    robot = env.unwrapped
+    errors: list[float] = []
+
+    class Drop:
+        def predict(self, obs: Any, state: Any = None, episode_start: Any = None,
+                    deterministic: bool = True) -> tuple[Any, None]:  # fmt: skip
+            return np.zeros(env.action_space.shape, dtype=np.float32), None
+
+    score = run_episode(Drop(), env, seed=0,
+                        on_step=lambda k, r: errors.append(r.last_step.tracking_error))  # fmt: skip
+    n_total = robot.horizon_steps
+    assert score.diverged and not score.success and score.termination
+    assert 0 < score.steps < n_total
+    e = np.array(errors)
+    held = np.concatenate([e, np.full(n_total - len(e), e[-1])])
+    assert score.tracking_rmse == pytest.approx(float(np.sqrt(np.mean(held**2))), rel=1e-12)
+    assert score.tracking_rmse > float(np.sqrt(np.mean(e**2)))  # the truncated RMS flatters

@@ -13,6 +13,11 @@ purpose regenerates this file and says why in its commit.
 The ROV's thesis preset has read Table 4.9's gains in force units since (U-31):
 its rows are run with ``gain_units="acceleration"``, the law they were made with,
 which must still give them to the last digit.
+
+An episode the env ends early has been scored over its whole horizon since (its last
+error held: ``allocenvs.agents.episode``, tested by hand in ``tests/test_episode.py``), so
+the ``tracking_rmse`` of such a row (``termination`` set) is not compared; its other
+columns are.
 """
 
 from __future__ import annotations
@@ -55,7 +60,9 @@ def test_the_row_is_what_it_was(before: dict[str, str]) -> None:
         spec = dataclasses.replace(spec, env_kwargs={**kw, "gain_units": "acceleration"})
     row = run(spec).row
     now = {k: str(v) for k, v in row.items()}  # as csv.DictWriter writes them
-    changed = {k: (v, now.get(k)) for k, v in before.items() if now.get(k) != v}
+    ignored = {"tracking_rmse"} if before["termination"] else set()  # the held error (above)
+    changed = {k: (v, now.get(k)) for k, v in before.items()
+               if k not in ignored and now.get(k) != v}  # fmt: skip
     assert not changed, changed
 
 

@@ -469,6 +469,9 @@ class NativeVecEnv(VecEnv):
         self._first = np.array([a.first for a in accs], dtype=np.int64)
         self._every = np.array([a.every for a in accs], dtype=np.int64)
         self._dt = np.array([r.control_dt for r in robots])
+        self._accs = accs  # their samples_between / held_rmse: a lost episode's held error
+        self._horizon = np.array([r.horizon_steps for r in robots], dtype=np.int64)
+        self._last_error = np.zeros(n_envs)
         reach = np.array([np.maximum(np.abs(lo), np.abs(hi)) for lo, hi in
                           (r.actuator_limits for r in robots)])  # fmt: skip
         self._reach = np.where(reach > 0, reach, 1.0)
@@ -511,12 +514,16 @@ class NativeVecEnv(VecEnv):
         self._vce_max[rows] = -math.inf
         self._de_max[rows] = -math.inf
         self._lost[rows] = False
+        self._last_error[rows] = 0.0
 
     def _score_step(self, reward: np.ndarray, step: Mapping[str, np.ndarray]) -> None:
         """:meth:`EpisodeScorer.add` of every env, on the step's arrays (one compiled loop)."""
         if self._k.max() >= self._rewards.shape[1]:
             self._rewards = np.concatenate([self._rewards, np.zeros_like(self._rewards)], axis=1)
         f64 = np.float64
+        err = np.asarray(step["tracking_error"], dtype=f64)
+        finite = np.isfinite(err)
+        self._last_error[finite] = err[finite]
         _score_kernel(
             self._k, self._first, self._every,
             np.ascontiguousarray(step["vce"], dtype=f64),
@@ -542,6 +549,12 @@ class NativeVecEnv(VecEnv):
             rmse = math.sqrt(float(self._err2_sum[i]) / n)
             sat = int(self._sat[i]) / n
         k = int(self._k[i])
+        if termination is not None:  # ended before its horizon: EpisodeScorer's held error
+            acc = self._accs[i]
+            held = acc.samples_between(k, int(self._horizon[i]))
+            e = float(self._last_error[i])
+            total = n + held
+            rmse = math.sqrt((float(self._err2_sum[i]) + held * e * e) / total) if total else rmse
         values = {
             "tracking_rmse": rmse,
             "vce_mean": vce_mean,
@@ -552,6 +565,7 @@ class NativeVecEnv(VecEnv):
             "effort_mean": float(self._effort_sum[i]) / max(1, n),
             "effort_max": float(self._effort_max[i]),
             "diverged": bool(self._lost[i] or termination is not None),
+            "success": not bool(self._lost[i] or termination is not None),
             "termination": termination or "",
             "final_error": float(final_error),
             "steps": k,

@@ -351,6 +351,11 @@ class RobotEnv(RenderMixin, Env[NDArray[np.float32], NDArray[np.float32]]):
         """Simulated time since the reset, s."""
         return self._k * self.control_dt
 
+    @property
+    def horizon_steps(self) -> int:
+        """The control steps of a whole episode (``duration / control_dt``, D-06)."""
+        return self._n_steps
+
     def diverged(self) -> bool:
         """The robot is lost now (the env's divergence criterion), whether or not that ends
         the episode (``terminate_on_divergence``)."""
