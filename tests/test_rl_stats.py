@@ -235,7 +235,7 @@ def test_overlap_verdict_wording() -> None:
     assert overlap_verdict((2.0, 3.0), (0.0, 1.0), "raw", "wls") == "raw higher"
     assert overlap_verdict((1.0, math.nan, math.nan), (0.0, 1.0)) == "no interval"
     assert overlap_verdict((1.0, 2.0), (3.0, math.inf)) == "b higher"
-    with pytest.raises(ValueError, match="low 2.0 above high 1.0"):
+    with pytest.raises(ValueError, match=r"low 2\.0 above high 1\.0"):
         overlap_verdict((2.0, 1.0), (0.0, 1.0))
     with pytest.raises(ValueError, match="ci_b: expected"):
         overlap_verdict((0.0, 1.0), (1.0,))

@@ -107,9 +107,9 @@ def _strata(scores: Scores, name: str) -> list[NDArray[np.float64]]:
         a = a[:, None]
     if a.ndim != 2:
         raise ValueError(f"{name}: expected a runs x tasks array, got shape {a.shape}")
-    if a.shape[0] == 0 or a.shape[1] == 0:
+    if a.size == 0:
         raise ValueError(f"{name}: empty array of shape {a.shape}; expected runs x tasks")
-    return [a[:, k] for k in range(a.shape[1])]
+    return list(a.T)
 
 
 def _check_finite(strata: Sequence[NDArray[np.float64]], name: str) -> None:
@@ -162,9 +162,7 @@ def _bootstrap(
         method="percentile",
         rng=_generator(rng),
     )
-    return Interval(
-        point, float(res.confidence_interval.low), float(res.confidence_interval.high)
-    )
+    return Interval(point, float(res.confidence_interval.low), float(res.confidence_interval.high))
 
 
 def stratified_bootstrap_ci(
