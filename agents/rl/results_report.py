@@ -4,7 +4,9 @@
 :mod:`allocenvs.agents.rl.pipeline` wrote (the runs' folders and ``eval.csv``) and
 writes, per robot, the training table, the tracking RMSE per thesis
 trajectory and the allocation's numbers, means over the seeds with
-[min, max], and ``curves_<Robot>.png``.
+[min, max], the interquartile means with stratified-bootstrap intervals and the
+probabilities of improvement (:func:`.stats.interval_tables`), and
+``curves_<Robot>.png``.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from ..runs import robot_name
 from ..tabular import as_float, format_cell, markdown_table
 from .curves import final_return, learning_curve, mean_spread, plot_curves, steps_to_reach
 from .pipeline import GRID, grid_runs, read_eval
+from .stats import interval_tables
 
 __all__ = ["write_rl_results_report"]
 
@@ -174,6 +177,27 @@ def write_rl_results_report(
         text.append(markdown_table(track_rows, list(track_rows[0])) + "\n")
         text.append("Return and allocation, over trajectories 1-3 (and the seeds):\n")
         text.append(markdown_table(alloc_rows, list(alloc_rows[0])) + "\n")
+        rows, poi_rows = interval_tables(
+            ev,
+            {a: [final_return(d) for d, c in mine if c["allocator"] == a] for a in allocs},
+            curves,
+            level,
+        )
+        text.append(
+            "Interquartile mean and stratified-bootstrap 95 % interval over the seeds "
+            "(`agents/rl/stats.py`; RMSE resampled within each trajectory; success: "
+            "the share of episodes not lost; an interval from fewer than 5 seeds is "
+            "wide and under-covers, marked *wide*):\n"
+        )
+        text.append(markdown_table(rows, list(rows[0])) + "\n")
+        if poi_rows:
+            text.append(
+                "Probability of improvement, P(X > Y) + 0.5 P(X = Y) over seed pairs "
+                "averaged over the trajectories (better: higher return, lower RMSE), with "
+                "its stratified-bootstrap 95 % interval; *no detectable difference* where "
+                "the interval contains 0.5:\n"
+            )
+            text.append(markdown_table(poi_rows, list(poi_rows[0])) + "\n")
     md = "\n".join(text)
     (out / "rl_results.md").write_text(md)
     return md

@@ -42,6 +42,8 @@ __all__ = [
     "Band",
     "Interval",
     "bootstrap_band",
+    "interval_cell",
+    "interval_tables",
     "iqm",
     "overlap_verdict",
     "probability_of_improvement",
@@ -382,3 +384,187 @@ def overlap_verdict(
     if lb > ha:
         return f"{name_b} higher"
     return "no detectable difference"
+
+
+#: fewer seeds than this: the table says the interval is wide
+FEW_SEEDS = 5
+
+
+def interval_cell(ci: Interval, n: int, digits: int = 3) -> str:
+    """``IQM [low, high]`` for a table; ``"—"`` for no value; ``(n = k: wide)`` under 5 seeds."""
+    from ..tabular import format_cell
+
+    def f(v: float) -> str:
+        return "∞" if v == math.inf else format_cell(v, digits)
+
+    if n == 0 or math.isnan(ci.point):
+        return "—"
+    if math.isnan(ci.low):
+        text = f"{f(ci.point)} (no interval)"
+    else:
+        text = f"{f(ci.point)} [{f(ci.low)}, {f(ci.high)}]"
+    return text + (f" (n = {n}: wide)" if n < FEW_SEEDS else "")
+
+
+def _per_seed(rows: Sequence[Mapping[str, Any]], key: str) -> dict[str, dict[int, float]]:
+    """``{trajectory: {seed: mean of key}}`` of a policy's rows on trajectories 1-3 (finite)."""
+    out: dict[str, dict[int, list[float]]] = {}
+    for r in rows:
+        if r["trajectory"] not in ("1", "2", "3"):
+            continue
+        v = float(r[key]) if key != "diverged" else float(r["diverged"] is not True)
+        if math.isfinite(v):
+            out.setdefault(r["trajectory"], {}).setdefault(int(r["train_seed"]), []).append(v)
+    return {t: {s: float(np.mean(v)) for s, v in d.items()} for t, d in sorted(out.items())}
+
+
+def interval_tables(
+    evals: Sequence[Mapping[str, Any]],
+    finals: Mapping[str, Sequence[float]],
+    curves: Mapping[str, Sequence[tuple[ArrayLike, ArrayLike]]],
+    level: float = 0.9,
+    pairs: Sequence[tuple[str, str]] = (("raw", "wls"), ("none", "wls")),
+    n_resamples: int = 2000,
+    rng: int = 0,
+) -> tuple[list[dict[str, str]], list[dict[str, str]]]:
+    """The interval table and the probability-of-improvement table of one robot.
+
+    Parameters
+    ----------
+    evals
+        The robot's rows of ``eval.csv`` (:func:`~allocenvs.agents.rl.pipeline.read_eval`).
+    finals
+        Per allocator, the final training return of each seed.
+    curves
+        Per allocator, each seed's ``(steps, returns)``; steps to ``level`` of the
+        best allocator's IQM final return, per seed, on the 40-bin curves.
+    pairs
+        ``(x, y)`` allocators compared by P(X better than Y); the PPO policy
+        through ``wls`` is also compared with the classical controller at the
+        RL rate where ``eval.csv`` has it (on RMSE).
+
+    Returns
+    -------
+    ``(rows, poi_rows)``: per allocator the IQM [95 % interval] of the final
+    return, steps to the level, RMSE over trajectories 1-3 (stratified by
+    trajectory) and the mean success rate; per pair P(X better) [95 %] and the
+    verdict on whether the interval excludes 0.5.
+    """
+    top = max(
+        (float(np.max(s)) for cs in curves.values() for s, _ in cs if np.size(s)), default=1.0
+    )
+    edges = np.linspace(0.0, top, 41)
+    edges[-1] = np.nextafter(top, math.inf)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    fin = {
+        a: np.array([v for v in vs if math.isfinite(v)], dtype=np.float64)
+        for a, vs in finals.items()
+    }
+    fin_ci = {
+        a: stratified_bootstrap_ci(v, iqm, n_resamples=n_resamples, rng=rng)
+        for a, v in fin.items()
+        if v.size
+    }
+    best = max((ci.point for ci in fin_ci.values()), default=math.nan)
+    policy = {
+        a: [r for r in evals if r["kind"] == "policy" and r["allocator"] == a] for a in finals
+    }
+    rows = []
+    for a in finals:
+        row = {"allocator": a, "seeds": str(len(finals[a]))}
+        ci = fin_ci.get(a, Interval(math.nan, math.nan, math.nan))
+        row["final return"] = interval_cell(ci, fin[a].size)
+        if math.isfinite(best) and best > 0 and curves.get(a):
+            binned = [
+                (centres, binned_curve(np.asarray(s, float), np.asarray(r, float), edges))
+                for s, r in curves[a]
+            ]
+            _, reach = steps_to_threshold_ci(binned, level * best, n_resamples=n_resamples, rng=rng)
+            row[f"steps to {level:.0%} of best"] = interval_cell(reach, len(binned))
+        else:
+            row[f"steps to {level:.0%} of best"] = "—"
+        for key, name, stat in (
+            ("tracking_rmse", "RMSE traj 1-3", iqm),
+            ("diverged", "success traj 1-3", np.mean),
+        ):
+            strata = _per_seed(policy[a], key)
+            n = max((len(d) for d in strata.values()), default=0)
+            if n:
+                ci = stratified_bootstrap_ci(
+                    {t: list(d.values()) for t, d in strata.items()},
+                    stat,
+                    n_resamples=n_resamples,
+                    rng=rng,
+                )
+                row[name] = interval_cell(ci, n)
+            else:
+                row[name] = "—"
+        rows.append(row)
+
+    poi_rows: list[dict[str, str]] = []
+
+    def add(
+        x_name: str,
+        y_name: str,
+        what: str,
+        x: Mapping[str, Sequence[float]],
+        y: Mapping[str, Sequence[float]],
+    ) -> None:
+        tasks = [t for t in x if len(x[t]) and len(y.get(t, ()))]
+        if not tasks:
+            return
+        p = probability_of_improvement(
+            {t: x[t] for t in tasks},
+            {t: y[t] for t in tasks},
+            n_resamples=n_resamples,
+            rng=rng,
+        )
+        verdict = overlap_verdict((p.low, p.high), (0.5, 0.5))
+        verdict = {"a higher": f"{x_name} better", "b higher": f"{y_name} better"}.get(
+            verdict, verdict
+        )
+        poi_rows.append(
+            {
+                "X": x_name,
+                "Y": y_name,
+                "on": what,
+                "P(X better than Y)": interval_cell(p, min(len(x[t]) for t in tasks), 2),
+                "verdict": verdict,
+            }
+        )
+
+    # higher is better for P(X > Y): an RMSE enters negated
+    rmse = {
+        a: {t: [-v for v in d.values()] for t, d in _per_seed(policy[a], "tracking_rmse").items()}
+        for a in finals
+    }
+    for x_name, y_name in pairs:
+        if x_name in finals and y_name in finals:
+            add(
+                x_name,
+                y_name,
+                "final return",
+                {"random": list(fin[x_name])},
+                {"random": list(fin[y_name])},
+            )
+            add(x_name, y_name, "RMSE traj 1-3", rmse[x_name], rmse[y_name])
+    if "wls" in finals:
+        for tag in ("rl", "native"):
+            cl = [
+                r
+                for r in evals
+                if r["kind"] == "classical" and r.get("rate") == tag and r["allocator"] == "wls"
+            ]
+            if not cl:
+                continue
+            ref = {
+                t: [
+                    -float(r["tracking_rmse"])
+                    for r in cl
+                    if r["trajectory"] == t and math.isfinite(float(r["tracking_rmse"]))
+                ]
+                for t in ("1", "2", "3")
+            }
+            dt = float(cl[0]["control_dt"])
+            add("PPO wls", f"classical wls @ {dt:g} s", "RMSE traj 1-3", rmse["wls"], ref)
+    return rows, poi_rows
