@@ -10,7 +10,9 @@ the answer (strata that are constant inside but differ between them).
 from __future__ import annotations
 
 import itertools
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -306,3 +308,40 @@ def test_interval_tables_on_synthetic_cells() -> None:
     cl = pairs[("PPO wls", "classical wls @ 0.001 s", "RMSE traj 1-3")]
     assert cl["verdict"] == "classical wls @ 0.001 s better"
     assert ("none", "wls", "final return") not in pairs  # no data: no row
+
+
+def test_results_report_has_the_interval_tables(tmp_path: Path) -> None:
+    """The report of a made-up ROV grid (3 seeds) carries the IQM and P(X better) tables."""
+    import yaml
+
+    from allocenvs.agents.rl.results_report import write_rl_results_report
+    from allocenvs.agents.tabular import write_results
+
+    (tmp_path / "best_other.json").write_text(json.dumps({"ROV-Alloc-v0": "simplex"}))
+    rows = []
+    for k, alloc in enumerate(("raw", "none", "wls", "simplex")):
+        for seed in range(3):
+            run = tmp_path / "runs" / f"ROV_{alloc}_ppo_s{seed}"
+            (run / "monitor").mkdir(parents=True)
+            (run / "model.zip").write_bytes(b"")
+            config = {"env_id": "ROV-Alloc-v0", "allocator": alloc, "seed": seed,
+                      "hyperparams": {}, "result": {"timesteps": 1000, "wall_s": 1.0,
+                                                    "steps_per_s": 1000.0}}  # fmt: skip
+            (run / "config.yaml").write_text(yaml.safe_dump(config))
+            with open(run / "monitor" / "0.monitor.csv", "w") as fh:
+                fh.write('#{"t_start": 0.0}\nr,l,t\n')
+                fh.writelines(f"{(k + 1) * i / 10 + seed},100,0.0\n" for i in range(10))
+            for t in ("1", "2", "3"):
+                rows.append({"env_id": "ROV-Alloc-v0", "kind": "policy", "rate": "rl",
+                             "train_seed": seed, "allocator": alloc, "trajectory": t,
+                             "control_dt": 0.05, "return": 1.0,
+                             "tracking_rmse": 1.0 / (k + 1) + 0.01 * seed, "vce_mean": 0.0,
+                             "de_mean": 0.0, "saturation_rate": 0.1,
+                             "diverged": False})  # fmt: skip
+    write_results(rows, "", tmp_path / "eval")
+    md = write_rl_results_report(tmp_path, envs=["ROV-Alloc-v0"], seeds=(0, 1, 2))
+    assert "Interquartile mean and stratified-bootstrap 95 % interval" in md
+    assert "| raw | 3 |" in md and "(n = 3: wide)" in md
+    # wls (k = 2) tracks better than raw (k = 0) for every pair of seeds
+    assert "| raw | wls | RMSE traj 1-3 | 0 [0, 0] (n = 3: wide) | wls better |" in md
+    assert "| none | wls | final return |" in md
