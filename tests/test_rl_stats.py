@@ -345,3 +345,23 @@ def test_results_report_has_the_interval_tables(tmp_path: Path) -> None:
     # wls (k = 2) tracks better than raw (k = 0) for every pair of seeds
     assert "| raw | wls | RMSE traj 1-3 | 0 [0, 0] (n = 3: wide) | wls better |" in md
     assert "| none | wls | final return |" in md
+
+
+def test_plot_curves_bootstrap_band_is_the_iqm_line(tmp_path: Path) -> None:
+    from allocenvs.agents.rl.curves import plot_curves
+
+    rng = np.random.default_rng(0)
+    steps = np.arange(10.0, 1001.0, 10.0)
+    runs = [(steps, rng.normal(size=steps.size) + k) for k in range(5)]
+    edges = np.linspace(0.0, 1000.0, 11)  # plot_curves' bins: 0 to the last step
+    boot = plot_curves({"a": runs}, tmp_path / "b.png", "t", bins=10, band="bootstrap")
+    mean = plot_curves({"a": runs}, tmp_path / "m.png", "t", bins=10)
+    assert (tmp_path / "b.png").is_file()
+    per_seed = np.array([binned_curve(s, r, edges) for s, r in runs])
+    np.testing.assert_allclose(boot["a"][1], scipy.stats.trim_mean(per_seed, 0.25, axis=0))
+    np.testing.assert_allclose(mean["a"][1], per_seed.mean(axis=0))
+    # 3 seeds: nothing is trimmed, the IQM line is the mean line
+    three = plot_curves({"a": runs[:3]}, tmp_path / "3.png", "t", bins=10, band="bootstrap")
+    np.testing.assert_allclose(three["a"][1], per_seed[:3].mean(axis=0))
+    with pytest.raises(ValueError, match="band must be"):
+        plot_curves({"a": runs}, tmp_path / "x.png", "t", band="sd")

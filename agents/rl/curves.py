@@ -10,7 +10,8 @@ Monitor files); nothing is estimated that was not measured.
 * :func:`steps_to_reach`: sample efficiency, the first step at which the
   binned curve reaches a return;
 * :func:`final_return`: the mean return over the last part of a run;
-* :func:`plot_curves`: the curves of several configurations, mean and band over seeds;
+* :func:`plot_curves`: the curves of several configurations over seeds, with a
+  min-max or a bootstrap band;
 * :func:`mean_spread`, :func:`aggregate`: mean and spread over seeds.
 """
 
@@ -125,13 +126,20 @@ def plot_curves(
     title: str,
     bins: int = 40,
     reference: Mapping[str, float] | None = None,
+    band: str = "minmax",
 ) -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
-    """Learning curves, one line per config (mean over seeds) with the min-max band.
+    """Learning curves, one line per config over seeds, with a band.
 
-    Returns, per config, ``(bin centres, mean curve)`` (what the plot shows).
+    ``band="minmax"``: the mean over seeds and the min-max band;
+    ``band="bootstrap"``: the interquartile mean and its stratified-bootstrap
+    95 % band (:func:`.stats.bootstrap_band`, the same bins; with fewer than 4
+    seeds the IQM is the mean).
+    Returns, per config, ``(bin centres, curve)`` (the line the plot shows).
     ``reference``: horizontal lines (e.g. the classical controller's return on
     the same random tasks).
     """
+    if band not in ("minmax", "bootstrap"):
+        raise ValueError(f"band must be 'minmax' or 'bootstrap', got {band!r}")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -144,11 +152,17 @@ def plot_curves(
     fig, ax = plt.subplots(figsize=(7.0, 4.2), dpi=100)
     out = {}
     for name, runs in curves.items():
-        per_seed = np.array([binned_curve(s, r, edges) for s, r in runs])
-        with warnings.catch_warnings():  # bins no seed reaches are NaN, as they should be
-            warnings.simplefilter("ignore", RuntimeWarning)
-            mean = np.nanmean(per_seed, axis=0) if len(runs) > 1 else per_seed[0]
-            lo, hi = np.nanmin(per_seed, axis=0), np.nanmax(per_seed, axis=0)
+        if band == "bootstrap":
+            from .stats import bootstrap_band
+
+            b = bootstrap_band(runs, edges, n_resamples=1000, rng=0)
+            mean, lo, hi = b.point, b.low, b.high
+        else:
+            per_seed = np.array([binned_curve(s, r, edges) for s, r in runs])
+            with warnings.catch_warnings():  # bins no seed reaches are NaN, as they should be
+                warnings.simplefilter("ignore", RuntimeWarning)
+                mean = np.nanmean(per_seed, axis=0) if len(runs) > 1 else per_seed[0]
+                lo, hi = np.nanmin(per_seed, axis=0), np.nanmax(per_seed, axis=0)
         (line,) = ax.plot(centres, mean, label=f"{name} ({len(runs)} seeds)")
         if len(runs) > 1:
             ax.fill_between(centres, lo, hi, color=line.get_color(), alpha=0.2)

@@ -86,8 +86,9 @@ def write_rl_results_report(
         shown = plot_curves(
             curves,
             out / f"curves_{robot}.png",
-            f"{robot}: PPO, mean over seeds {seeds} (band: min-max)",
+            f"{robot}: PPO, IQM over seeds {seeds} (band: bootstrap 95 %)",
             reference=ref,
+            band="bootstrap",
         )
         finals = {
             a: mean_spread(final_return(d) for d, c in mine if c["allocator"] == a) for a in allocs
