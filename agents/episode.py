@@ -69,6 +69,7 @@ __all__ = [
     "Task",
     "allocator_kwarg",
     "check_env_id",
+    "env_id_arg",
     "robot_env",
     "run_episode",
 ]
@@ -77,6 +78,10 @@ __all__ = [
 RAW = "raw"
 #: the allocator names a task takes: the registry's names, the alias ``pinv`` and ``raw``
 ALLOCATOR_CHOICES: tuple[str, ...] = (RAW, *sorted({*ALLOCATORS, "none", "pinv"}))
+
+#: the short names the CLIs take for an id (``"ROV"`` for ``"ROV-Alloc-v0"``), as
+#: ``reproduce.py --robots`` does
+ENV_SHORT_NAMES: dict[str, str] = {env_id.split("-Alloc-")[0]: env_id for env_id in ENV_IDS}
 
 #: ``on_step(k, robot)`` after the ``k``-th step (0-based): the robot's ``last_step`` is
 #: that step, ``robot.current_info()`` its ``info``
@@ -88,13 +93,40 @@ _PASS_THROUGH = (OrderEnforcing, PassiveEnvChecker, AllocationWrapper)
 
 
 def check_env_id(env_id: str) -> str:
-    """``env_id`` without an ``allocenvs:`` prefix, or a ValueError naming the ids."""
+    """The registered id of ``env_id``, or a ValueError naming the ids.
+
+    ``env_id`` is an id (``"ROV-Alloc-v0"``), with or without an ``allocenvs:``
+    prefix, or its short name (``"ROV"``, :data:`ENV_SHORT_NAMES`), as
+    ``reproduce.py --robots`` takes it; every CLI that takes an env id reads it
+    through this (:func:`env_id_arg`).
+    """
+    if not isinstance(env_id, str):
+        raise ValueError(f"env must be an id string, got {env_id!r}")
     name = env_id.split(":", 1)[1] if env_id.startswith("allocenvs:") else env_id
+    name = ENV_SHORT_NAMES.get(name, name)
     if name not in ENV_IDS:
-        close = difflib.get_close_matches(name, list(ENV_IDS), n=1)
+        known = [*ENV_IDS, *ENV_SHORT_NAMES]
+        close = difflib.get_close_matches(name, known, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise ValueError(f"env must be one of {', '.join(ENV_IDS)}, got {env_id!r}{hint}")
+        raise ValueError(
+            f"env must be one of {', '.join(ENV_IDS)} or a short name "
+            f"({', '.join(ENV_SHORT_NAMES)}), got {env_id!r}{hint}"
+        )
     return name
+
+
+def env_id_arg(text: str) -> str:
+    """``argparse`` ``type`` of an env option: :func:`check_env_id`, its error as argparse's."""
+    import argparse
+
+    try:
+        return check_env_id(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+#: the help of an env option that reads its value through :func:`env_id_arg`
+ENV_ID_HELP = f"an env id or its short name ({', '.join(ENV_SHORT_NAMES)})"
 
 
 def allocator_kwarg(allocator: str) -> str | None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from allocenvs.agents.episode import ENV_ID_HELP, env_id_arg
 from allocenvs.agents.evaluation import classical_grid
 from allocenvs.agents.tabular import markdown_table, write_results
 from allocenvs.allocation import ALLOCATOR_ALIASES, ALLOCATORS
@@ -28,7 +29,14 @@ COLUMNS = ["env_id", "preset", "allocator", "trajectory", "vce_max", "vce_mean",
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
-    parser.add_argument("--env", action="append", choices=sorted(ENV_IDS), default=None)
+    parser.add_argument(
+        "--env",
+        action="append",
+        type=env_id_arg,
+        choices=sorted(ENV_IDS),
+        default=None,
+        help=ENV_ID_HELP,
+    )
     parser.add_argument("--allocator", action="append", default=None,
                         choices=sorted({*ALLOCATORS, *ALLOCATOR_ALIASES}))  # fmt: skip
     parser.add_argument("--trajectory", action="append", type=int, choices=[1, 2, 3],

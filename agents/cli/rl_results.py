@@ -33,6 +33,7 @@ import sys
 import time
 from pathlib import Path
 
+from allocenvs.agents.episode import ENV_ID_HELP, env_id_arg
 from allocenvs.agents.executor import add_executor_arguments
 from allocenvs.agents.rl import pipeline
 from allocenvs.agents.rl.results_report import write_rl_results_report
@@ -47,7 +48,14 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
     parser.add_argument("stage", choices=STAGES)
     parser.add_argument("--out", type=Path, default=Path("results/rl"))
-    parser.add_argument("--envs", nargs="+", choices=sorted(ENV_IDS), default=list(pipeline.GRID))
+    parser.add_argument(
+        "--envs",
+        nargs="+",
+        type=env_id_arg,
+        choices=sorted(ENV_IDS),
+        default=list(pipeline.GRID),
+        help=ENV_ID_HELP,
+    )
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     add_executor_arguments(parser)
     parser.add_argument(

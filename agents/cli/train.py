@@ -26,8 +26,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from allocenvs.agents.episode import ENV_ID_HELP, env_id_arg
 from allocenvs.agents.executor import add_executor_arguments
-from allocenvs.agents.rl.config import ALGOS, RunConfig, parse_env_kwargs
+from allocenvs.agents.rl.config import ALGOS, RunConfig, parse_env_kwargs, timesteps_notes
 from allocenvs.agents.rl.envs import ALLOCATOR_CHOICES
 from allocenvs.agents.rl.training import VECTORIZED, train_sweep
 from allocenvs.agents.tabular import markdown_table, write_results
@@ -35,16 +36,32 @@ from allocenvs.envs import ENV_IDS
 
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
-    parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--env", nargs="+", action="extend", choices=sorted(ENV_IDS), help="env id(s)"
+    parser = argparse.ArgumentParser(
+        prog=prog,
+        description=__doc__.splitlines()[0],
+        usage="%(prog)s (--env ENV [ENV ...] --allocator ALLOC [ALLOC ...] | --config FILE) "
+        "--out OUT [options]",
     )
-    parser.add_argument(
+    # required, but not with --config, which argparse's required=True cannot say: a group
+    # of their own in --help, the usage line above, and parser.error below
+    run = parser.add_argument_group("required (unless --config)")
+    run.add_argument(
+        "--env",
+        nargs="+",
+        action="extend",
+        type=env_id_arg,
+        choices=sorted(ENV_IDS),
+        metavar="ENV",
+        help=f"{ENV_ID_HELP} (several: a sweep)",
+    )
+    run.add_argument(
         "--allocator",
         nargs="+",
         action="extend",
         choices=ALLOCATOR_CHOICES,
-        help="allocator(s) in the action path; raw: the actuators directly",
+        metavar="ALLOC",
+        help=f"allocator(s) in the action path: {', '.join(ALLOCATOR_CHOICES)}; "
+        "raw: the actuators directly",
     )
     parser.add_argument("--algo", default="ppo", choices=ALGOS)
     parser.add_argument(
@@ -54,7 +71,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         help="env steps per run (default: the hyperparameters' n_timesteps)",
     )
     parser.add_argument("--seed", nargs="+", action="extend", type=int, help="seed(s), default 0")
-    parser.add_argument("--out", type=Path, required=True, help="output folder")
+    parser.add_argument("--out", type=Path, required=True, help="output folder (required)")
     parser.add_argument(
         "--hyperparams",
         type=Path,
@@ -72,6 +89,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         "--config",
         type=Path,
         default=None,
+        metavar="FILE",
         help="run a saved config.yaml again (the other run options are ignored)",
     )
     parser.add_argument(
@@ -108,6 +126,10 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                 for alloc in args.allocator
                 for seed in (args.seed or [0])
             ]
+        for note in dict.fromkeys(  # once per distinct note, not once per seed
+            note for c in configs for note in timesteps_notes(c.algo, c.hyperparams, c.timesteps)
+        ):
+            print(note, file=sys.stderr)
         results = train_sweep(
             configs,
             args.out,

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from allocenvs.envs import ENV_IDS
 
-from ..episode import Task
+from ..episode import ENV_ID_HELP, Task, env_id_arg
 from .config import parse_env_kwargs
 from .envs import ALLOCATOR_CHOICES
 from .evaluation import Agent, PolicyAgent, load_agent
@@ -26,7 +26,9 @@ def _trajectory(text: str) -> int | str:
 
 def add_task_arguments(parser: argparse.ArgumentParser) -> None:
     """``--env --allocator --agent --trajectory --seed --env-kwargs``."""
-    parser.add_argument("--env", required=True, choices=sorted(ENV_IDS))
+    parser.add_argument(
+        "--env", required=True, type=env_id_arg, choices=sorted(ENV_IDS), help=ENV_ID_HELP
+    )
     parser.add_argument(
         "--allocator",
         default=None,

@@ -43,6 +43,8 @@ __all__ = [
     "model_kwargs",
     "normalize_kwargs",
     "parse_env_kwargs",
+    "run_length",
+    "timesteps_notes",
     "versions",
 ]
 
@@ -270,6 +272,84 @@ class RunConfig:
             raise ValueError(f"{file} is not a run config (no env_id)")
         names = {f for f in cls.__dataclass_fields__}
         return cls(**{k: v for k, v in data.items() if k in names})
+
+
+def _sb3_default(algo: str, name: str) -> Any:
+    """The default of the SB3 constructor argument ``name`` of ``algo``."""
+    import inspect
+
+    return inspect.signature(algo_class(algo).__init__).parameters[name].default
+
+
+def run_length(algo: str, hyperparams: Mapping[str, Any], asked: int) -> tuple[int | None, str]:
+    """The env steps SB3's ``learn(asked)`` runs, and how it gets there (a phrase).
+
+    SB3 collects whole rounds until ``num_timesteps >= asked``: PPO rollouts of
+    ``n_steps x n_envs`` steps, SAC and TD3 ``train_freq x n_envs`` steps, so a
+    run is ``asked`` rounded up to a whole number of rounds.  The entry's
+    ``n_envs`` (default 1), ``n_steps`` and ``train_freq`` (SB3's defaults where
+    it has none).  None where a round has no fixed length (``train_freq`` in
+    episodes).
+
+    Parameters
+    ----------
+    algo : str
+        One of :data:`ALGOS`.
+    hyperparams : mapping
+        The zoo entry.
+    asked : int
+        ``total_timesteps`` of ``learn``.
+
+    Returns
+    -------
+    (int or None, str)
+        The steps run and the round, e.g.
+        ``(4096, "rollouts of n_steps 512 x n_envs 8 = 4096 steps")``.
+    """
+    if type(asked) is not int or asked < 1:
+        raise ValueError(f"asked must be a positive integer, got {asked!r}")
+    n_envs = int(hyperparams.get("n_envs", 1))
+    if _check_algo(algo) == "ppo":
+        n_steps = int(hyperparams.get("n_steps", _sb3_default(algo, "n_steps")))
+        per = n_steps * n_envs
+        what = f"rollouts of n_steps {n_steps} x n_envs {n_envs} = {per} steps"
+    else:
+        freq = hyperparams.get("train_freq", _sb3_default(algo, "train_freq"))
+        if isinstance(freq, list | tuple):
+            if len(freq) != 2 or str(freq[1]) != "step":
+                return None, f"train_freq {list(freq)} (a round of episodes has no fixed length)"
+            freq = freq[0]
+        per = int(freq) * n_envs
+        what = f"rounds of train_freq {int(freq)} x n_envs {n_envs} = {per} steps"
+    return -(-asked // per) * per, what
+
+
+def timesteps_notes(algo: str, hyperparams: Mapping[str, Any], asked: int) -> list[str]:
+    """What a user should know of a run of ``asked`` steps before it starts (sentences).
+
+    That SB3 runs more steps than asked (:func:`run_length`), and, for SAC and
+    TD3, that a run no longer than ``learning_starts`` takes no gradient step
+    (SB3 trains once ``num_timesteps > learning_starts``; before, the actions
+    are uniform random): the policy saved is its initialisation.
+    """
+    run, what = run_length(algo, hyperparams, asked)
+    notes = []
+    if run is not None and run != asked:
+        notes.append(
+            f"{asked} timesteps asked, {run} run: {algo.upper()} collects whole {what} "
+            "(SB3 rounds a run up to whole rounds)"
+        )
+    if algo in ("sac", "td3"):
+        starts = int(hyperparams.get("learning_starts", _sb3_default(algo, "learning_starts")))
+        steps = asked if run is None else run
+        if steps <= starts:
+            notes.append(
+                f"warning: {algo.upper()} trains nothing in this run: it takes no gradient "
+                f"step until learning_starts {starts} env steps, and the run is {steps} "
+                f"steps; give more timesteps than {starts} or a smaller learning_starts "
+                "(the policy saved is its random initialisation)"
+            )
+    return notes
 
 
 def parse_env_kwargs(items: list[str] | None, option: str = "--env-kwargs") -> dict[str, Any]:

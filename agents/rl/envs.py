@@ -37,6 +37,8 @@ keyword given to ``gym.make`` itself (``--env-kwargs``) wins over the wrapper's.
 
 from __future__ import annotations
 
+import inspect
+import warnings
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -62,6 +64,7 @@ __all__ = [
     "EpisodeMetrics",
     "allocator_kwarg",
     "check_env_id",
+    "rl_demand_box",
     "rl_task",
     "robot_env",
 ]
@@ -139,6 +142,59 @@ class BodyFrameErrors(gym.ObservationWrapper[Any, Any, Any]):
         return np.concatenate([o, extra]).astype(np.float32)
 
 
+#: the RL task's demand box where the robot's preset leaves the demand unbounded (the
+#: ``"thesis"`` preset, D-03): the ``"default"`` preset's, the attainable box widened
+#: ``demand_margin`` (2) times about its centre
+RL_DEMAND_BOUNDS = "attainable"
+
+
+def rl_demand_box(env_id: str, make_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """``make_kwargs`` (``gym.make``'s, ``allocator`` included) with a finite demand box.
+
+    The RL task's action must lie in a finite box (``RescaleAction`` to
+    ``[-1, 1]``, SB3's Gaussian policies).  The ``"thesis"`` preset leaves the
+    demand unbounded (D-03), so where the preset decides (no ``demand_bounds``
+    given, or ``"preset"``) and its box is unbounded, the RL task takes the
+    ``"default"`` preset's box instead, ``demand_bounds="attainable"``: the box of
+    the attainable set widened ``demand_margin`` (2 unless given) about its
+    centre, of this preset's plant, with a ``UserWarning`` saying so.  The rest
+    of the preset (plant, allocator options, termination) stays; the classical
+    reproduction (:mod:`allocenvs.agents.reproduce`) keeps the unbounded demand.
+    An explicit ``demand_bounds=None`` is a ``ValueError``.  The raw plant
+    (``allocator`` None) is bounded by its actuators and is left as it is.
+    """
+    out = dict(make_kwargs)
+    if out.get("allocator") is None:
+        return out
+    from allocenvs.envs import env_class
+
+    cls = env_class(check_env_id(env_id))
+    bounds = out.get("demand_bounds", "preset")
+    if bounds is None:
+        raise ValueError(
+            "demand_bounds=None leaves the demand (the action) unbounded, and the RL task "
+            "needs a finite action box (RescaleAction to [-1, 1], SB3's policies): give "
+            f"demand_bounds {RL_DEMAND_BOUNDS!r} (the attainable box widened demand_margin "
+            "times) or (low, high)"
+        )
+    if isinstance(bounds, str) and bounds == "preset":
+        preset = out.get("preset", inspect.signature(cls).parameters["preset"].default)
+        spec = cls.PRESETS.get(preset)
+        if spec is not None and spec.demand_bounds is None:
+            margin = out.get("demand_margin", 2.0)
+            warnings.warn(
+                f"preset {preset!r} of {cls.__name__} leaves the demand unbounded (D-03), "
+                "which RescaleAction and SB3's policies cannot take: the RL task uses the "
+                f"'default' preset's action box, demand_bounds={RL_DEMAND_BOUNDS!r} with "
+                f"demand_margin={margin!r} (the box of the attainable set {{B u}} widened "
+                f"{margin}x about its centre); give demand_bounds to choose another",
+                UserWarning,
+                stacklevel=3,
+            )
+            out["demand_bounds"] = RL_DEMAND_BOUNDS
+    return out
+
+
 def _same(a: Any, b: Any) -> bool:
     try:
         return bool(np.all(a == b)) and type(a) is type(b)
@@ -177,7 +233,9 @@ def rl_task(
     -------
     gymnasium.Env
         ``RescaleAction(Monitor(EpisodeMetrics(robot)))``, the ``Monitor`` being
-        the one passed in (if any), so its log file keeps working.
+        the one passed in (if any), so its log file keeps working.  The action
+        box is finite on either preset (:func:`rl_demand_box`: the ``"thesis"``
+        preset's unbounded demand becomes the ``"default"`` preset's box).
     """
     if "allocator" in env_kwargs:
         raise TypeError(
@@ -193,7 +251,7 @@ def rl_task(
     if spec is None:
         raise ValueError("rl_task needs an env made by gym.make (env.unwrapped.spec is None)")
     made_with = {k: v for k, v in spec.kwargs.items() if k != "env_cls"}
-    wanted = {"trajectory": trajectory, **env_kwargs, **made_with}
+    wanted = rl_demand_box(spec.id, {"trajectory": trajectory, **env_kwargs, **made_with})
     if any(k not in made_with or not _same(made_with[k], v) for k, v in wanted.items()):
         inner.close()
         inner = gym.make(spec.id, **wanted)
@@ -201,6 +259,14 @@ def rl_task(
     if monitor is not None:
         monitor.env = wrapped  # remade beneath the Monitor: its file and counters stay
         wrapped = monitor
+    space = wrapped.action_space
+    if isinstance(space, gym.spaces.Box) and not (
+        np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))
+    ):
+        raise ValueError(
+            f"the RL task needs a finite action box, got {spec.id} with low {space.low} and "
+            f"high {space.high}: give demand_bounds {RL_DEMAND_BOUNDS!r} or finite (low, high)"
+        )
     if rescale:
         n = int(np.prod(wrapped.action_space.shape or ()))
         ones = np.ones(n, dtype=np.float32)

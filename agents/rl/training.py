@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from .callbacks import AllocationMetricsCallback
-from .config import RunConfig, algo_class, model_kwargs, normalize_kwargs, versions
+from .config import RunConfig, algo_class, model_kwargs, normalize_kwargs, run_length, versions
 from .envs import allocator_kwarg, env_factory
 
 __all__ = ["VECTORIZED", "TrainResult", "make_vec_env", "monitor_kwargs", "train", "train_sweep"]
@@ -210,14 +210,22 @@ def train(
     more threads only contend).  ``config.yaml`` is written before training
     starts (so a crashed run can be inspected) and again with the results
     (``result.vec_env``: the vectorised env it trained on, see ``vectorized``
-    of :func:`make_vec_env`).
+    of :func:`make_vec_env`).  Its ``timesteps`` section holds the steps
+    ``asked`` and the steps ``run``: SB3 rounds a run up to whole rollouts
+    (:func:`~allocenvs.agents.rl.config.run_length`, before training; the
+    model's ``num_timesteps`` after).
     """
     import torch
 
     torch.set_num_threads(1)
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    info: dict[str, Any] = {"versions": versions()}
+    asked = config.timesteps
+    # what SB3 will run (whole rollouts), then, with the results, what it ran
+    info: dict[str, Any] = {
+        "timesteps": {"asked": asked, "run": run_length(config.algo, config.hyperparams, asked)[0]},
+        "versions": versions(),
+    }
     config.save(out_dir / "config.yaml", info)
     venv = make_vec_env(
         config.env_id,
@@ -230,9 +238,7 @@ def train(
     )
     model = build_model(config, venv, out_dir / "tb")
     t0 = time.perf_counter()
-    model.learn(
-        config.timesteps, callback=_callbacks(config.hyperparams), progress_bar=progress_bar
-    )
+    model.learn(asked, callback=_callbacks(config.hyperparams), progress_bar=progress_bar)
     wall = time.perf_counter() - t0
     model.save(out_dir / "model.zip")
     from stable_baselines3.common.vec_env import VecNormalize
@@ -241,6 +247,7 @@ def train(
     if isinstance(norm, VecNormalize):
         norm.save(str(out_dir / "vecnormalize.pkl"))
     steps = int(model.num_timesteps)
+    info["timesteps"]["run"] = steps
     result = TrainResult(config, str(out_dir), wall, steps, steps / wall if wall > 0 else 0.0)
     info["result"] = {
         "timesteps": steps,

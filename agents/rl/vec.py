@@ -59,7 +59,7 @@ from allocenvs.envs.vector import AllocVectorEnv, native_support
 
 from ..episode import SCORE_COLUMNS, check_env_id
 from ..metrics import MetricAccumulator
-from .envs import BodyFrameErrors, EpisodeMetrics, rl_task
+from .envs import BodyFrameErrors, EpisodeMetrics, rl_demand_box, rl_task
 
 __all__ = ["NativePlan", "NativeVecEnv", "native_plan", "shared_batch"]
 
@@ -140,6 +140,7 @@ def native_plan(
     rescale = bool(task.pop("rescale", True))
     # rl_task: the gym.make keywords win over the wrapper's
     kwargs = {"trajectory": trajectory, **task, **make_kwargs, "allocator": allocator}
+    kwargs = rl_demand_box(env_id, kwargs)  # a finite box on the thesis preset too
     return NativePlan(
         env_id,
         kwargs,

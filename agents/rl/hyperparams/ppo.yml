@@ -1,7 +1,7 @@
 # PPO for the allocenvs robots, in RL Zoo's hyperparameter format.
 #
 #   python -m rl_zoo3.train --algo ppo --env Quadrotor-Alloc-v0 --gym-packages allocenvs \
-#       -conf agents/rl/hyperparams/ppo.yml --env-kwargs allocator:"'wls'"
+#       -conf agents/rl/hyperparams/ppo.yml --env-kwargs allocator:"'wls'" --num-threads 1
 #   python scripts/train.py --env Quadrotor-Alloc-v0 --allocator wls --out runs/q
 #
 # RL Zoo reads the entry of the env id it trains (or `default`); it does not

@@ -1,7 +1,7 @@
 # SAC for the allocenvs robots, in RL Zoo's hyperparameter format (see ppo.yml for the layout).
 #
 #   python -m rl_zoo3.train --algo sac --env Quadrotor-Alloc-v0 --gym-packages allocenvs \
-#       -conf agents/rl/hyperparams/sac.yml --env-kwargs allocator:"'wls'"
+#       -conf agents/rl/hyperparams/sac.yml --env-kwargs allocator:"'wls'" --num-threads 1
 #   python scripts/train.py --algo sac --env Quadrotor-Alloc-v0 --allocator wls --out runs/q_sac
 #
 # The same tasks as ppo.yml (the env_wrapper entries); off-policy settings sized

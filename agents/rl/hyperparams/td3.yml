@@ -1,7 +1,7 @@
 # TD3 for the allocenvs robots, in RL Zoo's hyperparameter format (see ppo.yml for the layout).
 #
 #   python -m rl_zoo3.train --algo td3 --env Quadrotor-Alloc-v0 --gym-packages allocenvs \
-#       -conf agents/rl/hyperparams/td3.yml --env-kwargs allocator:"'wls'"
+#       -conf agents/rl/hyperparams/td3.yml --env-kwargs allocator:"'wls'" --num-threads 1
 #   python scripts/train.py --algo td3 --env Quadrotor-Alloc-v0 --allocator wls --out runs/q_td3
 #
 # The same tasks as ppo.yml (the env_wrapper entries); off-policy settings sized
