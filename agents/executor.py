@@ -12,7 +12,13 @@ progress bar, so the caller never depends on the order.
 * ``RayExecutor(address)`` submits each task as a Ray remote function to an
   existing cluster (``address="auto"`` or ``"ray://host:10001"``), or to a local
   Ray instance it starts (``address="local"``).  Ray is an optional extra:
-  ``pip install "allocenvs[ray]"``.
+  ``pip install "allocenvs[ray]"``.  A task whose worker dies (a node lost, a
+  process killed) is run again, up to :data:`RAY_MAX_RETRIES` times (Ray's
+  ``max_retries``); a task that raises is not retried.
+
+A task that raises does not stop the others: ``map`` goes on with the rest and,
+after the last one, raises :class:`TasksFailed`, which names each failed task
+(its ``label``) and its exception, so the caller keeps every result it was given.
 """
 
 from __future__ import annotations
@@ -20,24 +26,72 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
+import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar
 
 from .tabular import progress
 
 __all__ = [
+    "RAY_MAX_RETRIES",
     "Executor",
     "LocalExecutor",
     "RayExecutor",
+    "TaskFailure",
+    "TasksFailed",
     "add_executor_arguments",
     "default_workers",
     "make_executor",
+    "task_label",
 ]
 
 T = TypeVar("T")
 R = TypeVar("R")
+
+#: how many times Ray runs a task again whose worker died (not one that raised)
+RAY_MAX_RETRIES = 3
+
+
+def task_label(task: Any) -> str:
+    """A task's name in messages: its ``label`` (RunSpec, RunConfig) or its repr."""
+    label = getattr(task, "label", None)
+    return str(label) if isinstance(label, str) else repr(task)
+
+
+@dataclass
+class TaskFailure:
+    """One task that raised: the task, ``"ExceptionType: message"``, and the traceback text."""
+
+    task: Any
+    error: str
+    traceback: str = ""
+
+    @classmethod
+    def of(cls, task: Any, exc: BaseException) -> TaskFailure:
+        text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+        return cls(task, f"{type(exc).__name__}: {exc}", text)
+
+    def __str__(self) -> str:
+        return f"{task_label(self.task)}: {self.error}"
+
+
+class TasksFailed(RuntimeError):
+    """Raised by :meth:`Executor.map` after every other task finished: the tasks that raised.
+
+    ``failures`` lists them (:class:`TaskFailure`); ``done`` is how many tasks
+    finished, whose results ``map`` yielded before.
+    """
+
+    def __init__(self, failures: Sequence[TaskFailure], done: int) -> None:
+        self.failures = list(failures)
+        self.done = done
+        lines = [f"{len(self.failures)} of {len(self.failures) + done} tasks failed "
+                 f"({done} finished):"] + [f"  {f}" for f in self.failures]  # fmt: skip
+        super().__init__("\n".join(lines))
 
 
 def default_workers() -> int:
@@ -49,7 +103,11 @@ def default_workers() -> int:
 
 
 class Executor(Protocol):
-    """Runs ``fn`` on every task; yields ``(task, result)`` as each finishes."""
+    """Runs ``fn`` on every task; yields ``(task, result)`` as each finishes.
+
+    A task that raises is kept aside and the others go on; after the last,
+    ``map`` raises :class:`TasksFailed` naming the failed ones.
+    """
 
     def map(
         self, fn: Callable[[T], R], tasks: Sequence[T], desc: str = ""
@@ -94,9 +152,19 @@ class LocalExecutor:
     def map(
         self, fn: Callable[[T], R], tasks: Sequence[T], desc: str = ""
     ) -> Iterator[tuple[T, R]]:
+        failures: list[TaskFailure] = []
+        done = 0
         if self.workers == 1 or len(tasks) <= 1:
             for task in progress(tasks, total=len(tasks), desc=desc):
-                yield task, fn(task)
+                try:
+                    result = fn(task)
+                except Exception as exc:
+                    failures.append(TaskFailure.of(task, exc))
+                    continue
+                done += 1
+                yield task, result
+            if failures:
+                raise TasksFailed(failures, done)
             return
         with _single_threaded_children():  # the workers start during the first submissions
             if self._pool is None:
@@ -105,12 +173,24 @@ class LocalExecutor:
             futures: dict[Future[R], T] = {self._pool.submit(fn, t): t for t in tasks}
         bar = iter(progress(range(len(futures)), total=len(futures), desc=desc))
         pending = set(futures)
+        broken = False
         while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for f in done:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in finished:
                 next(bar, None)
-                yield futures[f], f.result()
+                try:
+                    result = f.result()
+                except Exception as exc:  # the task raised, or its worker died
+                    broken |= isinstance(exc, BrokenProcessPool)
+                    failures.append(TaskFailure.of(futures[f], exc))
+                    continue
+                done += 1
+                yield futures[f], result
         next(bar, None)
+        if broken:  # a dead worker breaks the pool: the next map starts a new one
+            self.close()
+        if failures:
+            raise TasksFailed(failures, done)
 
     def close(self) -> None:
         if self._pool is not None:
@@ -142,16 +222,28 @@ class RayExecutor:
         self, fn: Callable[[T], R], tasks: Sequence[T], desc: str = ""
     ) -> Iterator[tuple[T, R]]:
         ray = self._ray
-        remote = ray.remote(fn)
+        # a worker lost mid-task (node gone, process killed) runs the task again; an
+        # exception of the task itself is not retried (retry_exceptions is off)
+        remote = ray.remote(max_retries=RAY_MAX_RETRIES, retry_exceptions=False)(fn)
         refs = {remote.remote(t): t for t in tasks}
         bar = iter(progress(range(len(refs)), total=len(refs), desc=desc))
         pending = list(refs)
+        failures: list[TaskFailure] = []
+        done = 0
         while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            for ref in done:
+            finished, pending = ray.wait(pending, num_returns=1)
+            for ref in finished:
                 next(bar, None)
-                yield refs[ref], ray.get(ref)
+                try:
+                    result = ray.get(ref)
+                except Exception as exc:  # RayTaskError, or a worker lost past the retries
+                    failures.append(TaskFailure.of(refs[ref], exc))
+                    continue
+                done += 1
+                yield refs[ref], result
         next(bar, None)
+        if failures:
+            raise TasksFailed(failures, done)
 
     def close(self) -> None:
         if self._started and self._ray.is_initialized():

@@ -7,14 +7,30 @@ writes into ``out``:
 
 * ``results.csv``, one row per run (:mod:`allocenvs.agents.runs`);
 * ``logs/<run>.npz``, each run's decimated log;
+* ``rows/<run>.json``, each run's row as it finishes, with its spec and the code
+  that made it (:func:`~allocenvs.agents.provenance.code_fingerprint`, the git
+  commit): a later call into the same ``out`` (after a crash, a ``kill -9``, a
+  job cut off) reuses every run whose row and log are there and whose spec and
+  code match, and runs only the others (``fresh=True``: all again);
 * ``report.md``, the dissertation's tables beside ours, its claims checked,
   the open questions answered (:mod:`allocenvs.agents.reproduction_report`);
 * ``figures/*.png`` (:mod:`allocenvs.agents.figures`).
+
+Every file is written whole or not at all (a temporary file, then ``os.replace``).
+A run that raises does not stop the others: their rows are kept in ``rows/``,
+and :func:`reproduce` raises :class:`~allocenvs.agents.executor.TasksFailed`
+naming the failed runs, without ``results.csv`` and the report (a table with runs
+missing would read as complete); the next call runs only what is missing.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
+import math
+import os
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,9 +38,10 @@ from typing import Any
 
 import numpy as np
 
-from .executor import Executor, LocalExecutor
+from .executor import Executor, LocalExecutor, TasksFailed
+from .provenance import code_fingerprint, git_revision
 from .runs import RunResult, RunSpec, run
-from .tabular import write_csv
+from .tabular import atomic_write_text, write_csv
 
 __all__ = [
     "GRID_ALLOCATORS",
@@ -160,6 +177,87 @@ def _order(spec: RunSpec) -> tuple[Any, ...]:
             PRESETS.index(spec.preset), rank, str(spec.trajectory))  # fmt: skip
 
 
+#: the version of a ``rows/<run>.json`` record; a record of another version is not reused
+ROW_FORMAT = 1
+
+
+def _spec_record(spec: RunSpec) -> Any:
+    """The spec as JSON gives it back (tuples as lists), to compare with a stored one."""
+    return json.loads(json.dumps(dataclasses.asdict(spec)))
+
+
+def _plain(value: Any) -> Any:
+    """A row's cell for JSON: numpy scalars as Python ones (``str`` of both is the same)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"a row cell of type {type(value).__name__} cannot be stored: {value!r}")
+
+
+def _same(a: Any, b: Any) -> bool:
+    return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a)
+                      and math.isnan(b))  # fmt: skip
+
+
+def _row_path(out: Path, spec: RunSpec) -> Path:
+    return out / "rows" / f"{spec.label}.json"
+
+
+def _log_path(out: Path, spec: RunSpec) -> Path:
+    return out / "logs" / f"{spec.label}.npz"
+
+
+def save_run(out: Path, spec: RunSpec, res: RunResult, code: str) -> None:
+    """Keep a finished run: its log, then its row (with its spec and code), each atomically.
+
+    The row is written last, so a row on disk means its log is complete.  It must
+    come back from JSON as it went in (the CSV and report from reused rows are
+    those of the runs); a cell that would not raises TypeError.
+    """
+    log = _log_path(out, spec)
+    fd, tmp = tempfile.mkstemp(dir=log.parent, prefix=f".{log.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez_compressed(fh, **res.log)  # type: ignore[arg-type]
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, log)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    record = {"format": ROW_FORMAT, "spec": _spec_record(spec), "code_sha256": code,
+              **git_revision(), "row": res.row}  # fmt: skip
+    text = json.dumps(record, indent=1, default=_plain)
+    back = json.loads(text)["row"]
+    bad = [k for k, v in res.row.items() if not _same(_plain(v) if isinstance(v, np.generic)
+                                                     else v, back[k])]  # fmt: skip
+    if bad:
+        raise TypeError(f"{spec.label}: the cells {bad} do not come back from JSON unchanged")
+    atomic_write_text(_row_path(out, spec), text + "\n")
+
+
+def saved_row(out: Path, spec: RunSpec, code: str) -> dict[str, Any] | None:
+    """The row of ``spec`` an earlier call kept in ``out``, or None.
+
+    None unless ``rows/<label>.json`` and ``logs/<label>.npz`` both exist and the
+    record is of :data:`ROW_FORMAT`, of this very spec and of this ``code``
+    (:func:`~allocenvs.agents.provenance.code_fingerprint`); an unreadable
+    record counts as none.
+    """
+    path = _row_path(out, spec)
+    if not (path.is_file() and _log_path(out, spec).is_file()):
+        return None
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(record, dict) or record.get("format") != ROW_FORMAT:
+        return None
+    if record.get("spec") != _spec_record(spec) or record.get("code_sha256") != code:
+        return None
+    row = record.get("row")
+    return row if isinstance(row, dict) else None
+
+
 def reproduce(
     out: Path,
     robots: Sequence[str] = ROBOTS,
@@ -170,10 +268,21 @@ def reproduce(
     executor: Executor | None = None,
     questions: bool = True,
     figures: bool = True,
+    fresh: bool = False,
 ) -> dict[str, Any]:
-    """Run the grid (and the open questions), write every output; return the timings."""
+    """Run the grid (and the open questions), write every output; return the timings.
+
+    Runs an earlier call into ``out`` finished (:func:`saved_row`) are reused, not
+    run again, unless ``fresh``.  Raises
+    :class:`~allocenvs.agents.executor.TasksFailed` after the other runs when
+    runs raised (their rows kept; no ``results.csv`` or report then).
+    """
     out = Path(out)
     (out / "logs").mkdir(parents=True, exist_ok=True)
+    (out / "rows").mkdir(parents=True, exist_ok=True)
+    if fresh:
+        for old in (out / "rows").glob("*.json"):
+            old.unlink()
     ex = executor if executor is not None else LocalExecutor()
     specs = grid(robots, allocators, trajectories, presets, quick)
     extra = open_questions(robots, quick) if questions else []
@@ -187,26 +296,48 @@ def reproduce(
         extra += quadrotor_scenarios(quick, None if quick else trajectories)
     # the longest runs first, so that the workers finish together
     work = sorted(specs + extra, key=lambda s: -_cost(s))
-    _stage(f"{len(work)} runs ({len(specs)} in the grid), workers: {getattr(ex, 'workers', 'ray')}")
-    t0 = time.perf_counter()
+    labels = [s.label for s in work]
+    if len(set(labels)) != len(labels):  # each run's log and row are named by its label
+        twice = sorted({x for x in labels if labels.count(x) > 1})
+        raise ValueError(f"two runs share the labels {twice}: their files would collide")
+    code = code_fingerprint()
     results: dict[RunSpec, RunResult] = {}
+    for spec in work:
+        row = saved_row(out, spec, code)
+        if row is not None:
+            results[spec] = RunResult(row)
+    todo = [s for s in work if s not in results]
+    _stage(f"{len(work)} runs ({len(specs)} in the grid), workers: {getattr(ex, 'workers', 'ray')}"
+           + (f"; {len(results)} kept from an earlier call in {out / 'rows'}, {len(todo)} to run"
+              if results else ""))  # fmt: skip
+    t0 = time.perf_counter()
     grid_done = 0.0
-    n_grid = len(specs)
-    for spec, res in ex.map(run, work, desc="runs"):
-        results[spec] = res
-        np.savez_compressed(out / "logs" / f"{spec.label}.npz", **res.log)  # type: ignore[arg-type]
-        res.log = {}
-        if spec.scenario == "grid":
-            n_grid -= 1
-            if n_grid == 0:
-                grid_done = time.perf_counter() - t0
+    n_grid = sum(s.scenario == "grid" for s in todo)
+    failed: TasksFailed | None = None
+    try:
+        for spec, res in ex.map(run, todo, desc="runs"):
+            save_run(out, spec, res, code)
+            res.log = {}
+            results[spec] = res
+            if spec.scenario == "grid":
+                n_grid -= 1
+                if n_grid == 0:
+                    grid_done = time.perf_counter() - t0
+    except TasksFailed as exc:
+        failed = exc
     t_runs = time.perf_counter() - t0
+    if failed is not None:
+        _stage(f"{len(failed.failures)} runs failed; the rows of the {len(results)} others are in "
+               f"{out / 'rows'} and the next call runs only what is missing")  # fmt: skip
+        raise failed
     ordered = sorted(results, key=_order)
     rows = [results[s].row for s in ordered]
     write_csv(rows, out / "results.csv")
     _stage(f"runs done in {t_runs:.1f} s: {out / 'results.csv'}, {out / 'logs'}")
     timings = {"runs": len(rows), "grid_runs": len(specs), "grid_s": grid_done or t_runs,
-               "all_runs_s": t_runs, "workers": getattr(ex, "workers", "ray")}  # fmt: skip
+               "all_runs_s": t_runs, "workers": getattr(ex, "workers", "ray"),
+               "reused_runs": len(work) - len(todo), **git_revision(),
+               "code_sha256": code}  # fmt: skip
     if figures:
         from .figures import make_figures
 

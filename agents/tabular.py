@@ -7,6 +7,9 @@ CSV files read back typed, and table cells.
 * :func:`read_rows`: a CSV written that way read back, each column as the type
   its table says (:data:`ColumnTypes`);
 * :func:`as_float`: a cell as a number (NaN where it is none);
+* :func:`atomic_write_text` / :func:`atomic_writer`: a file written whole or not at all
+  (a temporary file in the same folder, then ``os.replace``), so a job killed
+  mid-write never leaves a half-written CSV or report;
 * :func:`progress`: the progress bar the long runs show (tqdm on standard error).
 """
 
@@ -14,13 +17,18 @@ from __future__ import annotations
 
 import csv
 import math
+import os
+import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import IO, Any, TypeVar
 
 __all__ = [
     "ColumnTypes",
     "as_float",
+    "atomic_write_text",
+    "atomic_writer",
     "format_cell",
     "markdown_table",
     "progress",
@@ -71,21 +79,71 @@ def markdown_table(
     return "\n".join(lines)
 
 
+@contextmanager
+def atomic_writer(path: str | Path, newline: str | None = None) -> Iterator[IO[str]]:
+    """A text file handle whose content replaces ``path`` only when the block ends cleanly.
+
+    The text goes to a temporary file in ``path``'s folder (created if needed),
+    flushed to disk, then moved onto ``path`` with :func:`os.replace`, which is
+    atomic on POSIX: a reader (or the next call of a killed job) sees the old
+    file or the new one, never a part.  If the block raises, ``path`` is left as
+    it was and the temporary file is removed.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline=newline) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _umask() -> int:
+    """The process's umask (the mode ``open`` would give a new file), read without changing
+    it where Linux shows it."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    mask = os.umask(0o022)  # elsewhere: set and restore at once
+    os.umask(mask)
+    return mask
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` whole or not at all (:func:`atomic_writer`)."""
+    with atomic_writer(path) as fh:
+        fh.write(text)
+
+
 def write_csv(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
-    """``rows`` as CSV at ``path`` (the columns of the first row, in its order)."""
+    """``rows`` as CSV at ``path`` (the columns of the first row, in its order).
+
+    Written atomically (:func:`atomic_writer`): a killed job leaves the old file or none.
+    """
     if not rows:
         raise ValueError("no rows to write")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as fh:
+    with atomic_writer(path, newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
 
 
 def write_results(rows: Sequence[Mapping[str, Any]], table: str, output: Path) -> None:
-    """Write ``rows`` to ``output.csv`` and the Markdown ``table`` to ``output.md``."""
+    """Write ``rows`` to ``output.csv`` and the Markdown ``table`` to ``output.md`` (each
+    atomically)."""
     write_csv(rows, output.with_suffix(".csv"))
-    output.with_suffix(".md").write_text(table + "\n")
+    atomic_write_text(output.with_suffix(".md"), table + "\n")
 
 
 def _cell(text: str, kind: type) -> Any:

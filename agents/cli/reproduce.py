@@ -8,6 +8,8 @@ Usage (``python scripts/reproduce.py`` in a clone takes the same options)::
     allocenvs reproduce --robots ROV-Alloc-v0 --allocators wls dca --trajectories 1
     allocenvs reproduce --workers 2              # local processes (default: all cores)
     allocenvs reproduce --ray local              # or --ray auto / ray://host:10001
+    allocenvs reproduce --fresh                  # all runs again (default: a call into a
+                                                 # folder a killed call left resumes it)
     python scripts/reproduce.py --publish .      # a full run, then its rows kept in the clone
                                                  # and the README's summary regenerated
 """
@@ -20,9 +22,10 @@ import sys
 import time
 from pathlib import Path
 
-from allocenvs.agents.executor import add_executor_arguments, make_executor
+from allocenvs.agents.executor import TasksFailed, add_executor_arguments, make_executor
 from allocenvs.agents.reproduce import GRID_ALLOCATORS, PRESETS, ROBOTS, reproduce
 from allocenvs.agents.runs import robot_name
+from allocenvs.agents.tabular import atomic_write_text
 from allocenvs.allocation import ALLOCATOR_ALIASES
 
 
@@ -44,6 +47,10 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     add_executor_arguments(parser, workers=None)
     parser.add_argument("--no-questions", action="store_true", help="the grid only")
     parser.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    parser.add_argument("--fresh", action="store_true",
+                        help="run everything again (default: a call into an --out that an "
+                        "earlier call left, finished or killed, reuses the runs whose row in "
+                        "OUT/rows matches their spec and the code)")  # fmt: skip
     parser.add_argument("--publish", type=Path, default=None, metavar="ROOT",
                         help="after a full run, keep its results.csv in "
                         "ROOT/docs/data/reproduction and regenerate the summary in "
@@ -60,12 +67,20 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     try:
         timings = reproduce(args.out, args.robots, args.allocators, args.trajectories,
                             args.presets, quick=args.quick, executor=executor,
-                            questions=not args.no_questions,
-                            figures=not args.no_figures)  # fmt: skip
+                            questions=not args.no_questions, figures=not args.no_figures,
+                            fresh=args.fresh)  # fmt: skip
+    except TasksFailed as exc:
+        print(f"reproduce: {exc}", file=sys.stderr)
+        for failure in exc.failures:  # the tracebacks, after the summary
+            print(f"--- {failure}\n{failure.traceback}", file=sys.stderr)
+        print(f"reproduce: {len(exc.failures)} runs failed (listed above); the others are kept "
+              f"in {args.out / 'rows'}: run the same command again to retry only the failed "
+              "ones", file=sys.stderr)  # fmt: skip
+        return 1
     finally:
         executor.close()
     timings["total_s"] = time.perf_counter() - t0
-    (args.out / "timings.json").write_text(json.dumps(timings, indent=2))
+    atomic_write_text(args.out / "timings.json", json.dumps(timings, indent=2))
     print(f"wrote {args.out / 'report.md'} and {args.out / 'results.csv'}: "
           + json.dumps({k: round(v, 1) if isinstance(v, float) else v
                         for k, v in timings.items()}), file=sys.stderr)  # fmt: skip

@@ -255,9 +255,12 @@ class RunConfig:
         return asdict(self)
 
     def save(self, path: Path, extra: Mapping[str, Any] | None = None) -> None:
-        """Write the config as YAML, with ``extra`` sections (versions, results) after it."""
+        """Write the config as YAML, with ``extra`` sections (versions, code revision, results)
+        after it; atomically (a killed run leaves the old file or none)."""
+        from ..tabular import atomic_write_text
+
         data = {**self.to_dict(), **dict(extra or {})}
-        path.write_text(yaml.safe_dump(data, sort_keys=False))
+        atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
 
     @classmethod
     def load(cls, path: str | Path) -> RunConfig:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..tabular import markdown_table, read_rows, write_results
+from ..tabular import atomic_write_text, markdown_table, read_rows, write_results
 from .curves import final_return
 
 __all__ = [
@@ -164,7 +164,7 @@ def screen(
             )
         best[env] = max(scores, key=lambda k: scores[k])
     write_results(rows, markdown_table(rows, list(rows[0])), out / "screen")
-    (out / "best_other.json").write_text(json.dumps(best, indent=1) + "\n")
+    atomic_write_text(out / "best_other.json", json.dumps(best, indent=1) + "\n")
     return best
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..runs import robot_name
-from ..tabular import as_float, format_cell, markdown_table
+from ..tabular import as_float, atomic_write_text, format_cell, markdown_table
 from .curves import final_return, learning_curve, mean_spread, plot_curves, steps_to_reach
 from .pipeline import GRID, grid_runs, read_eval
 
@@ -175,5 +175,5 @@ def write_rl_results_report(
         text.append("Return and allocation, over trajectories 1-3 (and the seeds):\n")
         text.append(markdown_table(alloc_rows, list(alloc_rows[0])) + "\n")
     md = "\n".join(text)
-    (out / "rl_results.md").write_text(md)
+    atomic_write_text(out / "rl_results.md", md)
     return md

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..provenance import git_revision
 from .callbacks import AllocationMetricsCallback
 from .config import RunConfig, algo_class, model_kwargs, normalize_kwargs, versions
 from .envs import allocator_kwarg, env_factory
@@ -208,7 +209,9 @@ def train(
 
     One BLAS/torch thread (the runs are the parallelism, and on a small CPU
     more threads only contend).  ``config.yaml`` is written before training
-    starts (so a crashed run can be inspected) and again with the results
+    starts (so a crashed run can be inspected; with ``versions`` and ``code``, the git
+    commit and dirty flag of :func:`allocenvs.agents.provenance.git_revision`) and again
+    with the results
     (``result.vec_env``: the vectorised env it trained on, see ``vectorized``
     of :func:`make_vec_env`).
     """
@@ -217,7 +220,8 @@ def train(
     torch.set_num_threads(1)
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    info: dict[str, Any] = {"versions": versions()}
+    # the code revision (git commit, dirty tree; None outside a checkout) beside the versions
+    info: dict[str, Any] = {"versions": versions(), "code": git_revision()}
     config.save(out_dir / "config.yaml", info)
     venv = make_vec_env(
         config.env_id,
