@@ -139,6 +139,29 @@ def _single_threaded_children() -> Iterator[None]:
             os.environ.pop(var, None)
 
 
+def _exit_with_parent(parent: int) -> None:
+    """A pool worker's initializer: end when the job's process dies (Linux).
+
+    A job killed with SIGKILL cannot stop its pool; without this its workers
+    would finish their task and linger.  ``prctl(PR_SET_PDEATHSIG, SIGTERM)``
+    has the kernel send them SIGTERM then; elsewhere this does nothing.
+    """
+    import signal
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1: PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # pragma: no cover - no prctl
+        return
+    if os.getppid() != parent:  # the job died before the call
+        os._exit(1)
+
+
 class LocalExecutor:
     """Tasks in this process (``workers=1``) or in a pool of ``workers`` processes."""
 
@@ -169,7 +192,9 @@ class LocalExecutor:
         with _single_threaded_children():  # the workers start during the first submissions
             if self._pool is None:
                 ctx = multiprocessing.get_context("spawn")
-                self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx)
+                self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx,
+                                                 initializer=_exit_with_parent,
+                                                 initargs=(os.getpid(),))  # fmt: skip
             futures: dict[Future[R], T] = {self._pool.submit(fn, t): t for t in tasks}
         bar = iter(progress(range(len(futures)), total=len(futures), desc=desc))
         pending = set(futures)

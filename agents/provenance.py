@@ -17,7 +17,6 @@ import hashlib
 import os
 import shutil
 import subprocess
-from functools import cache
 from pathlib import Path
 
 __all__ = ["code_fingerprint", "git_revision", "provenance_line"]
@@ -38,7 +37,6 @@ def _git(args: list[str], cwd: Path) -> str | None:
     return done.stdout if done.returncode == 0 else None
 
 
-@cache
 def _revision(source: Path) -> tuple[str | None, bool | None]:
     cwd = source.parent
     # the file must be tracked by the repository git finds: a wheel installed into a

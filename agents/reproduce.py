@@ -206,12 +206,20 @@ def _log_path(out: Path, spec: RunSpec) -> Path:
     return out / "logs" / f"{spec.label}.npz"
 
 
-def save_run(out: Path, spec: RunSpec, res: RunResult, code: str) -> None:
+def save_run(
+    out: Path,
+    spec: RunSpec,
+    res: RunResult,
+    code: str,
+    revision: dict[str, str | bool | None] | None = None,
+) -> None:
     """Keep a finished run: its log, then its row (with its spec and code), each atomically.
 
     The row is written last, so a row on disk means its log is complete.  It must
     come back from JSON as it went in (the CSV and report from reused rows are
-    those of the runs); a cell that would not raises TypeError.
+    those of the runs); a cell that would not raises TypeError.  ``code`` is
+    :func:`~allocenvs.agents.provenance.code_fingerprint`, ``revision``
+    :func:`~allocenvs.agents.provenance.git_revision` (asked when None).
     """
     log = _log_path(out, spec)
     fd, tmp = tempfile.mkstemp(dir=log.parent, prefix=f".{log.name}.", suffix=".tmp")
@@ -225,7 +233,7 @@ def save_run(out: Path, spec: RunSpec, res: RunResult, code: str) -> None:
             os.unlink(tmp)
         raise
     record = {"format": ROW_FORMAT, "spec": _spec_record(spec), "code_sha256": code,
-              **git_revision(), "row": res.row}  # fmt: skip
+              **(git_revision() if revision is None else revision), "row": res.row}  # fmt: skip
     text = json.dumps(record, indent=1, default=_plain)
     back = json.loads(text)["row"]
     bad = [k for k, v in res.row.items() if not _same(_plain(v) if isinstance(v, np.generic)
@@ -300,7 +308,7 @@ def reproduce(
     if len(set(labels)) != len(labels):  # each run's log and row are named by its label
         twice = sorted({x for x in labels if labels.count(x) > 1})
         raise ValueError(f"two runs share the labels {twice}: their files would collide")
-    code = code_fingerprint()
+    code, revision = code_fingerprint(), git_revision()
     results: dict[RunSpec, RunResult] = {}
     for spec in work:
         row = saved_row(out, spec, code)
@@ -316,7 +324,7 @@ def reproduce(
     failed: TasksFailed | None = None
     try:
         for spec, res in ex.map(run, todo, desc="runs"):
-            save_run(out, spec, res, code)
+            save_run(out, spec, res, code, revision)
             res.log = {}
             results[spec] = res
             if spec.scenario == "grid":
@@ -336,7 +344,7 @@ def reproduce(
     _stage(f"runs done in {t_runs:.1f} s: {out / 'results.csv'}, {out / 'logs'}")
     timings = {"runs": len(rows), "grid_runs": len(specs), "grid_s": grid_done or t_runs,
                "all_runs_s": t_runs, "workers": getattr(ex, "workers", "ray"),
-               "reused_runs": len(work) - len(todo), **git_revision(),
+               "reused_runs": len(work) - len(todo), **revision,
                "code_sha256": code}  # fmt: skip
     if figures:
         from .figures import make_figures

@@ -8,6 +8,7 @@ everything is wired and saved; real training is marked ``slow``.
 from __future__ import annotations
 
 import csv
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -271,6 +272,15 @@ def test_train_save_load_evaluate_every_env(env_id: str, tmp_path: Path, tiny_pp
     saved = yaml.safe_load((out / "config.yaml").read_text())
     assert saved["result"]["timesteps"] >= 256 and saved["result"]["steps_per_s"] > 0
     assert saved["versions"]["stable_baselines3"]
+    # the code revision: git's own answer for the checkout the package runs from (None outside)
+    pkg = Path(__import__("allocenvs").__file__).resolve().parent
+    git = shutil.which("git")
+    head = subprocess.run([git, "-C", str(pkg), "rev-parse", "HEAD"], capture_output=True,
+                          text=True, check=False) if git else None  # fmt: skip
+    assert set(saved["code"]) == {"git_commit", "git_dirty"}
+    if head is not None and head.returncode == 0:
+        assert saved["code"]["git_commit"] == head.stdout.strip()
+        assert isinstance(saved["code"]["git_dirty"], bool)
     ev_out = tmp_path / "eval"
     argv = [
         "--env",
