@@ -264,3 +264,38 @@ def test_code_fingerprint_sees_every_byte_and_follows_links(tmp_path: Path) -> N
     assert code_fingerprint(pkg) != code_fingerprint(linked)
     with pytest.raises(ValueError, match="root must be a folder"):
         code_fingerprint(tmp_path / "none")
+
+
+@pytest.mark.slow  # a local Ray takes ~10 s to start
+def test_ray_runs_again_a_task_whose_worker_died_but_not_one_that_raised(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    from allocenvs.agents.executor import RAY_MAX_RETRIES, RayExecutor
+
+    assert RAY_MAX_RETRIES >= 1
+
+    def task(name: str) -> str:  # nested: Ray pickles it by value
+        import os
+        from pathlib import Path
+
+        tries = Path(tmp_path) / f"{name}.tries"
+        with open(tries, "a") as fh:
+            fh.write("x")
+        if name == "dies" and len(tries.read_text()) == 1:
+            os._exit(1)  # the worker process dies mid-task, the first time only
+        if name == "raises":
+            raise ValueError("a bug")
+        return f"{name} ok"
+
+    ex = RayExecutor("local", num_cpus=1)
+    got: dict[str, str] = {}
+    try:
+        with pytest.raises(TasksFailed) as info:
+            for name, result in ex.map(task, ["dies", "raises", "fine"]):
+                got[name] = result
+    finally:
+        ex.close()
+    assert got == {"dies": "dies ok", "fine": "fine ok"}
+    assert (tmp_path / "dies.tries").read_text() == "xx"  # run again after its worker died
+    assert (tmp_path / "raises.tries").read_text() == "x"  # an exception is not retried
+    assert [f.task for f in info.value.failures] == ["raises"]
+    assert "ValueError" in info.value.failures[0].error and "a bug" in info.value.failures[0].error
