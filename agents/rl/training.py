@@ -276,6 +276,11 @@ class _Job:
     out: str
     vectorized: str = "auto"
 
+    @property
+    def label(self) -> str:
+        """The run's name in a failure's message (``Quadrotor_wls_ppo_s0``)."""
+        return self.config.label
+
 
 def _run_job(job: _Job) -> TrainResult:
     return train(job.config, job.out, progress_bar=False, vectorized=job.vectorized)
@@ -293,7 +298,8 @@ def train_sweep(
 
     Through :func:`allocenvs.agents.executor.make_executor` (``workers`` local processes,
     or Ray tasks with ``ray="local"``, ``"auto"`` or an address).  ``vectorized``: as
-    for :func:`make_vec_env`.
+    for :func:`make_vec_env`.  A run that raises does not stop the others: after
+    they finish, :class:`~allocenvs.agents.executor.TasksFailed` names it.
     """
     from ..executor import make_executor
 
