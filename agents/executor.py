@@ -8,7 +8,8 @@ progress bar, so the caller never depends on the order.
 
 * ``LocalExecutor(workers=1)`` runs in this process (no start-up cost, easy to
   debug); ``workers > 1`` uses a process pool (``spawn``, so every worker
-  imports the package itself and compiled kernels come from the on-disk cache).
+  imports the package itself and compiled kernels come from the on-disk cache);
+  the tasks a dead worker left unfinished run again in a new pool.
 * ``RayExecutor(address)`` submits each task as a Ray remote function to an
   existing cluster (``address="auto"`` or ``"ray://host:10001"``), or to a local
   Ray instance it starts (``address="local"``).  Ray is an optional extra:
@@ -26,6 +27,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
+import sys
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -52,7 +54,7 @@ __all__ = [
 T = TypeVar("T")
 R = TypeVar("R")
 
-#: how many times Ray runs a task again whose worker died (not one that raised)
+#: how many times a task whose worker died runs again (Ray's max_retries; the local pool's)
 RAY_MAX_RETRIES = 3
 
 
@@ -163,13 +165,21 @@ def _exit_with_parent(parent: int) -> None:
 
 
 class LocalExecutor:
-    """Tasks in this process (``workers=1``) or in a pool of ``workers`` processes."""
+    """Tasks in this process (``workers=1``) or in a pool of ``workers`` processes.
 
-    def __init__(self, workers: int | None = None) -> None:
+    A worker process that dies (killed, out of memory) breaks the pool; the tasks
+    it left unfinished run again in a new pool, up to ``max_retries`` times (as
+    Ray's ``max_retries``), and then count as failed.
+    """
+
+    def __init__(self, workers: int | None = None, max_retries: int = RAY_MAX_RETRIES) -> None:
         n = default_workers() if workers is None else int(workers)
         if n < 1:
             raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        if type(max_retries) is not int or max_retries < 0:
+            raise ValueError(f"max_retries must be a non-negative integer, got {max_retries!r}")
         self.workers = n
+        self.max_retries = max_retries
         self._pool: ProcessPoolExecutor | None = None
 
     def map(
@@ -189,31 +199,45 @@ class LocalExecutor:
             if failures:
                 raise TasksFailed(failures, done)
             return
-        with _single_threaded_children():  # the workers start during the first submissions
-            if self._pool is None:
-                ctx = multiprocessing.get_context("spawn")
-                self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx,
-                                                 initializer=_exit_with_parent,
-                                                 initargs=(os.getpid(),))  # fmt: skip
-            futures: dict[Future[R], T] = {self._pool.submit(fn, t): t for t in tasks}
-        bar = iter(progress(range(len(futures)), total=len(futures), desc=desc))
-        pending = set(futures)
-        broken = False
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for f in finished:
-                next(bar, None)
-                try:
-                    result = f.result()
-                except Exception as exc:  # the task raised, or its worker died
-                    broken |= isinstance(exc, BrokenProcessPool)
-                    failures.append(TaskFailure.of(futures[f], exc))
-                    continue
-                done += 1
-                yield futures[f], result
+        bar = iter(progress(range(len(tasks)), total=len(tasks), desc=desc))
+        todo, retries = list(tasks), 0
+        while todo:
+            with _single_threaded_children():  # the workers start during the first submissions
+                if self._pool is None:
+                    ctx = multiprocessing.get_context("spawn")
+                    self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx,
+                                                     initializer=_exit_with_parent,
+                                                     initargs=(os.getpid(),))  # fmt: skip
+                futures: dict[Future[R], T] = {self._pool.submit(fn, t): t for t in todo}
+            pending, lost = set(futures), []
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    try:
+                        result = f.result()
+                    except BrokenProcessPool:  # a worker died: this task did not finish
+                        lost.append(futures[f])
+                        continue
+                    except Exception as exc:  # the task raised
+                        next(bar, None)
+                        failures.append(TaskFailure.of(futures[f], exc))
+                        continue
+                    next(bar, None)
+                    done += 1
+                    yield futures[f], result
+            todo = []
+            if lost:  # a dead worker breaks the whole pool: its unfinished tasks go to a new one
+                self.close()
+                if retries < self.max_retries:
+                    retries += 1
+                    print(f"executor: a worker process died; {len(lost)} unfinished tasks run "
+                          f"again in a new pool (retry {retries} of {self.max_retries})",
+                          file=sys.stderr, flush=True)  # fmt: skip
+                    todo = lost
+                else:
+                    gone = BrokenProcessPool(f"a worker process died {retries + 1} times")
+                    failures += [TaskFailure.of(t, gone) for t in lost]
         next(bar, None)
-        if broken:  # a dead worker breaks the pool: the next map starts a new one
-            self.close()
         if failures:
             raise TasksFailed(failures, done)
 

@@ -299,3 +299,33 @@ def test_ray_runs_again_a_task_whose_worker_died_but_not_one_that_raised(tmp_pat
     assert (tmp_path / "raises.tries").read_text() == "x"  # an exception is not retried
     assert [f.task for f in info.value.failures] == ["raises"]
     assert "ValueError" in info.value.failures[0].error and "a bug" in info.value.failures[0].error
+
+
+def _die_once(marker: str) -> str:
+    """A task whose worker process dies the first time it runs (a module function: spawn
+    workers import it)."""
+    path = Path(marker)
+    if not path.exists():
+        path.write_text("died")
+        os._exit(1)
+    return path.name
+
+
+def test_the_tasks_of_a_dead_worker_run_again_in_a_new_pool(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    ex = LocalExecutor(2)
+    tasks = [str(tmp_path / f"{k}.marker") for k in range(3)]
+    for t in tasks[1:]:
+        Path(t).write_text("")  # these run normally; the first kills its worker once
+    got = dict(ex.map(_die_once, tasks))
+    ex.close()
+    assert got == {t: Path(t).name for t in tasks}
+    assert "a worker process died" in capsys.readouterr().err
+    never = LocalExecutor(2, max_retries=0)  # no retries: the lost tasks are failures
+    (tmp_path / "again.marker").unlink(missing_ok=True)
+    with pytest.raises(TasksFailed, match="BrokenProcessPool"):
+        list(never.map(_die_once, [str(tmp_path / "again.marker"), tasks[1]]))
+    never.close()
+    with pytest.raises(ValueError, match="max_retries must be a non-negative integer"):
+        LocalExecutor(2, max_retries=-1)
