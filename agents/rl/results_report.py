@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..runs import robot_name
-from ..tabular import as_float, format_cell, markdown_table
+from ..tabular import as_float, atomic_write_text, format_cell, markdown_table
 from .curves import final_return, learning_curve, mean_spread, plot_curves, steps_to_reach
 from .pipeline import GRID, grid_runs, read_eval
 from .stats import interval_tables
@@ -200,5 +200,5 @@ def write_rl_results_report(
             )
             text.append(markdown_table(poi_rows, list(poi_rows[0])) + "\n")
     md = "\n".join(text)
-    (out / "rl_results.md").write_text(md)
+    atomic_write_text(out / "rl_results.md", md)
     return md

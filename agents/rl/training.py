@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..provenance import git_revision
 from .callbacks import AllocationMetricsCallback
 from .config import RunConfig, algo_class, model_kwargs, normalize_kwargs, run_length, versions
 from .envs import allocator_kwarg, env_factory
@@ -208,7 +209,9 @@ def train(
 
     One BLAS/torch thread (the runs are the parallelism, and on a small CPU
     more threads only contend).  ``config.yaml`` is written before training
-    starts (so a crashed run can be inspected) and again with the results
+    starts (so a crashed run can be inspected; with ``versions`` and ``code``, the git
+    commit and dirty flag of :func:`allocenvs.agents.provenance.git_revision`) and again
+    with the results
     (``result.vec_env``: the vectorised env it trained on, see ``vectorized``
     of :func:`make_vec_env`).  Its ``timesteps`` section holds the steps
     ``asked`` and the steps ``run``: SB3 rounds a run up to whole rollouts
@@ -221,10 +224,12 @@ def train(
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     asked = config.timesteps
-    # what SB3 will run (whole rollouts), then, with the results, what it ran
+    # what SB3 will run (whole rollouts), then, with the results, what it ran; the code
+    # revision (git commit, dirty tree; None outside a checkout) beside the versions
     info: dict[str, Any] = {
         "timesteps": {"asked": asked, "run": run_length(config.algo, config.hyperparams, asked)[0]},
         "versions": versions(),
+        "code": git_revision(),
     }
     config.save(out_dir / "config.yaml", info)
     venv = make_vec_env(
@@ -279,6 +284,11 @@ class _Job:
     out: str
     vectorized: str = "auto"
 
+    @property
+    def label(self) -> str:
+        """The run's name in a failure's message (``Quadrotor_wls_ppo_s0``)."""
+        return self.config.label
+
 
 def _run_job(job: _Job) -> TrainResult:
     return train(job.config, job.out, progress_bar=False, vectorized=job.vectorized)
@@ -296,7 +306,8 @@ def train_sweep(
 
     Through :func:`allocenvs.agents.executor.make_executor` (``workers`` local processes,
     or Ray tasks with ``ray="local"``, ``"auto"`` or an address).  ``vectorized``: as
-    for :func:`make_vec_env`.
+    for :func:`make_vec_env`.  A run that raises does not stop the others: after
+    they finish, :class:`~allocenvs.agents.executor.TasksFailed` names it.
     """
     from ..executor import make_executor
 
