@@ -715,3 +715,53 @@ def test_ppo_learns_the_roomba_with_the_shipped_settings(tmp_path: Path) -> None
     row = evaluate(agent, agent.default_task(1))[0]
     classical = evaluate(ClassicalAgent(), Task("DiffDrive-Alloc-v0", "wls", 1))[0]
     assert not row["diverged"] and row["tracking_rmse"] < classical["tracking_rmse"]
+
+
+# ------------------------------------------------------------ learning, in CI
+class _Zero:
+    """The zero action of the policy's action space."""
+
+    def __init__(self, space: gym.spaces.Box) -> None:
+        self.space = space
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, None]:  # fmt: skip
+        return np.zeros(self.space.shape, dtype=self.space.dtype), None
+
+
+class _Random(_Zero):
+    """Uniform actions in the policy's action space (a fixed RNG)."""
+
+    def __init__(self, space: gym.spaces.Box, seed: int) -> None:
+        super().__init__(space)
+        self.rng = np.random.default_rng(seed)
+
+    def predict(self, obs: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, None]:  # fmt: skip
+        return self.rng.uniform(self.space.low, self.space.high).astype(self.space.dtype), None
+
+
+#: the margin (mean return on the held-out tasks) by which a short PPO run must beat the
+#: zero and the random policy.  When it was set (2026-12-18), PPO on the Roomba through wls
+#: with 131 072 steps and seeds 0-9 had mean returns 44.1-46.9 on these tasks, the random
+#: policy 21.2 and the zero action 18.4: the smallest gap, 22.9, held for 10 of 10 seeds
+#: (with 32 768 or 65 536 steps one seed of ten fell below the random policy)
+LEARNING_STEPS = 131_072
+LEARNING_MARGIN = 15.0
+
+
+def test_a_short_ppo_run_learns_the_roomba(tmp_path: Path) -> None:
+    """PPO (the shipped settings, 131 072 steps, seed 0) against the zero and a random
+    policy on 5 held-out random tasks (reset seeds 5000-5004, disjoint from training's),
+    through the same env stack: it must beat the better of them by LEARNING_MARGIN."""
+    res = train(RunConfig("DiffDrive-Alloc-v0", "wls", seed=0, n_timesteps=LEARNING_STEPS),
+                tmp_path / "ppo", progress_bar=False)  # fmt: skip
+    agent = load_agent(str(res.out))
+    env, policy = agent.make_env(Task("DiffDrive-Alloc-v0", "wls", "random"), seed=1000)
+    means = {}
+    for name, pol in (("ppo", policy), ("zero", _Zero(env.action_space)),
+                      ("random", _Random(env.action_space, 7))):  # fmt: skip
+        returns = [run_episode(pol, env, seed=5000 + j, options={"trajectory": "random"})
+                   .episode_return for j in range(5)]  # fmt: skip
+        means[name] = float(np.mean(returns))
+    assert means["ppo"] > max(means["zero"], means["random"]) + LEARNING_MARGIN, means
