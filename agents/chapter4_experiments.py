@@ -24,10 +24,9 @@ from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from allocenvs.envs.reference import OMEGA_N
 
+from .figures import _load  # a run's saved log
 from .result_rows import Row, failed, find, grid_run
 from .runs import RunSpec
 from .tabular import as_float, markdown_table
@@ -347,14 +346,6 @@ def linf_section(rows: Sequence[Row]) -> list[str]:
 
 
 # -------------------------------------------------------------------- figures
-def _load(out: Path, label: str) -> dict[str, np.ndarray] | None:
-    path = out / "logs" / f"{label}.npz"
-    if not path.exists():
-        return None
-    with np.load(path) as data:
-        return {k: data[k] for k in data.files}
-
-
 def arm_figures(out: Path, rows: Sequence[Row]) -> list[str]:
     """``CoopManipulators_forces.png`` (Figs 4.32-4.33: SLA, thesis preset, per trajectory: each
     arm's vertical force measured and commanded, ``h_I,x``, each arm's largest joint torque)

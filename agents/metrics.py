@@ -15,7 +15,16 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["MetricAccumulator"]
+__all__ = ["MetricAccumulator", "held_rmse"]
+
+
+def held_rmse(err2_sum: float, samples: int, held_samples: int, error: float) -> float:
+    """RMS of ``samples`` errors whose squares sum to ``err2_sum`` and ``held_samples`` more at
+    ``error`` (NaN with no sample at all)."""
+    n = samples + held_samples
+    if n == 0:
+        return math.nan
+    return math.sqrt((err2_sum + held_samples * error * error) / n)
 
 
 class MetricAccumulator:
@@ -71,10 +80,7 @@ class MetricAccumulator:
     def held_rmse(self, held_samples: int, error: float) -> float:
         """The RMS tracking error with ``held_samples`` more samples at ``error``: an episode
         lost before its horizon scored over the whole horizon, its last error held."""
-        n = self.n + held_samples
-        if n == 0:
-            return math.nan
-        return math.sqrt((self.err2_sum + held_samples * error * error) / n)
+        return held_rmse(self.err2_sum, self.n, held_samples, error)
 
     def result(self) -> dict[str, float]:
         """``vce_max, vce_mean, de_max, de_mean, tracking_rmse, saturation_rate`` (NaN if empty)."""

@@ -58,7 +58,7 @@ from allocenvs.core.jit import njit_cached
 from allocenvs.envs.vector import AllocVectorEnv, native_support
 
 from ..episode import SCORE_COLUMNS, check_env_id
-from ..metrics import MetricAccumulator
+from ..metrics import MetricAccumulator, held_rmse
 from .envs import BodyFrameErrors, EpisodeMetrics, rl_demand_box, rl_task
 
 __all__ = ["NativePlan", "NativeVecEnv", "native_plan", "shared_batch"]
@@ -551,11 +551,8 @@ class NativeVecEnv(VecEnv):
             sat = int(self._sat[i]) / n
         k = int(self._k[i])
         if termination is not None:  # ended before its horizon: EpisodeScorer's held error
-            acc = self._accs[i]
-            held = acc.samples_between(k, int(self._horizon[i]))
-            e = float(self._last_error[i])
-            total = n + held
-            rmse = math.sqrt((float(self._err2_sum[i]) + held * e * e) / total) if total else rmse
+            held = self._accs[i].samples_between(k, int(self._horizon[i]))
+            rmse = held_rmse(float(self._err2_sum[i]), n, held, float(self._last_error[i]))
         values = {
             "tracking_rmse": rmse,
             "vce_mean": vce_mean,
